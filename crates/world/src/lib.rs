@@ -1,0 +1,31 @@
+//! # glance-world: the driving world
+//!
+//! The first box of the paper's loop (Fig. 1): the **World** the agent drives in.
+//! It knows maps, traffic lights, poses, motor actions and the six-cell field of
+//! view; it knows nothing of learning, states or images. Perception (in the
+//! `glance` crate) reads it; the learner never sees it.
+//!
+//! ```
+//! use glance_world::{builtin, Heading, Location, Motor, World};
+//! use rand::SeedableRng;
+//!
+//! let map = builtin("c").unwrap().unwrap();
+//! let world = World::new(map, 0.1);
+//! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+//! let mut state = world.reset(&mut rng);
+//! // Six occupancy bits of the field of view, FL most significant.
+//! assert!(world.occupancy(state.pose) < 64);
+//! let outcome = world.step(&mut state, Motor::N, &mut rng);
+//! assert!(!outcome.off_road);
+//! # let _ = (Heading::N, Location::FR);
+//! ```
+
+mod builtin;
+mod geom;
+mod map;
+mod world;
+
+pub use builtin::{BUILTIN, builtin, builtin_names};
+pub use geom::{Action, Attention, Heading, Location, Motor};
+pub use map::{Landing, MAX_CELLS, Map, MapError, MapErrors, Pos, Tile, step};
+pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};

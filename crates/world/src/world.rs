@@ -1,0 +1,363 @@
+//! The compiled world: a map turned into lookup tables for the step loop, and
+//! the dynamic state that one episode changes (pose, light phases).
+//!
+//! [`World`] never changes while an agent drives; [`WorldState`] holds all that
+//! does, so a state can be cloned, snapshotted and restored.
+
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+
+use crate::geom::{Heading, Location, Motor};
+use crate::map::{Map, Pos, Tile, step};
+
+/// No light at this place.
+const NONE: u16 = u16::MAX;
+/// Index of a pose: `cell × 4 + heading`.
+pub type PoseId = u32;
+
+/// A value a sign can show. The traffic light is the first sign kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SignValue {
+    Red,
+    Green,
+}
+
+/// A traffic light: the signalised intersection it belongs to and the axis
+/// (0 = N–S, 1 = E–W) of the approach it governs and faces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Light {
+    signal: u16,
+    axis: u8,
+}
+
+/// One precomputed move from a pose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Move {
+    /// Landing pose, or `u32::MAX` when the move is off-road.
+    to: PoseId,
+    /// Lights governing the entries of this move (at most two), `NONE`-padded.
+    lights: [u16; 2],
+}
+
+/// What one motor action did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepOutcome {
+    /// The move was illegal: the agent stayed where it was.
+    pub off_road: bool,
+    /// The move entered an intersection against a red light.
+    pub red_light: bool,
+}
+
+/// A map compiled into tables for fast stepping.
+#[derive(Clone, Debug)]
+pub struct World {
+    map: Map,
+    light_flip_p: f64,
+    /// ln(1 − p), for geometric waiting times between flips.
+    ln_keep: f64,
+    valid: Vec<bool>,
+    occupancy: Vec<u8>,
+    signs: Vec<[u16; 6]>,
+    moves: Vec<[Move; 3]>,
+    lights: Vec<Light>,
+    light_cells: Vec<Pos>,
+    signals: Vec<Pos>,
+    starts: Vec<PoseId>,
+    start_cells: Vec<Vec<PoseId>>,
+}
+
+/// All that changes while an agent drives: its pose, the light phases and the
+/// step at which each phase next flips.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct WorldState {
+    /// The agent's pose.
+    pub pose: PoseId,
+    /// Per signalised intersection: 0 when N–S is green, 1 when E–W is green.
+    pub phase: Vec<u8>,
+    /// Per signalised intersection: the step after which it next flips.
+    pub next_flip: Vec<u64>,
+    /// Steps taken so far in this episode.
+    pub t: u64,
+}
+
+impl World {
+    /// Compile a checked map. `light_flip_p` is the probability that each phase
+    /// flips after each motor action.
+    pub fn new(map: Map, light_flip_p: f64) -> World {
+        let (h, w) = (map.height() as i32, map.width() as i32);
+        let n_poses = (h * w * 4) as usize;
+        let pose_id = |(r, c): Pos, hd: Heading| ((r * w + c) * 4 + hd as i32) as PoseId;
+        let pose_of = |id: PoseId| -> (Pos, Heading) {
+            let cell = id as i32 / 4;
+            ((cell / w, cell % w), Heading::from_index(id as usize % 4))
+        };
+
+        // Signalised intersections and their lights.
+        let mut signals: Vec<Pos> = Vec::new();
+        let mut lights = Vec::new();
+        let mut light_cells = Vec::new();
+        let mut governs = std::collections::HashMap::new(); // (X, heading) -> light index
+        for cell in map.lights() {
+            if let Some(&(x, hd)) = map.governed_by(cell).first() {
+                let signal = match signals.iter().position(|s| *s == x) {
+                    Some(i) => i,
+                    None => {
+                        signals.push(x);
+                        signals.len() - 1
+                    }
+                };
+                governs.insert((x, hd), lights.len() as u16);
+                lights.push(Light {
+                    signal: signal as u16,
+                    axis: hd.axis(),
+                });
+                light_cells.push(cell);
+            }
+        }
+        let light_at = |p: Pos| light_cells.iter().position(|c| *c == p);
+
+        let mut valid = vec![false; n_poses];
+        let mut occupancy = vec![0u8; n_poses];
+        let mut signs = vec![[NONE; 6]; n_poses];
+        let off = Move {
+            to: u32::MAX,
+            lights: [NONE; 2],
+        };
+        let mut moves = vec![[off; 3]; n_poses];
+        for id in 0..n_poses as PoseId {
+            let (pos, hd) = pose_of(id);
+            if !map.is_road(pos) || !map.is_road(step(pos, hd.forward(), 1)) {
+                continue;
+            }
+            valid[id as usize] = true;
+            let (f, r) = (hd.forward(), hd.right());
+            for loc in Location::ALL {
+                let (a, b) = loc.offset();
+                let cell = step(step(pos, f, a), r, b);
+                if !map.is_road(cell) {
+                    occupancy[id as usize] |= 1 << (5 - loc as u8);
+                }
+                if map.tile(cell) == Tile::Light
+                    && let Some(li) = light_at(cell)
+                    && lights[li].axis == hd.axis()
+                    && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd)) == Some(&(li as u16))
+                {
+                    signs[id as usize][loc as usize] = li as u16;
+                }
+            }
+            for (k, m) in [Motor::F, Motor::TR, Motor::TL].into_iter().enumerate() {
+                if let Some(landing) = map.landing(pos, hd, m) {
+                    let mut ls = [NONE; 2];
+                    for (j, entry) in landing.entered.iter().enumerate() {
+                        if let Some(&li) = governs.get(entry) {
+                            ls[j] = li;
+                        }
+                    }
+                    moves[id as usize][k] = Move {
+                        to: pose_id(landing.pose.0, landing.pose.1),
+                        lights: ls,
+                    };
+                }
+            }
+        }
+        let cells: Vec<Pos> = if map.starts().is_empty() {
+            map.roads()
+        } else {
+            map.starts().to_vec()
+        };
+        let start_cells: Vec<Vec<PoseId>> = cells
+            .iter()
+            .map(|&p| {
+                Heading::ALL
+                    .iter()
+                    .map(|&hd| pose_id(p, hd))
+                    .filter(|id| valid[*id as usize])
+                    .collect::<Vec<_>>()
+            })
+            .filter(|v| !v.is_empty())
+            .collect();
+        let starts = start_cells.iter().flatten().copied().collect();
+        let p = light_flip_p.clamp(0.0, 1.0);
+        World {
+            map,
+            light_flip_p: p,
+            ln_keep: libm::log(1.0 - p),
+            valid,
+            occupancy,
+            signs,
+            moves,
+            lights,
+            light_cells,
+            signals,
+            starts,
+            start_cells,
+        }
+    }
+
+    /// The map this world was compiled from.
+    pub fn map(&self) -> &Map {
+        &self.map
+    }
+
+    /// Probability that a phase flips after a motor action.
+    pub fn light_flip_p(&self) -> f64 {
+        self.light_flip_p
+    }
+
+    /// The signalised intersections, in the order of [`WorldState::phase`].
+    pub fn signals(&self) -> &[Pos] {
+        &self.signals
+    }
+
+    /// Every traffic light's cell.
+    pub fn light_cells(&self) -> &[Pos] {
+        &self.light_cells
+    }
+
+    /// Every pose an episode may start in.
+    pub fn start_poses(&self) -> &[PoseId] {
+        &self.starts
+    }
+
+    /// The pose id of (`pos`, `heading`), if that is a pose (road with road ahead).
+    pub fn pose_id(&self, pos: Pos, heading: Heading) -> Option<PoseId> {
+        let w = self.map.width() as i32;
+        if !self.map.is_road(pos) {
+            return None;
+        }
+        let id = ((pos.0 * w + pos.1) * 4 + heading as i32) as usize;
+        self.valid[id].then_some(id as PoseId)
+    }
+
+    /// The cell and heading of a pose id.
+    pub fn pose(&self, id: PoseId) -> (Pos, Heading) {
+        let w = self.map.width() as i32;
+        let cell = id as i32 / 4;
+        ((cell / w, cell % w), Heading::from_index(id as usize % 4))
+    }
+
+    /// The occupancy of the six field-of-view cells of a pose, as six bits with
+    /// `FL` the most significant (1 = occupied): the first six state digits.
+    #[inline]
+    pub fn occupancy(&self, pose: PoseId) -> u8 {
+        self.occupancy[pose as usize]
+    }
+
+    /// The value of the sign at `loc` seen from the pose in `state`, if a light
+    /// there faces the agent.
+    #[inline]
+    pub fn sign(&self, state: &WorldState, loc: Location) -> Option<SignValue> {
+        let li = self.signs[state.pose as usize][loc as usize];
+        (li != NONE).then(|| self.light_value(state, li))
+    }
+
+    #[inline]
+    fn light_value(&self, state: &WorldState, li: u16) -> SignValue {
+        let light = self.lights[li as usize];
+        if state.phase[light.signal as usize] == light.axis {
+            SignValue::Green
+        } else {
+            SignValue::Red
+        }
+    }
+
+    /// The cell at field-of-view location `loc` of a pose.
+    pub fn cell_at(&self, pose: PoseId, loc: Location) -> Pos {
+        let (pos, hd) = self.pose(pose);
+        let (a, b) = loc.offset();
+        step(step(pos, hd.forward(), a), hd.right(), b)
+    }
+
+    /// A fresh episode: a start cell drawn uniformly, a heading drawn uniformly
+    /// among those with road ahead, and every phase drawn at random.
+    pub fn reset<R: Rng>(&self, rng: &mut R) -> WorldState {
+        let cell = &self.start_cells[rng.random_range(0..self.start_cells.len())];
+        let pose = cell[rng.random_range(0..cell.len())];
+        let mut state = WorldState {
+            pose,
+            phase: Vec::with_capacity(self.signals.len()),
+            next_flip: Vec::with_capacity(self.signals.len()),
+            t: 0,
+        };
+        for _ in 0..self.signals.len() {
+            state.phase.push(rng.random_range(0..2u8));
+            let wait = self.flip_wait(rng);
+            state.next_flip.push(wait - 1);
+        }
+        state
+    }
+
+    /// Place the agent at a pose (for tests and replays); the phases are kept.
+    pub fn place(&self, state: &mut WorldState, pose: PoseId) {
+        state.pose = pose;
+    }
+
+    /// Apply one motor action, judging red lights against the current phases,
+    /// then flip the phases (SPEC §3 timing). Returns what the move did.
+    #[inline]
+    pub fn step<R: Rng>(&self, state: &mut WorldState, motor: Motor, rng: &mut R) -> StepOutcome {
+        let mut out = StepOutcome::default();
+        if motor != Motor::N {
+            let mv = self.moves[state.pose as usize][motor as usize];
+            if mv.to == u32::MAX {
+                out.off_road = true;
+            } else {
+                out.red_light = mv
+                    .lights
+                    .iter()
+                    .any(|&li| li != NONE && self.light_value(state, li) == SignValue::Red);
+                state.pose = mv.to;
+            }
+        }
+        self.flip_lights(state, rng);
+        out
+    }
+
+    /// Flip each phase whose waiting time is up: flips are independent per
+    /// intersection with probability `p` per step, drawn as geometric waiting
+    /// times so that a step with no flip costs no random draw.
+    #[inline]
+    fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
+        let t = state.t;
+        for i in 0..state.next_flip.len() {
+            if state.next_flip[i] == t {
+                state.phase[i] ^= 1;
+                state.next_flip[i] = t.saturating_add(self.flip_wait(rng));
+            }
+        }
+        state.t = t + 1;
+    }
+
+    /// Steps until the next flip: geometric on {1, 2, …} with parameter p.
+    fn flip_wait<R: Rng>(&self, rng: &mut R) -> u64 {
+        if self.light_flip_p <= 0.0 {
+            return u64::MAX;
+        }
+        if self.light_flip_p >= 1.0 {
+            return 1;
+        }
+        // u in (0, 1]: 53 random bits, never zero.
+        let u = ((rng.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
+        let k = libm::floor(libm::log(u) / self.ln_keep);
+        if k >= 1e18 { u64::MAX } else { k as u64 + 1 }
+    }
+
+    /// Set the phase of the intersection governing `light` so that it shows `value`
+    /// to the approach it faces (for tests and demonstrations).
+    pub fn set_light(&self, state: &mut WorldState, light: Pos, value: SignValue) -> bool {
+        let Some(li) = self.light_cells.iter().position(|c| *c == light) else {
+            return false;
+        };
+        let l = self.lights[li];
+        state.phase[l.signal as usize] = match value {
+            SignValue::Green => l.axis,
+            SignValue::Red => l.axis ^ 1,
+        };
+        true
+    }
+
+    /// Stop every light from flipping in this episode (for tests).
+    pub fn freeze_lights(&self, state: &mut WorldState) {
+        state.next_flip.iter_mut().for_each(|n| *n = u64::MAX);
+    }
+}
