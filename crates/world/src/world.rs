@@ -46,6 +46,8 @@ pub struct StepOutcome {
     pub off_road: bool,
     /// The move entered an intersection against a red light.
     pub red_light: bool,
+    /// The move entered a signalised intersection through an approach with a light.
+    pub signal_entry: bool,
 }
 
 /// A map compiled into tables for fast stepping.
@@ -302,10 +304,12 @@ impl World {
             if mv.to == u32::MAX {
                 out.off_road = true;
             } else {
-                out.red_light = mv
-                    .lights
-                    .iter()
-                    .any(|&li| li != NONE && self.light_value(state, li) == SignValue::Red);
+                out.signal_entry = mv.lights[0] != NONE || mv.lights[1] != NONE;
+                out.red_light = out.signal_entry
+                    && mv
+                        .lights
+                        .iter()
+                        .any(|&li| li != NONE && self.light_value(state, li) == SignValue::Red);
                 state.pose = mv.to;
             }
         }

@@ -1,0 +1,344 @@
+//! The configuration of a run: every key, its default (the paper's values where
+//! the paper gives one, SPEC §6 otherwise), and the checks that keep a run sane.
+//!
+//! Precedence: command line > configuration file > map file (`light_flip_p`) > default.
+
+use std::fmt;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// Which critic pays the agent (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CriticKind {
+    /// The paper's designer rules (Table 2 by default).
+    Rules,
+    /// Consequences only: moving, stopping, red lights, attention cost.
+    Traffic,
+}
+
+impl CriticKind {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            CriticKind::Rules => "rules",
+            CriticKind::Traffic => "traffic",
+        }
+    }
+}
+
+/// The action-selection policy used while learning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PolicyKind {
+    EpsilonGreedy,
+    Softmax,
+}
+
+/// How an exploration parameter changes over a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScheduleKind {
+    /// `*_start` in every episode.
+    Constant,
+    /// From `*_start` to `*_end` over the first `*_decay` fraction of the episodes.
+    Linear,
+}
+
+/// Every key of a run. A configuration file is TOML with any subset of these
+/// keys; unknown keys are refused.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// A built-in map name (`a`–`d`) or a map file path.
+    pub map: String,
+    /// `rules` or `traffic`.
+    pub critic: CriticKind,
+    /// Rules file for the rule critic; empty for the built-in Table 2.
+    pub rules: String,
+    /// Learning episodes.
+    pub episodes: usize,
+    /// Steps per episode (a time limit, not a terminal state).
+    pub episode_steps: usize,
+    /// Seed of every random stream of the run.
+    pub seed: u64,
+    /// Probability that each light phase flips after each motor action; unset:
+    /// the map's value, else 0.1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub light_flip_p: Option<f64>,
+    /// Learning rate α, in (0, 1].
+    pub alpha: f64,
+    /// Discount factor γ, in [0, 1).
+    pub gamma: f64,
+    /// `epsilon-greedy` or `softmax`.
+    pub policy: PolicyKind,
+    /// `linear` or `constant`.
+    pub epsilon_schedule: ScheduleKind,
+    /// ε in the first episode, in [0, 1].
+    pub epsilon_start: f64,
+    /// ε at the end of the decay, in [0, 1].
+    pub epsilon_end: f64,
+    /// Fraction of the episodes over which ε decays, in [0, 1].
+    pub epsilon_decay: f64,
+    /// `constant` or `linear`.
+    pub tau_schedule: ScheduleKind,
+    /// Softmax temperature τ in the first episode, > 0.
+    pub tau_start: f64,
+    /// τ at the end of the decay, > 0.
+    pub tau_end: f64,
+    /// Fraction of the episodes over which τ decays, in [0, 1].
+    pub tau_decay: f64,
+    /// Greedy evaluation episodes after learning.
+    pub eval_episodes: usize,
+    /// An illegal move (replaces every other reward of the step).
+    pub off_road_reward: f64,
+    /// Rule critic: an action other than the rule's in a state a rule names.
+    pub wrong_rule_reward: f64,
+    /// Rule critic: any action in a state no rule names.
+    pub default_reward: f64,
+    /// Traffic critic: a legal F, TR or TL.
+    pub move_reward: f64,
+    /// Traffic critic: the Null motor action (waiting costs time).
+    pub stop_reward: f64,
+    /// Traffic critic: added when a move runs a red light.
+    pub red_light_reward: f64,
+    /// Traffic critic: added for a non-Null attention.
+    pub attention_reward: f64,
+}
+
+impl Default for Config {
+    fn default() -> Config {
+        Config {
+            map: "c".into(),
+            critic: CriticKind::Rules,
+            rules: String::new(),
+            episodes: 2000,
+            episode_steps: 100,
+            seed: 1,
+            light_flip_p: None,
+            alpha: 0.3,
+            gamma: 0.9,
+            policy: PolicyKind::EpsilonGreedy,
+            epsilon_schedule: ScheduleKind::Linear,
+            epsilon_start: 1.0,
+            epsilon_end: 0.02,
+            epsilon_decay: 0.8,
+            tau_schedule: ScheduleKind::Constant,
+            tau_start: 1.0,
+            tau_end: 0.05,
+            tau_decay: 0.8,
+            eval_episodes: 100,
+            off_road_reward: -2.0,
+            wrong_rule_reward: -1.0,
+            default_reward: 0.0,
+            move_reward: 1.0,
+            stop_reward: -0.5,
+            red_light_reward: -10.0,
+            attention_reward: -0.05,
+        }
+    }
+}
+
+/// A configuration that could not be used: the message names the file, line and key.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigError(pub String);
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// The largest number of steps a run may take, so that counters cannot overflow.
+pub const MAX_TOTAL_STEPS: u64 = 1 << 40;
+
+/// Turns a byte offset of `src` into a 1-based (line, column).
+pub fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let before = &src[..offset.min(src.len())];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[start..].chars().count() + 1)
+}
+
+fn toml_message(e: &toml::de::Error) -> String {
+    let m = e.message().trim().replace('\n', " ");
+    if m.starts_with("unknown field") {
+        let key = m.split('`').nth(1).unwrap_or("");
+        format!("unknown key `{key}`; see `glance config` or the README for the keys")
+    } else {
+        m.replace("field", "key")
+    }
+}
+
+impl Config {
+    /// Read a configuration file: keys it does not set keep their defaults.
+    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError(format!("{}: cannot read the configuration file: {e}", path.display())))?;
+        Config::from_toml(&path.display().to_string(), &src)
+    }
+
+    /// Parse configuration text; `file` names it in error messages.
+    pub fn from_toml(file: &str, src: &str) -> Result<Config, ConfigError> {
+        let config: Config = toml::from_str(src).map_err(|e| {
+            let (line, col) = line_col(src, e.span().map_or(0, |s| s.start));
+            ConfigError(format!("{file}:{line}:{col}: {}", toml_message(&e)))
+        })?;
+        config.validate().map_err(|e| ConfigError(format!("{file}: {}", e.0)))?;
+        Ok(config)
+    }
+
+    /// Set one key from `KEY=VALUE` text (a TOML value; bare words are strings).
+    pub fn set(&mut self, assignment: &str) -> Result<(), ConfigError> {
+        let (key, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| ConfigError(format!("--set {assignment:?}: expected KEY=VALUE")))?;
+        let key = key.trim();
+        let value = value.trim();
+        let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+            Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
+            Err(_) => toml::Value::String(value.into()),
+        };
+        let mut table = toml::Table::try_from(&*self).map_err(|e| ConfigError(e.to_string()))?;
+        table.insert(key.to_string(), parsed);
+        let updated: Config = table.try_into().map_err(|e: toml::de::Error| {
+            ConfigError(format!("--set {key}: {}", toml_message(&e)))
+        })?;
+        *self = updated;
+        Ok(())
+    }
+
+    /// Check every value; the error names the key and its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |key: &str, v: f64, range: &str| Err(ConfigError(format!("{key} = {v} is outside {range}")));
+        if !(self.alpha > 0.0 && self.alpha <= 1.0) {
+            return bad("alpha", self.alpha, "(0, 1]");
+        }
+        if !(self.gamma >= 0.0 && self.gamma < 1.0) {
+            return bad("gamma", self.gamma, "[0, 1)");
+        }
+        for (key, v) in [
+            ("epsilon_start", self.epsilon_start),
+            ("epsilon_end", self.epsilon_end),
+            ("epsilon_decay", self.epsilon_decay),
+            ("tau_decay", self.tau_decay),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(key, v, "[0, 1]");
+            }
+        }
+        for (key, v) in [("tau_start", self.tau_start), ("tau_end", self.tau_end)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(key, v, "(0, ∞): a temperature must be positive");
+            }
+        }
+        if let Some(p) = self.light_flip_p
+            && !(0.0..=1.0).contains(&p)
+        {
+            return bad("light_flip_p", p, "[0, 1]");
+        }
+        for (key, v) in [
+            ("off_road_reward", self.off_road_reward),
+            ("wrong_rule_reward", self.wrong_rule_reward),
+            ("default_reward", self.default_reward),
+            ("move_reward", self.move_reward),
+            ("stop_reward", self.stop_reward),
+            ("red_light_reward", self.red_light_reward),
+            ("attention_reward", self.attention_reward),
+        ] {
+            if !v.is_finite() || v.abs() > 1e12 {
+                return bad(key, v, "the finite numbers of magnitude at most 1e12");
+            }
+        }
+        if self.episodes == 0 {
+            return Err(ConfigError("episodes = 0: a run needs at least one episode".into()));
+        }
+        if self.episode_steps == 0 {
+            return Err(ConfigError("episode_steps = 0: an episode needs at least one step".into()));
+        }
+        let total = (self.episodes as u64).checked_mul(self.episode_steps as u64);
+        let eval = (self.eval_episodes as u64).checked_mul(self.episode_steps as u64);
+        if total.is_none_or(|t| t > MAX_TOTAL_STEPS) || eval.is_none_or(|t| t > MAX_TOTAL_STEPS) {
+            return Err(ConfigError(format!(
+                "episodes × episode_steps (or eval_episodes × episode_steps) exceeds {MAX_TOTAL_STEPS} steps; ask for fewer"
+            )));
+        }
+        if self.map.trim().is_empty() {
+            return Err(ConfigError("map is empty: give a built-in name (a, b, c, d) or a map file".into()));
+        }
+        Ok(())
+    }
+
+    /// The fully resolved configuration as TOML (written as `config.toml`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The learner's exploration policy.
+    pub fn exploration(&self) -> glance_learn::Policy {
+        use glance_learn::{Policy, Schedule};
+        let schedule = |kind, start, end, fraction| match kind {
+            ScheduleKind::Constant => Schedule::Constant(start),
+            ScheduleKind::Linear => Schedule::Linear { start, end, fraction },
+        };
+        match self.policy {
+            PolicyKind::EpsilonGreedy => Policy::EpsilonGreedy(schedule(
+                self.epsilon_schedule,
+                self.epsilon_start,
+                self.epsilon_end,
+                self.epsilon_decay,
+            )),
+            PolicyKind::Softmax => {
+                Policy::Softmax(schedule(self.tau_schedule, self.tau_start, self.tau_end, self.tau_decay))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = Config::default();
+        assert_eq!((c.alpha, c.gamma, c.map.as_str()), (0.3, 0.9, "c"));
+        c.validate().unwrap();
+        // A resolved configuration reads back as itself.
+        assert_eq!(Config::from_toml("x", &c.to_toml()).unwrap(), c);
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_key() {
+        for (text, key) in [
+            ("alpha = 0.0", "alpha = 0 is outside (0, 1]"),
+            ("alpha = 1.5", "alpha = 1.5 is outside (0, 1]"),
+            ("gamma = 1.0", "gamma = 1 is outside [0, 1)"),
+            ("epsilon_start = 1.2", "epsilon_start = 1.2 is outside [0, 1]"),
+            ("epsilon_end = -0.1", "epsilon_end = -0.1 is outside [0, 1]"),
+            ("tau_start = 0.0", "tau_start = 0 is outside (0, ∞)"),
+            ("tau_end = -1.0", "tau_end = -1 is outside (0, ∞)"),
+            ("episodes = 0", "episodes = 0"),
+            ("episode_steps = 0", "episode_steps = 0"),
+            ("light_flip_p = 2.0", "light_flip_p = 2 is outside [0, 1]"),
+        ] {
+            let e = Config::from_toml("run.toml", text).unwrap_err().0;
+            assert!(e.starts_with(&format!("run.toml: {key}")), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_with_their_line() {
+        let e = Config::from_toml("run.toml", "alpha = 0.3\nalfa = 0.2\n").unwrap_err().0;
+        assert!(e.starts_with("run.toml:2:1: unknown key `alfa`"), "{e}");
+        let mut c = Config::default();
+        let e = c.set("gama=0.5").unwrap_err().0;
+        assert!(e.starts_with("--set gama: unknown key `gama`"), "{e}");
+        c.set("gamma=0.5").unwrap();
+        c.set("map=d").unwrap();
+        assert_eq!((c.gamma, c.map.as_str()), (0.5, "d"));
+    }
+}

@@ -1,0 +1,220 @@
+//! The files of a run folder: `config.toml`, `metrics.csv`, `qtable.json`,
+//! `rules.md`, `curve.png`, `curve.svg`; and reading a Q-table back.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use glance_learn::QTable;
+use glance_world::{Action, Attention};
+use serde_json::{Map, Value, json};
+
+use crate::plot::{self, PALETTE, Panel, Series};
+use crate::readout::{TABLE2, check_table2, format_rule_table};
+use crate::run::RunResult;
+use crate::state;
+
+/// The format name and version written into every Q-table file.
+pub const QTABLE_FORMAT: &str = "glance-qtable";
+/// The Q-table file version this build reads and writes.
+pub const QTABLE_VERSION: u64 = 1;
+/// The window of the moving average (Fig. 4, bottom row).
+pub const MA_WINDOW: usize = 50;
+
+/// Refuse to write into a folder that already holds results, unless `force`.
+pub fn prepare_dir(dir: &Path, force: bool, marker: &str) -> Result<()> {
+    if dir.join(marker).exists() && !force {
+        bail!(
+            "{} already holds results ({marker}); pass --force to replace them, or choose another --out",
+            dir.display()
+        );
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))
+}
+
+/// Write `contents` to `dir/name` through a temporary file, so that a reader
+/// never sees half a file.
+pub fn write_file(dir: &Path, name: &str, contents: &[u8]) -> Result<PathBuf> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp"));
+    std::fs::write(&tmp, contents).with_context(|| format!("{}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(path)
+}
+
+/// `metrics.csv`: one row per episode.
+pub fn metrics_csv(run: &RunResult) -> String {
+    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
+    let ma = plot::moving_average(&avg, MA_WINDOW);
+    let mut out = String::from("episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries");
+    for i in 0..Attention::COUNT {
+        out.push_str(&format!(",att_{}", Attention::from_index(i).map_or("?", |a| a.name())));
+    }
+    out.push('\n');
+    for (i, m) in run.episodes.iter().enumerate() {
+        let _ = write!(
+            out,
+            "{},{},{},{},{},{},{}",
+            i + 1,
+            avg[i],
+            ma[i],
+            m.total_reward,
+            m.off_road,
+            m.red_lights,
+            m.signal_entries
+        );
+        for c in m.attention {
+            let _ = write!(out, ",{c}");
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// `qtable.json`: every visited state by its seven-digit code, values and visits by action name.
+pub fn qtable_json(q: &QTable) -> String {
+    let names: Vec<String> = Action::all().map(|a| a.to_string()).collect();
+    let mut states = Map::new();
+    for s in 0..q.n_states() {
+        if q.state_visits(s) == 0 {
+            continue;
+        }
+        let mut values = Map::new();
+        let mut visits = Map::new();
+        for (a, name) in names.iter().enumerate() {
+            values.insert(name.clone(), json!(q.get(s, a)));
+            visits.insert(name.clone(), json!(q.visits(s, a)));
+        }
+        states.insert(
+            state::format(s),
+            json!({
+                "greedy": names[q.greedy(s)],
+                "visits": q.state_visits(s),
+                "q": values,
+                "action_visits": visits,
+            }),
+        );
+    }
+    let doc = json!({
+        "format": QTABLE_FORMAT,
+        "version": QTABLE_VERSION,
+        "actions": names,
+        "states": states,
+    });
+    let mut text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+    text.push('\n');
+    text
+}
+
+/// Read a `qtable.json` back; every problem names the file.
+pub fn read_qtable(path: &Path) -> Result<QTable> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
+    let doc: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a glance Q-table (invalid JSON)", path.display()))?;
+    let bad = |what: &str| anyhow::anyhow!("{}: {what}", path.display());
+    if doc.get("format").and_then(Value::as_str) != Some(QTABLE_FORMAT) {
+        return Err(bad("not a glance Q-table (no \"format\": \"glance-qtable\")"));
+    }
+    match doc.get("version").and_then(Value::as_u64) {
+        Some(QTABLE_VERSION) => {}
+        Some(v) => {
+            return Err(bad(&format!(
+                "Q-table format version {v}; this glance reads version {QTABLE_VERSION}"
+            )));
+        }
+        None => return Err(bad("the Q-table has no format version")),
+    }
+    let states = doc
+        .get("states")
+        .and_then(Value::as_object)
+        .ok_or_else(|| bad("the Q-table has no \"states\" object"))?;
+    let mut values = vec![0.0; state::N_STATES * Action::COUNT];
+    let mut visits = vec![0u32; state::N_STATES * Action::COUNT];
+    for (code, entry) in states {
+        let s = state::parse(code).ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
+        let qv = entry.get("q").and_then(Value::as_object);
+        let nv = entry.get("action_visits").and_then(Value::as_object);
+        let (Some(qv), Some(nv)) = (qv, nv) else {
+            return Err(bad(&format!("state {code} lacks \"q\" or \"action_visits\"")));
+        };
+        for a in Action::all() {
+            let name = a.to_string();
+            let v = qv
+                .get(&name)
+                .and_then(Value::as_f64)
+                .ok_or_else(|| bad(&format!("state {code}: no number for action {name}")))?;
+            let n = nv
+                .get(&name)
+                .and_then(Value::as_u64)
+                .ok_or_else(|| bad(&format!("state {code}: no visit count for action {name}")))?;
+            values[s * Action::COUNT + a.index()] = v;
+            visits[s * Action::COUNT + a.index()] = u32::try_from(n).unwrap_or(u32::MAX);
+        }
+    }
+    QTable::from_parts(state::N_STATES, Action::COUNT, values, visits).ok_or_else(|| bad("the Q-table has the wrong shape"))
+}
+
+/// `rules.md`: the learned rule table and the Table 2 check.
+pub fn rules_md(run: &RunResult) -> String {
+    let mut out = format!(
+        "# Learned rules: map {}, {} critic, seed {}\n\nThe greedy action of every visited state (lowest action index on ties).\n\n",
+        run.config.map,
+        run.config.critic.name(),
+        run.config.seed
+    );
+    out.push_str(&format_rule_table(&run.q));
+    out.push_str("\n## Table 2\n\n| Rule | State | Expected | Motor | Attention |\n|---|---|---|---|---|\n");
+    for (row, m) in TABLE2.iter().zip(check_table2(&run.q)) {
+        let yes = |b: bool| if b { "matched" } else { "not matched" };
+        out.push_str(&format!(
+            "| {} | {} | {}+{} | {} | {} |\n",
+            row.rule,
+            row.state,
+            row.motor,
+            row.attention,
+            yes(m.motor),
+            yes(m.attention)
+        ));
+    }
+    out.push_str(&format!(
+        "\n## Evaluation\n\n{} greedy episodes: average reward per step {:.4}, off-road moves {}, red lights run {} in {} entries into signalised intersections.\n",
+        run.eval.episodes, run.eval.avg_reward, run.eval.off_road, run.eval.red_lights, run.eval.signal_entries
+    ));
+    out
+}
+
+/// The two panels of Fig. 4 for one run.
+pub fn run_panels(run: &RunResult) -> Vec<Panel> {
+    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
+    let ma = plot::moving_average(&avg, MA_WINDOW);
+    let series = |label: &str, mean: Vec<f64>| Series {
+        label: label.into(),
+        mean,
+        band: None,
+        color: PALETTE[0],
+    };
+    vec![
+        Panel {
+            title: "Average reward per step in each episode".into(),
+            y_label: "avg reward".into(),
+            series: vec![series(&format!("seed {}", run.config.seed), avg)],
+        },
+        Panel {
+            title: format!("Average over a {MA_WINDOW}-episode window"),
+            y_label: "avg reward".into(),
+            series: vec![series(&format!("seed {}", run.config.seed), ma)],
+        },
+    ]
+}
+
+/// Write every file of a run into `dir` (which must exist).
+pub fn write_run(dir: &Path, run: &RunResult) -> Result<()> {
+    write_file(dir, "config.toml", run.config.to_toml().as_bytes())?;
+    write_file(dir, "metrics.csv", metrics_csv(run).as_bytes())?;
+    write_file(dir, "qtable.json", qtable_json(&run.q).as_bytes())?;
+    write_file(dir, "rules.md", rules_md(run).as_bytes())?;
+    let title = format!("map {}, {} critic, seed {}", run.config.map, run.config.critic.name(), run.config.seed);
+    plot::write_curves(&dir.join("curve.png"), &dir.join("curve.svg"), &title, &run_panels(run))
+        .map_err(|e| anyhow::anyhow!("{}: cannot draw the learning curve: {e}", dir.display()))?;
+    Ok(())
+}

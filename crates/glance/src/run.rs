@@ -1,0 +1,200 @@
+//! A training run: resolve a configuration into a world, a critic and a learner,
+//! learn for the configured episodes, then evaluate the greedy policy.
+
+use std::path::Path;
+
+use glance_learn::{Learner, QLearner, QTable};
+use glance_world::{Action, Map, MapErrors, World, builtin, builtin_names};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::config::{Config, ConfigError, CriticKind};
+use crate::critic::{Critic, Rule, RulesError, TABLE2_RULES, parse_rules};
+use crate::episode::{EpisodeMetrics, Mode, run_episode};
+use crate::perception::{Perception, Symbolic};
+
+/// The random generator of every stream.
+pub type Rng = Xoshiro256PlusPlus;
+
+/// The random stream for the world while learning.
+pub const STREAM_WORLD: u64 = 1;
+/// The random stream for the agent's exploration.
+pub const STREAM_AGENT: u64 = 2;
+/// The random stream for the world during evaluation, apart from training's.
+pub const STREAM_EVAL: u64 = 3;
+
+/// Light flip probability when neither the command line, the configuration nor the map sets one.
+pub const DEFAULT_LIGHT_FLIP_P: f64 = 0.1;
+
+/// The generator for one stream of a seeded run.
+pub fn stream(seed: u64, stream: u64) -> Rng {
+    Rng::seed_from_u64(seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// Anything that stops a run from being set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Map(#[from] MapErrors),
+    #[error(transparent)]
+    Rules(#[from] RulesError),
+    #[error("map {0:?} is neither a built-in map ({names}) nor a readable file: {1}", names = builtin_names().collect::<Vec<_>>().join(", "))]
+    MapFile(String, std::io::Error),
+    #[error("{0}: cannot read the rules file: {1}")]
+    RulesFile(String, std::io::Error),
+}
+
+/// A built-in map by name, or a map file by path.
+pub fn load_map(name: &str) -> Result<Map, SetupError> {
+    if let Some(map) = builtin(name) {
+        return Ok(map?);
+    }
+    let src = std::fs::read_to_string(name).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
+    Ok(Map::parse(name, &src)?)
+}
+
+/// The rules of a configuration: its file, or the built-in Table 2.
+pub fn load_rules(path: &str) -> Result<Vec<Rule>, SetupError> {
+    if path.is_empty() {
+        return Ok(parse_rules("<built-in Table 2 rules>", TABLE2_RULES)?);
+    }
+    let src = std::fs::read_to_string(Path::new(path)).map_err(|e| SetupError::RulesFile(path.to_string(), e))?;
+    Ok(parse_rules(path, &src)?)
+}
+
+/// A run ready to go: the resolved configuration and what it names.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The configuration with every value resolved (written as `config.toml`).
+    pub config: Config,
+    /// The compiled world.
+    pub world: World,
+    /// The critic.
+    pub critic: Critic,
+}
+
+impl Setup {
+    /// Check the configuration, load its map and rules, and resolve `light_flip_p`.
+    pub fn new(mut config: Config) -> Result<Setup, SetupError> {
+        config.validate()?;
+        let map = load_map(&config.map)?;
+        let p = config.light_flip_p.or(map.light_flip_p).unwrap_or(DEFAULT_LIGHT_FLIP_P);
+        config.light_flip_p = Some(p);
+        let critic = match config.critic {
+            CriticKind::Rules => Critic::rules(&load_rules(&config.rules)?, &config),
+            CriticKind::Traffic => Critic::traffic(&config),
+        };
+        Ok(Setup {
+            world: World::new(map, p),
+            critic,
+            config,
+        })
+    }
+
+    /// A fresh learner for this configuration.
+    pub fn learner(&self) -> QLearner {
+        QLearner::new(
+            Symbolic.n_states(),
+            Action::COUNT,
+            self.config.alpha,
+            self.config.gamma,
+            self.config.exploration(),
+        )
+    }
+}
+
+/// The greedy policy's behaviour after learning (SPEC §6).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Evaluation {
+    /// Evaluation episodes run.
+    pub episodes: usize,
+    /// Mean over episodes of the average reward per step.
+    pub avg_reward: f64,
+    /// Off-road moves in all evaluation episodes.
+    pub off_road: u64,
+    /// Red-light violations in all evaluation episodes.
+    pub red_lights: u64,
+    /// Entries into signalised intersections in all evaluation episodes: how
+    /// often the agent met a light at all.
+    pub signal_entries: u64,
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The resolved configuration.
+    pub config: Config,
+    /// Per learning episode.
+    pub episodes: Vec<EpisodeMetrics>,
+    /// The learned Q-table.
+    pub q: QTable,
+    /// The greedy policy in evaluation.
+    pub eval: Evaluation,
+}
+
+/// Learn for `config.episodes` episodes, then evaluate; `progress` is called after every episode.
+pub fn train(setup: &Setup, progress: &(dyn Fn() + Sync)) -> RunResult {
+    let cfg = &setup.config;
+    let mut learner = setup.learner();
+    let mut perception = Symbolic;
+    let mut world_rng = stream(cfg.seed, STREAM_WORLD);
+    let mut agent_rng = stream(cfg.seed, STREAM_AGENT);
+    let mut episodes = Vec::with_capacity(cfg.episodes);
+    for ep in 0..cfg.episodes {
+        learner.begin_episode(ep, cfg.episodes);
+        episodes.push(run_episode(
+            &setup.world,
+            &mut perception,
+            &setup.critic,
+            &mut learner,
+            Mode::Learn,
+            cfg.episode_steps,
+            &mut world_rng,
+            &mut agent_rng,
+            None,
+        ));
+        progress();
+    }
+    let eval = evaluate(setup, &learner, cfg.eval_episodes);
+    RunResult {
+        config: cfg.clone(),
+        episodes,
+        q: learner.q().clone(),
+        eval,
+    }
+}
+
+/// Run the greedy policy of `learner` for `n` episodes on the evaluation stream.
+pub fn evaluate<L: Learner + Clone>(setup: &Setup, learner: &L, n: usize) -> Evaluation {
+    let mut learner = learner.clone();
+    let mut rng = stream(setup.config.seed, STREAM_EVAL);
+    let mut unused = stream(setup.config.seed, STREAM_EVAL + 1);
+    let mut eval = Evaluation {
+        episodes: n,
+        ..Evaluation::default()
+    };
+    let mut sum = 0.0;
+    for _ in 0..n {
+        let m = run_episode(
+            &setup.world,
+            &mut Symbolic,
+            &setup.critic,
+            &mut learner,
+            Mode::Evaluate,
+            setup.config.episode_steps,
+            &mut rng,
+            &mut unused,
+            None,
+        );
+        sum += m.avg_reward();
+        eval.off_road += m.off_road as u64;
+        eval.red_lights += m.red_lights as u64;
+        eval.signal_entries += m.signal_entries as u64;
+    }
+    if n > 0 {
+        eval.avg_reward = sum / n as f64;
+    }
+    eval
+}
