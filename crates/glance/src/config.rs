@@ -176,8 +176,12 @@ fn toml_message(e: &toml::de::Error) -> String {
 impl Config {
     /// Read a configuration file: keys it does not set keep their defaults.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
-        let src = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError(format!("{}: cannot read the configuration file: {e}", path.display())))?;
+        let src = std::fs::read_to_string(path).map_err(|e| {
+            ConfigError(format!(
+                "{}: cannot read the configuration file: {e}",
+                path.display()
+            ))
+        })?;
         Config::from_toml(&path.display().to_string(), &src)
     }
 
@@ -187,7 +191,9 @@ impl Config {
             let (line, col) = line_col(src, e.span().map_or(0, |s| s.start));
             ConfigError(format!("{file}:{line}:{col}: {}", toml_message(&e)))
         })?;
-        config.validate().map_err(|e| ConfigError(format!("{file}: {}", e.0)))?;
+        config
+            .validate()
+            .map_err(|e| ConfigError(format!("{file}: {}", e.0)))?;
         Ok(config)
     }
 
@@ -213,7 +219,9 @@ impl Config {
 
     /// Check every value; the error names the key and its allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |key: &str, v: f64, range: &str| Err(ConfigError(format!("{key} = {v} is outside {range}")));
+        let bad = |key: &str, v: f64, range: &str| {
+            Err(ConfigError(format!("{key} = {v} is outside {range}")))
+        };
         if !(self.alpha > 0.0 && self.alpha <= 1.0) {
             return bad("alpha", self.alpha, "(0, 1]");
         }
@@ -254,10 +262,14 @@ impl Config {
             }
         }
         if self.episodes == 0 {
-            return Err(ConfigError("episodes = 0: a run needs at least one episode".into()));
+            return Err(ConfigError(
+                "episodes = 0: a run needs at least one episode".into(),
+            ));
         }
         if self.episode_steps == 0 {
-            return Err(ConfigError("episode_steps = 0: an episode needs at least one step".into()));
+            return Err(ConfigError(
+                "episode_steps = 0: an episode needs at least one step".into(),
+            ));
         }
         let total = (self.episodes as u64).checked_mul(self.episode_steps as u64);
         let eval = (self.eval_episodes as u64).checked_mul(self.episode_steps as u64);
@@ -267,7 +279,9 @@ impl Config {
             )));
         }
         if self.map.trim().is_empty() {
-            return Err(ConfigError("map is empty: give a built-in name (a, b, c, d) or a map file".into()));
+            return Err(ConfigError(
+                "map is empty: give a built-in name (a, b, c, d) or a map file".into(),
+            ));
         }
         Ok(())
     }
@@ -282,7 +296,11 @@ impl Config {
         use glance_learn::{Policy, Schedule};
         let schedule = |kind, start, end, fraction| match kind {
             ScheduleKind::Constant => Schedule::Constant(start),
-            ScheduleKind::Linear => Schedule::Linear { start, end, fraction },
+            ScheduleKind::Linear => Schedule::Linear {
+                start,
+                end,
+                fraction,
+            },
         };
         match self.policy {
             PolicyKind::EpsilonGreedy => Policy::EpsilonGreedy(schedule(
@@ -291,9 +309,12 @@ impl Config {
                 self.epsilon_end,
                 self.epsilon_decay,
             )),
-            PolicyKind::Softmax => {
-                Policy::Softmax(schedule(self.tau_schedule, self.tau_start, self.tau_end, self.tau_decay))
-            }
+            PolicyKind::Softmax => Policy::Softmax(schedule(
+                self.tau_schedule,
+                self.tau_start,
+                self.tau_end,
+                self.tau_decay,
+            )),
         }
     }
 }
@@ -317,7 +338,10 @@ mod tests {
             ("alpha = 0.0", "alpha = 0 is outside (0, 1]"),
             ("alpha = 1.5", "alpha = 1.5 is outside (0, 1]"),
             ("gamma = 1.0", "gamma = 1 is outside [0, 1)"),
-            ("epsilon_start = 1.2", "epsilon_start = 1.2 is outside [0, 1]"),
+            (
+                "epsilon_start = 1.2",
+                "epsilon_start = 1.2 is outside [0, 1]",
+            ),
             ("epsilon_end = -0.1", "epsilon_end = -0.1 is outside [0, 1]"),
             ("tau_start = 0.0", "tau_start = 0 is outside (0, ∞)"),
             ("tau_end = -1.0", "tau_end = -1 is outside (0, ∞)"),
@@ -332,7 +356,9 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_refused_with_their_line() {
-        let e = Config::from_toml("run.toml", "alpha = 0.3\nalfa = 0.2\n").unwrap_err().0;
+        let e = Config::from_toml("run.toml", "alpha = 0.3\nalfa = 0.2\n")
+            .unwrap_err()
+            .0;
         assert!(e.starts_with("run.toml:2:1: unknown key `alfa`"), "{e}");
         let mut c = Config::default();
         let e = c.set("gama=0.5").unwrap_err().0;

@@ -85,16 +85,21 @@ pub fn parse_rules(file: &str, src: &str) -> Result<Vec<Rule>, RulesError> {
                 "use one of F, TR, TL, N",
             )
         })?;
-        let attention = glance_world::Attention::parse(entry.attention.get_ref()).ok_or_else(|| {
-            at(
-                entry.attention.span().start,
-                format!("unknown attention {:?}", entry.attention.get_ref()),
-                "use one of FL, FF, FR, L, F, R, N",
-            )
-        })?;
+        let attention =
+            glance_world::Attention::parse(entry.attention.get_ref()).ok_or_else(|| {
+                at(
+                    entry.attention.span().start,
+                    format!("unknown attention {:?}", entry.attention.get_ref()),
+                    "use one of FL, FF, FR, L, F, R, N",
+                )
+            })?;
         let reward = *entry.reward.get_ref();
         if !reward.is_finite() {
-            return Err(at(entry.reward.span().start, format!("reward {reward} is not finite"), "give a finite number"));
+            return Err(at(
+                entry.reward.span().start,
+                format!("reward {reward} is not finite"),
+                "give a finite number",
+            ));
         }
         if rules.iter().any(|r| r.state == st) {
             return Err(at(
@@ -191,7 +196,11 @@ impl Critic {
                     return *off_road;
                 }
                 let motor = a / glance_world::Attention::COUNT;
-                let mut r = if motor == Motor::N as usize { *stop } else { *move_reward };
+                let mut r = if motor == Motor::N as usize {
+                    *stop
+                } else {
+                    *move_reward
+                };
                 if out.red_light {
                     r += red_light;
                 }
@@ -230,7 +239,10 @@ mod tests {
         assert_eq!(critic.reward(s, act("F+N"), ok), -1.0);
         let other = state::parse("1110009").unwrap();
         assert_eq!(critic.reward(other, act("TR+N"), ok), 0.0);
-        let off = StepOutcome { off_road: true, red_light: false };
+        let off = StepOutcome {
+            off_road: true,
+            ..StepOutcome::default()
+        };
         assert_eq!(critic.reward(s, act("F+FR"), off), -2.0);
     }
 
@@ -242,9 +254,16 @@ mod tests {
         assert_eq!(critic.reward(s, act("F+N"), ok), 1.0);
         assert_eq!(critic.reward(s, act("N+N"), ok), -0.5);
         assert_eq!(critic.reward(s, act("N+FR"), ok), -0.55);
-        let red = StepOutcome { off_road: false, red_light: true };
+        let red = StepOutcome {
+            red_light: true,
+            signal_entry: true,
+            ..StepOutcome::default()
+        };
         assert_eq!(critic.reward(s, act("F+FR"), red), 1.0 - 10.0 - 0.05);
-        let off = StepOutcome { off_road: true, red_light: false };
+        let off = StepOutcome {
+            off_road: true,
+            ..StepOutcome::default()
+        };
         assert_eq!(critic.reward(s, act("TR+FR"), off), -2.0);
     }
 
@@ -253,12 +272,29 @@ mod tests {
         let bad = "[[rule]]\nstate = \"0001014\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n";
         let e = parse_rules("my.toml", bad).unwrap_err().0;
         assert!(e.starts_with("my.toml:2:9: state \"0001014\""), "{e}");
-        let dup = format!("{}{}", "[[rule]]\nstate = \"0001019\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n", "[[rule]]\nstate = \"0001019\"\naction = \"N\"\nattention = \"N\"\nreward = 1\n");
+        let dup = format!(
+            "{}{}",
+            "[[rule]]\nstate = \"0001019\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n",
+            "[[rule]]\nstate = \"0001019\"\naction = \"N\"\nattention = \"N\"\nreward = 1\n"
+        );
         let e = parse_rules("my.toml", &dup).unwrap_err().0;
-        assert!(e.starts_with("my.toml:7:9: a second rule for state 0001019"), "{e}");
-        let e = parse_rules("my.toml", "[[rule]]\nstate = \"0001019\"\naction = \"JUMP\"\nattention = \"FR\"\nreward = 3\n").unwrap_err().0;
-        assert!(e.contains("my.toml:3:10: unknown action \"JUMP\"; use one of F, TR, TL, N"), "{e}");
-        let e = parse_rules("my.toml", "[[rule]]\nstate = \"0001019\"\nactoin = \"F\"\n").unwrap_err().0;
+        assert!(
+            e.starts_with("my.toml:7:9: a second rule for state 0001019"),
+            "{e}"
+        );
+        let e = parse_rules(
+            "my.toml",
+            "[[rule]]\nstate = \"0001019\"\naction = \"JUMP\"\nattention = \"FR\"\nreward = 3\n",
+        )
+        .unwrap_err()
+        .0;
+        assert!(
+            e.contains("my.toml:3:10: unknown action \"JUMP\"; use one of F, TR, TL, N"),
+            "{e}"
+        );
+        let e = parse_rules("my.toml", "[[rule]]\nstate = \"0001019\"\nactoin = \"F\"\n")
+            .unwrap_err()
+            .0;
         assert!(e.starts_with("my.toml:3:1: unknown key `actoin`"), "{e}");
     }
 }

@@ -12,7 +12,11 @@ use glance::{mapview, output, readout, report, reproduce};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
-#[command(name = "glance", version, about = "Learn where to look and what to do: the paper's attention-and-action agent in a driving grid world.")]
+#[command(
+    name = "glance",
+    version,
+    about = "Learn where to look and what to do: the paper's attention-and-action agent in a driving grid world."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -189,14 +193,19 @@ fn progress_bar(total: u64, quiet: bool, what: &str) -> ProgressBar {
 
 fn cmd_train(args: TrainArgs) -> Result<()> {
     let critic = args.critic.clone();
-    let mut config = build_config(&args.common, &[("map", args.map.clone()), ("critic", critic)])?;
+    let mut config = build_config(
+        &args.common,
+        &[("map", args.map.clone()), ("critic", critic)],
+    )?;
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
     let setup = Setup::new(config)?;
     let cfg = &setup.config;
     let out = args.out.clone().unwrap_or_else(|| {
-        let map = Path::new(&cfg.map).file_stem().map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
+        let map = Path::new(&cfg.map)
+            .file_stem()
+            .map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
         PathBuf::from("glance-runs").join(format!("{map}-{}-seed{}", cfg.critic.name(), cfg.seed))
     });
     output::prepare_dir(&out, args.force, "metrics.csv")?;
@@ -216,7 +225,11 @@ fn cmd_train(args: TrainArgs) -> Result<()> {
             cfg.seed,
             cfg.episodes,
             glance::plot::moving_average(
-                &result.episodes.iter().map(|m| m.avg_reward()).collect::<Vec<_>>(),
+                &result
+                    .episodes
+                    .iter()
+                    .map(|m| m.avg_reward())
+                    .collect::<Vec<_>>(),
                 output::MA_WINDOW
             )
             .last()
@@ -266,12 +279,20 @@ fn cmd_reproduce(args: ReproduceArgs) -> Result<()> {
 fn cmd_rules(dir: &Path) -> Result<()> {
     let path = dir.join("qtable.json");
     if !path.exists() {
-        bail!("{}: no qtable.json here; give a run folder written by `glance train`", dir.display());
+        bail!(
+            "{}: no qtable.json here; give a run folder written by `glance train`",
+            dir.display()
+        );
     }
     let q = output::read_qtable(&path)?;
     let config = Config::from_file(&dir.join("config.toml")).ok();
     if let Some(c) = &config {
-        println!("map {}, {} critic, seed {}\n", c.map, c.critic.name(), c.seed);
+        println!(
+            "map {}, {} critic, seed {}\n",
+            c.map,
+            c.critic.name(),
+            c.seed
+        );
     }
     print!("{}", readout::format_rule_table(&q));
     let matches = readout::check_table2(&q);
@@ -281,8 +302,13 @@ fn cmd_rules(dir: &Path) -> Result<()> {
         matches.iter().filter(|m| m.motor).count(),
         matches.iter().filter(|m| m.attention).count()
     );
-    if config.as_ref().is_some_and(|c| c.critic == CriticKind::Traffic) {
-        println!("(the traffic critic never names Table 2: these rows are what the agent found from consequences alone)");
+    if config
+        .as_ref()
+        .is_some_and(|c| c.critic == CriticKind::Traffic)
+    {
+        println!(
+            "(the traffic critic never names Table 2: these rows are what the agent found from consequences alone)"
+        );
     }
     Ok(())
 }
@@ -291,8 +317,13 @@ fn cmd_map_show(name: &str, png: Option<&Path>) -> Result<()> {
     let map = load_map(name)?;
     println!("{}", mapview::summary(&map));
     println!("{}", map.description);
-    print!("{}", mapview::render_text(&map, std::io::stdout().is_terminal()));
-    println!("legend: # building  . road  S start  arrows: traffic lights, pointing the way of the traffic they govern");
+    print!(
+        "{}",
+        mapview::render_text(&map, std::io::stdout().is_terminal())
+    );
+    println!(
+        "legend: # building  . road  S start  arrows: traffic lights, pointing the way of the traffic they govern"
+    );
     if let Some(path) = png {
         mapview::write_png(&map, path)?;
         println!("wrote {}", path.display());
@@ -309,7 +340,12 @@ fn cmd_map_check(file: &str) -> Result<()> {
 fn cmd_maps() -> Result<()> {
     for name in glance_world::builtin_names() {
         let map = load_map(name).with_context(|| format!("built-in map {name}"))?;
-        println!("{name}  {:>2}×{:<2}  {}", map.width(), map.height(), map.description);
+        println!(
+            "{name}  {:>2}×{:<2}  {}",
+            map.width(),
+            map.height(),
+            map.description
+        );
     }
     Ok(())
 }

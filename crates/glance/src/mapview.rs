@@ -50,12 +50,19 @@ pub fn render_text(map: &Map, color: bool) -> String {
 /// A one-paragraph summary: size, intersections, lights, starts.
 pub fn summary(map: &Map) -> String {
     let roads = map.roads();
-    let crosses = roads.iter().filter(|p| map.road_neighbours(**p) == 4).count();
-    let threes = roads.iter().filter(|p| map.road_neighbours(**p) == 3).count();
+    let crosses = roads
+        .iter()
+        .filter(|p| map.road_neighbours(**p) == 4)
+        .count();
+    let threes = roads
+        .iter()
+        .filter(|p| map.road_neighbours(**p) == 3)
+        .count();
     let turns = roads
         .iter()
         .filter(|&&(r, c)| {
-            map.road_neighbours((r, c)) == 2 && !(map.is_road((r - 1, c)) && map.is_road((r + 1, c)))
+            map.road_neighbours((r, c)) == 2
+                && !(map.is_road((r - 1, c)) && map.is_road((r + 1, c)))
                 && !(map.is_road((r, c - 1)) && map.is_road((r, c + 1)))
         })
         .count();
@@ -94,7 +101,11 @@ pub fn render_image(map: &Map) -> RgbImage {
         for dy in 0..CELL_PX {
             for dx in 0..CELL_PX {
                 let edge = dx == 0 || dy == 0;
-                let px = if edge && tile != Tile::Road { Rgb([50, 52, 62]) } else { base };
+                let px = if edge && tile != Tile::Road {
+                    Rgb([50, 52, 62])
+                } else {
+                    base
+                };
                 img.put_pixel(x0 + dx, y0 + dy, px);
             }
         }

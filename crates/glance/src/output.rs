@@ -29,7 +29,8 @@ pub fn prepare_dir(dir: &Path, force: bool, marker: &str) -> Result<()> {
             dir.display()
         );
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the folder", dir.display()))
 }
 
 /// Write `contents` to `dir/name` through a temporary file, so that a reader
@@ -46,9 +47,14 @@ pub fn write_file(dir: &Path, name: &str, contents: &[u8]) -> Result<PathBuf> {
 pub fn metrics_csv(run: &RunResult) -> String {
     let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
     let ma = plot::moving_average(&avg, MA_WINDOW);
-    let mut out = String::from("episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries");
+    let mut out = String::from(
+        "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries",
+    );
     for i in 0..Attention::COUNT {
-        out.push_str(&format!(",att_{}", Attention::from_index(i).map_or("?", |a| a.name())));
+        out.push_str(&format!(
+            ",att_{}",
+            Attention::from_index(i).map_or("?", |a| a.name())
+        ));
     }
     out.push('\n');
     for (i, m) in run.episodes.iter().enumerate() {
@@ -108,12 +114,15 @@ pub fn qtable_json(q: &QTable) -> String {
 
 /// Read a `qtable.json` back; every problem names the file.
 pub fn read_qtable(path: &Path) -> Result<QTable> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
     let doc: Value = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a glance Q-table (invalid JSON)", path.display()))?;
     let bad = |what: &str| anyhow::anyhow!("{}: {what}", path.display());
     if doc.get("format").and_then(Value::as_str) != Some(QTABLE_FORMAT) {
-        return Err(bad("not a glance Q-table (no \"format\": \"glance-qtable\")"));
+        return Err(bad(
+            "not a glance Q-table (no \"format\": \"glance-qtable\")",
+        ));
     }
     match doc.get("version").and_then(Value::as_u64) {
         Some(QTABLE_VERSION) => {}
@@ -131,11 +140,14 @@ pub fn read_qtable(path: &Path) -> Result<QTable> {
     let mut values = vec![0.0; state::N_STATES * Action::COUNT];
     let mut visits = vec![0u32; state::N_STATES * Action::COUNT];
     for (code, entry) in states {
-        let s = state::parse(code).ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
+        let s = state::parse(code)
+            .ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
         let qv = entry.get("q").and_then(Value::as_object);
         let nv = entry.get("action_visits").and_then(Value::as_object);
         let (Some(qv), Some(nv)) = (qv, nv) else {
-            return Err(bad(&format!("state {code} lacks \"q\" or \"action_visits\"")));
+            return Err(bad(&format!(
+                "state {code} lacks \"q\" or \"action_visits\""
+            )));
         };
         for a in Action::all() {
             let name = a.to_string();
@@ -151,7 +163,8 @@ pub fn read_qtable(path: &Path) -> Result<QTable> {
             visits[s * Action::COUNT + a.index()] = u32::try_from(n).unwrap_or(u32::MAX);
         }
     }
-    QTable::from_parts(state::N_STATES, Action::COUNT, values, visits).ok_or_else(|| bad("the Q-table has the wrong shape"))
+    QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
+        .ok_or_else(|| bad("the Q-table has the wrong shape"))
 }
 
 /// `rules.md`: the learned rule table and the Table 2 check.
@@ -163,7 +176,9 @@ pub fn rules_md(run: &RunResult) -> String {
         run.config.seed
     );
     out.push_str(&format_rule_table(&run.q));
-    out.push_str("\n## Table 2\n\n| Rule | State | Expected | Motor | Attention |\n|---|---|---|---|---|\n");
+    out.push_str(
+        "\n## Table 2\n\n| Rule | State | Expected | Motor | Attention |\n|---|---|---|---|---|\n",
+    );
     for (row, m) in TABLE2.iter().zip(check_table2(&run.q)) {
         let yes = |b: bool| if b { "matched" } else { "not matched" };
         out.push_str(&format!(
@@ -213,8 +228,18 @@ pub fn write_run(dir: &Path, run: &RunResult) -> Result<()> {
     write_file(dir, "metrics.csv", metrics_csv(run).as_bytes())?;
     write_file(dir, "qtable.json", qtable_json(&run.q).as_bytes())?;
     write_file(dir, "rules.md", rules_md(run).as_bytes())?;
-    let title = format!("map {}, {} critic, seed {}", run.config.map, run.config.critic.name(), run.config.seed);
-    plot::write_curves(&dir.join("curve.png"), &dir.join("curve.svg"), &title, &run_panels(run))
-        .map_err(|e| anyhow::anyhow!("{}: cannot draw the learning curve: {e}", dir.display()))?;
+    let title = format!(
+        "map {}, {} critic, seed {}",
+        run.config.map,
+        run.config.critic.name(),
+        run.config.seed
+    );
+    plot::write_curves(
+        &dir.join("curve.png"),
+        &dir.join("curve.svg"),
+        &title,
+        &run_panels(run),
+    )
+    .map_err(|e| anyhow::anyhow!("{}: cannot draw the learning curve: {e}", dir.display()))?;
     Ok(())
 }

@@ -38,13 +38,21 @@ fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is compiled in; registering it cannot fail for a valid TTF.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> DrawResult<()>
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel],
+) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
 {
@@ -52,7 +60,13 @@ where
     let root = root.titled(title, ("sans-serif", 22))?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
-        let n = panel.series.iter().map(|s| s.mean.len()).max().unwrap_or(1).max(2);
+        let n = panel
+            .series
+            .iter()
+            .map(|s| s.mean.len())
+            .max()
+            .unwrap_or(1)
+            .max(2);
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         for s in &panel.series {
@@ -78,6 +92,7 @@ where
         chart
             .configure_mesh()
             .x_desc("episode")
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc(&panel.y_label)
             .label_style(("sans-serif", 12))
             .light_line_style(RGBColor(235, 235, 235))
@@ -85,7 +100,11 @@ where
         for s in &panel.series {
             if let Some((l, h)) = &s.band {
                 let upper = h.iter().enumerate().map(|(i, v)| (i as f64 + 1.0, *v));
-                let lower = l.iter().enumerate().rev().map(|(i, v)| (i as f64 + 1.0, *v));
+                let lower = l
+                    .iter()
+                    .enumerate()
+                    .rev()
+                    .map(|(i, v)| (i as f64 + 1.0, *v));
                 chart.draw_series(std::iter::once(Polygon::new(
                     upper.chain(lower).collect::<Vec<_>>(),
                     s.color.mix(0.2).filled(),
@@ -96,7 +115,9 @@ where
             chart
                 .draw_series(LineSeries::new(pts, color.stroke_width(1)))?
                 .label(&s.label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()

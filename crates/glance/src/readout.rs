@@ -128,7 +128,9 @@ pub fn rule_table(q: &QTable) -> Vec<RuleLine> {
 
 /// The learned rule table in the paper's format (Markdown), Table 2 rows marked.
 pub fn format_rule_table(q: &QTable) -> String {
-    let mut out = String::from("| State | Action | Attention | Q-value | Visits | Table 2 |\n|---|---|---|---:|---:|---|\n");
+    let mut out = String::from(
+        "| State | Action | Attention | Q-value | Visits | Table 2 |\n|---|---|---|---:|---:|---|\n",
+    );
     for line in rule_table(q) {
         let code = state::format(line.state);
         let mark = match TABLE2.iter().find(|r| r.state == code) {
@@ -137,7 +139,10 @@ pub fn format_rule_table(q: &QTable) -> String {
                 if m.full() {
                     format!("rule {}: matched", row.rule)
                 } else {
-                    format!("rule {}: not matched (expects {}+{})", row.rule, row.motor, row.attention)
+                    format!(
+                        "rule {}: not matched (expects {}+{})",
+                        row.rule, row.motor, row.attention
+                    )
                 }
             }
             None => String::new(),

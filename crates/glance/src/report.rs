@@ -47,14 +47,31 @@ fn recovery_rows(c: &CriticSummary) -> Vec<[String; 7]> {
         .collect()
 }
 
-const HEAD: [&str; 7] = ["Rule", "State", "Table 2", "Situation", "Motor", "Attention", "Both"];
+const HEAD: [&str; 7] = [
+    "Rule",
+    "State",
+    "Table 2",
+    "Situation",
+    "Motor",
+    "Attention",
+    "Both",
+];
 
 fn verdict(c: &CriticSummary) -> String {
     let what = match c.critic {
         CriticKind::Rules => "every Table 2 row matched in ≥ 90% of seeds",
-        CriticKind::Traffic => "every row's motor action matched and no red light run, each in ≥ 90% of seeds",
+        CriticKind::Traffic => {
+            "every row's motor action matched and no red light run, each in ≥ 90% of seeds"
+        }
     };
-    format!("{}: {what}", if c.reproduced() { "REPRODUCED" } else { "NOT REPRODUCED" })
+    format!(
+        "{}: {what}",
+        if c.reproduced() {
+            "REPRODUCED"
+        } else {
+            "NOT REPRODUCED"
+        }
+    )
 }
 
 fn evaluation_line(c: &CriticSummary) -> String {
@@ -76,11 +93,19 @@ fn curve_line(c: &CriticSummary) -> String {
         k.first_tenth,
         k.last_tenth,
         k.band,
-        if k.rises() { "rises" } else { "does not rise beyond the band" },
+        if k.rises() {
+            "rises"
+        } else {
+            "does not rise beyond the band"
+        },
         k.last_two_gap,
         100.0 * k.last_two_gap / k.range.max(1e-12),
         k.range,
-        if k.levels_off() { "levels off" } else { "does not level off" }
+        if k.levels_off() {
+            "levels off"
+        } else {
+            "does not level off"
+        }
     )
 }
 
@@ -97,7 +122,13 @@ pub fn terminal(r: &Reproduction) -> String {
         );
         let rows = recovery_rows(c);
         let widths: Vec<usize> = (0..7)
-            .map(|i| rows.iter().map(|row| row[i].chars().count()).chain([HEAD[i].len()]).max().unwrap_or(0))
+            .map(|i| {
+                rows.iter()
+                    .map(|row| row[i].chars().count())
+                    .chain([HEAD[i].len()])
+                    .max()
+                    .unwrap_or(0)
+            })
             .collect();
         let line = |cells: &[String]| {
             cells
@@ -152,7 +183,14 @@ pub fn markdown(r: &Reproduction) -> String {
             "Learned rule table (most common greedy action over seeds):\n\n| State | Action | Attention | Seeds agreeing | Seeds visiting |\n|---|---|---|---:|---:|\n"
         );
         for (s, a, agree, n) in c.consensus_rules() {
-            let _ = writeln!(out, "| {} | {} | {} | {} | {n} |", state::format(s), a.motor, a.attention, pct(agree));
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {} | {n} |",
+                state::format(s),
+                a.motor,
+                a.attention,
+                pct(agree)
+            );
         }
     }
     out.push_str("\nFiles: `table2.csv`, `runs.csv`, `curves.csv`, and one folder per run under `rules/` and `traffic/` (config.toml, metrics.csv, qtable.json, rules.md, curve.png, curve.svg).\n");
@@ -183,10 +221,18 @@ pub fn html(r: &Reproduction, svg: &str) -> String {
             "<h2>{} critic</h2><p class=\"{class}\">{}</p><table><tr>{}</tr>",
             c.critic.name(),
             escape(&verdict(c)),
-            HEAD.iter().map(|h| format!("<th>{h}</th>")).collect::<String>()
+            HEAD.iter()
+                .map(|h| format!("<th>{h}</th>"))
+                .collect::<String>()
         );
         for row in recovery_rows(c) {
-            let _ = write!(out, "<tr>{}</tr>", row.iter().map(|x| format!("<td>{}</td>", escape(x))).collect::<String>());
+            let _ = write!(
+                out,
+                "<tr>{}</tr>",
+                row.iter()
+                    .map(|x| format!("<td>{}</td>", escape(x)))
+                    .collect::<String>()
+            );
         }
         let _ = write!(
             out,

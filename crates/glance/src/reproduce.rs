@@ -90,7 +90,10 @@ impl CurveCheck {
         };
         let firsts: Vec<f64> = curves.iter().map(|c| part(c, 0, tenth)).collect();
         let lasts: Vec<f64> = curves.iter().map(|c| part(c, n - tenth, n)).collect();
-        let ninths: Vec<f64> = curves.iter().map(|c| part(c, n.saturating_sub(2 * tenth), n - tenth)).collect();
+        let ninths: Vec<f64> = curves
+            .iter()
+            .map(|c| part(c, n.saturating_sub(2 * tenth), n - tenth))
+            .collect();
         let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
         let band = Band::of(curves);
         let hi = band.mean.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -155,7 +158,10 @@ impl CriticSummary {
             .iter()
             .map(|r| r.episodes.iter().map(|m| m.avg_reward()).collect())
             .collect();
-        let ma: Vec<Vec<f64>> = avg.iter().map(|c| plot::moving_average(c, MA_WINDOW)).collect();
+        let ma: Vec<Vec<f64>> = avg
+            .iter()
+            .map(|c| plot::moving_average(c, MA_WINDOW))
+            .collect();
         let k = runs.len().max(1) as f64;
         let mut recovery = [RowRecovery {
             seeds: runs.len(),
@@ -177,7 +183,11 @@ impl CriticSummary {
             no_red_seeds: runs.iter().filter(|r| r.eval.red_lights == 0).count(),
             mean_red_lights: runs.iter().map(|r| r.eval.red_lights as f64).sum::<f64>() / k,
             mean_off_road: runs.iter().map(|r| r.eval.off_road as f64).sum::<f64>() / k,
-            mean_signal_entries: runs.iter().map(|r| r.eval.signal_entries as f64).sum::<f64>() / k,
+            mean_signal_entries: runs
+                .iter()
+                .map(|r| r.eval.signal_entries as f64)
+                .sum::<f64>()
+                / k,
             mean_eval_reward: runs.iter().map(|r| r.eval.avg_reward).sum::<f64>() / k,
             runs,
         }
@@ -191,7 +201,9 @@ impl CriticSummary {
         match self.critic {
             CriticKind::Rules => self.recovery.iter().all(|r| at_least_90_percent(r.both, n)),
             CriticKind::Traffic => {
-                self.recovery.iter().all(|r| at_least_90_percent(r.motor, n))
+                self.recovery
+                    .iter()
+                    .all(|r| at_least_90_percent(r.motor, n))
                     && at_least_90_percent(self.no_red_seeds, n)
             }
         }
@@ -251,18 +263,23 @@ pub fn run(options: Options, progress: &(dyn Fn() + Sync)) -> Result<Reproductio
         builder = builder.num_threads(j);
     }
     let pool = builder.build().context("cannot start the worker threads")?;
-    let results: Vec<RunResult> = pool.install(|| setups.par_iter().map(|s| train(s, progress)).collect());
+    let results: Vec<RunResult> =
+        pool.install(|| setups.par_iter().map(|s| train(s, progress)).collect());
     let mut critics = Vec::new();
     let mut it = results.into_iter();
     for critic in [CriticKind::Rules, CriticKind::Traffic] {
-        critics.push(CriticSummary::of(critic, it.by_ref().take(options.seeds).collect()));
+        critics.push(CriticSummary::of(
+            critic,
+            it.by_ref().take(options.seeds).collect(),
+        ));
     }
     Ok(Reproduction { options, critics })
 }
 
 /// The folder of one run inside the experiment folder.
 pub fn run_dir(out: &Path, run: &RunResult) -> PathBuf {
-    out.join(run.config.critic.name()).join(format!("seed-{:03}", run.config.seed))
+    out.join(run.config.critic.name())
+        .join(format!("seed-{:03}", run.config.seed))
 }
 
 impl Reproduction {
@@ -272,7 +289,8 @@ impl Reproduction {
         for c in &self.critics {
             for run in &c.runs {
                 let dir = run_dir(out, run);
-                std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+                std::fs::create_dir_all(&dir)
+                    .with_context(|| format!("{}: cannot create", dir.display()))?;
                 output::write_run(&dir, run)?;
             }
         }
@@ -283,13 +301,20 @@ impl Reproduction {
         plot::write_curves(
             &out.join("curves.png"),
             &out.join("curves.svg"),
-            &format!("map {}: mean over {} seeds, band ±1 s.d.", self.options.base.map, self.options.seeds),
+            &format!(
+                "map {}: mean over {} seeds, band ±1 s.d.",
+                self.options.base.map, self.options.seeds
+            ),
             &panels,
         )
         .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
         output::write_file(out, "report.md", crate::report::markdown(self).as_bytes())?;
         let svg = std::fs::read_to_string(out.join("curves.svg")).unwrap_or_default();
-        output::write_file(out, "index.html", crate::report::html(self, &svg).as_bytes())?;
+        output::write_file(
+            out,
+            "index.html",
+            crate::report::html(self, &svg).as_bytes(),
+        )?;
         Ok(())
     }
 
@@ -307,19 +332,31 @@ impl Reproduction {
             Panel {
                 title: "Average reward per step in each episode".into(),
                 y_label: "avg reward".into(),
-                series: self.critics.iter().enumerate().map(|(i, c)| series(&c.curve, c, i)).collect(),
+                series: self
+                    .critics
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| series(&c.curve, c, i))
+                    .collect(),
             },
             Panel {
                 title: format!("Average over a {MA_WINDOW}-episode window"),
                 y_label: "avg reward".into(),
-                series: self.critics.iter().enumerate().map(|(i, c)| series(&c.curve_ma, c, i)).collect(),
+                series: self
+                    .critics
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| series(&c.curve_ma, c, i))
+                    .collect(),
             },
         ]
     }
 
     /// `table2.csv`: per critic and row, the fractions of seeds matching.
     pub fn table2_csv(&self) -> String {
-        let mut out = String::from("critic,rule,state,action,attention,motor_matched,attention_matched,both_matched\n");
+        let mut out = String::from(
+            "critic,rule,state,action,attention,motor_matched,attention_matched,both_matched\n",
+        );
         for c in &self.critics {
             for (row, rec) in TABLE2.iter().zip(&c.recovery) {
                 out.push_str(&format!(
@@ -340,7 +377,9 @@ impl Reproduction {
 
     /// `runs.csv`: one row per run with its evaluation and Table 2 matches.
     pub fn runs_csv(&self) -> String {
-        let mut out = String::from("critic,seed,final_ma50,eval_avg_reward,eval_red_lights,eval_signal_entries,eval_off_road");
+        let mut out = String::from(
+            "critic,seed,final_ma50,eval_avg_reward,eval_red_lights,eval_signal_entries,eval_off_road",
+        );
         for row in TABLE2 {
             out.push_str(&format!(",rule{r}_motor,rule{r}_attention", r = row.rule));
         }
@@ -370,7 +409,8 @@ impl Reproduction {
 
     /// `curves.csv`: per critic and episode, the mean and s.d. over seeds.
     pub fn curves_csv(&self) -> String {
-        let mut out = String::from("critic,episode,avg_reward_mean,avg_reward_sd,ma50_mean,ma50_sd\n");
+        let mut out =
+            String::from("critic,episode,avg_reward_mean,avg_reward_sd,ma50_mean,ma50_sd\n");
         for c in &self.critics {
             for i in 0..c.curve.mean.len() {
                 out.push_str(&format!(

@@ -10,7 +10,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::config::{Config, ConfigError, CriticKind};
 use crate::critic::{Critic, Rule, RulesError, TABLE2_RULES, parse_rules};
-use crate::episode::{EpisodeMetrics, Mode, run_episode};
+use crate::episode::{Env, EpisodeMetrics, Mode, run_episode};
 use crate::perception::{Perception, Symbolic};
 
 /// The random generator of every stream.
@@ -51,7 +51,8 @@ pub fn load_map(name: &str) -> Result<Map, SetupError> {
     if let Some(map) = builtin(name) {
         return Ok(map?);
     }
-    let src = std::fs::read_to_string(name).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
+    let src =
+        std::fs::read_to_string(name).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
     Ok(Map::parse(name, &src)?)
 }
 
@@ -60,7 +61,8 @@ pub fn load_rules(path: &str) -> Result<Vec<Rule>, SetupError> {
     if path.is_empty() {
         return Ok(parse_rules("<built-in Table 2 rules>", TABLE2_RULES)?);
     }
-    let src = std::fs::read_to_string(Path::new(path)).map_err(|e| SetupError::RulesFile(path.to_string(), e))?;
+    let src = std::fs::read_to_string(Path::new(path))
+        .map_err(|e| SetupError::RulesFile(path.to_string(), e))?;
     Ok(parse_rules(path, &src)?)
 }
 
@@ -80,7 +82,10 @@ impl Setup {
     pub fn new(mut config: Config) -> Result<Setup, SetupError> {
         config.validate()?;
         let map = load_map(&config.map)?;
-        let p = config.light_flip_p.or(map.light_flip_p).unwrap_or(DEFAULT_LIGHT_FLIP_P);
+        let p = config
+            .light_flip_p
+            .or(map.light_flip_p)
+            .unwrap_or(DEFAULT_LIGHT_FLIP_P);
         config.light_flip_p = Some(p);
         let critic = match config.critic {
             CriticKind::Rules => Critic::rules(&load_rules(&config.rules)?, &config),
@@ -91,6 +96,16 @@ impl Setup {
             critic,
             config,
         })
+    }
+
+    /// An environment on this run's world whose randomness comes from `stream_id` of the seed.
+    pub fn env(&self, stream_id: u64) -> Env<'_, Symbolic, Rng> {
+        Env::new(
+            &self.world,
+            Symbolic,
+            &self.critic,
+            stream(self.config.seed, stream_id),
+        )
     }
 
     /// A fresh learner for this configuration.
@@ -138,20 +153,16 @@ pub struct RunResult {
 pub fn train(setup: &Setup, progress: &(dyn Fn() + Sync)) -> RunResult {
     let cfg = &setup.config;
     let mut learner = setup.learner();
-    let mut perception = Symbolic;
-    let mut world_rng = stream(cfg.seed, STREAM_WORLD);
+    let mut env = setup.env(STREAM_WORLD);
     let mut agent_rng = stream(cfg.seed, STREAM_AGENT);
     let mut episodes = Vec::with_capacity(cfg.episodes);
     for ep in 0..cfg.episodes {
         learner.begin_episode(ep, cfg.episodes);
         episodes.push(run_episode(
-            &setup.world,
-            &mut perception,
-            &setup.critic,
+            &mut env,
             &mut learner,
             Mode::Learn,
             cfg.episode_steps,
-            &mut world_rng,
             &mut agent_rng,
             None,
         ));
@@ -169,7 +180,8 @@ pub fn train(setup: &Setup, progress: &(dyn Fn() + Sync)) -> RunResult {
 /// Run the greedy policy of `learner` for `n` episodes on the evaluation stream.
 pub fn evaluate<L: Learner + Clone>(setup: &Setup, learner: &L, n: usize) -> Evaluation {
     let mut learner = learner.clone();
-    let mut rng = stream(setup.config.seed, STREAM_EVAL);
+    let mut env = setup.env(STREAM_EVAL);
+    // Greedy evaluation draws nothing for the agent; the generator only fills the slot.
     let mut unused = stream(setup.config.seed, STREAM_EVAL + 1);
     let mut eval = Evaluation {
         episodes: n,
@@ -178,13 +190,10 @@ pub fn evaluate<L: Learner + Clone>(setup: &Setup, learner: &L, n: usize) -> Eva
     let mut sum = 0.0;
     for _ in 0..n {
         let m = run_episode(
-            &setup.world,
-            &mut Symbolic,
-            &setup.critic,
+            &mut env,
             &mut learner,
             Mode::Evaluate,
             setup.config.episode_steps,
-            &mut rng,
             &mut unused,
             None,
         );

@@ -24,7 +24,7 @@ mod policy;
 mod qtable;
 
 pub use policy::{Policy, Schedule};
-pub use qtable::QTable;
+pub use qtable::{QTable, Scan};
 
 use rand::Rng;
 
@@ -57,7 +57,13 @@ pub struct QLearner {
 
 impl QLearner {
     /// A learner with Q = 0 everywhere.
-    pub fn new(n_states: usize, n_actions: usize, alpha: f64, gamma: f64, policy: Policy) -> QLearner {
+    pub fn new(
+        n_states: usize,
+        n_actions: usize,
+        alpha: f64,
+        gamma: f64,
+        policy: Policy,
+    ) -> QLearner {
         QLearner {
             q: QTable::new(n_states, n_actions),
             alpha,
@@ -86,8 +92,8 @@ impl Learner for QLearner {
     #[inline]
     fn learn(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
         let target = r + self.gamma * self.q.max(s_next);
-        let v = self.q.get_mut(s, a);
-        *v = (1.0 - self.alpha) * *v + self.alpha * target;
+        let v = (1.0 - self.alpha) * self.q.get(s, a) + self.alpha * target;
+        self.q.set(s, a, v);
         self.q.visit(s, a);
     }
 

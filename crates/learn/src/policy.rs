@@ -19,13 +19,21 @@ impl Schedule {
     pub fn value(&self, episode: usize, episodes: usize) -> f64 {
         match *self {
             Schedule::Constant(v) => v,
-            Schedule::Linear { start, end, fraction } => {
+            Schedule::Linear {
+                start,
+                end,
+                fraction,
+            } => {
                 let span = fraction * episodes as f64;
                 if span <= 0.0 {
                     return end;
                 }
                 let x = episode as f64 / span;
-                if x >= 1.0 { end } else { start + (end - start) * x }
+                if x >= 1.0 {
+                    end
+                } else {
+                    start + (end - start) * x
+                }
             }
         }
     }
@@ -56,42 +64,12 @@ impl Policy {
                 if param > 0.0 && rng.random::<f64>() < param {
                     rng.random_range(0..q.n_actions())
                 } else {
-                    greedy_random_ties(q.row(s), rng)
+                    q.scan(s).pick(q.row(s), rng)
                 }
             }
             Policy::Softmax(_) => softmax(q.row(s), param, rng),
         }
     }
-}
-
-/// The greedy action, ties broken uniformly at random (one draw only when tied).
-#[inline]
-pub fn greedy_random_ties<R: Rng>(row: &[f64], rng: &mut R) -> usize {
-    let mut best = row[0];
-    let mut idx = 0;
-    let mut ties = 1u32;
-    for (i, &v) in row.iter().enumerate().skip(1) {
-        if v > best {
-            best = v;
-            idx = i;
-            ties = 1;
-        } else if v == best {
-            ties += 1;
-        }
-    }
-    if ties == 1 {
-        return idx;
-    }
-    let mut k = rng.random_range(0..ties);
-    for (i, &v) in row.iter().enumerate() {
-        if v == best {
-            if k == 0 {
-                return i;
-            }
-            k -= 1;
-        }
-    }
-    idx
 }
 
 /// Sample from softmax(row / τ), shifted by the maximum for stability.
@@ -140,7 +118,7 @@ mod tests {
         let row = [0.0, 1.0, 0.5, 1.0, 1.0];
         let mut seen = [0u32; 5];
         for _ in 0..3000 {
-            seen[greedy_random_ties(&row, &mut rng)] += 1;
+            seen[crate::Scan::of(&row).pick(&row, &mut rng)] += 1;
         }
         assert_eq!(seen[0] + seen[2], 0);
         for i in [1, 3, 4] {
@@ -152,7 +130,9 @@ mod tests {
     fn softmax_prefers_higher_values_and_low_temperature_is_greedy() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let row = [0.0, 1.0];
-        let high = (0..4000).filter(|_| softmax(&row, 1.0, &mut rng) == 1).count();
+        let high = (0..4000)
+            .filter(|_| softmax(&row, 1.0, &mut rng) == 1)
+            .count();
         // e / (1 + e) ≈ 0.731
         assert!((high as f64 / 4000.0 - 0.731).abs() < 0.03, "{high}");
         assert!((0..100).all(|_| softmax(&row, 0.01, &mut rng) == 1));

@@ -175,7 +175,11 @@ impl Map {
         let first = lines.iter().position(|l| !l.trim().is_empty());
         let last = lines.iter().rposition(|l| !l.trim().is_empty());
         let (Some(first), Some(last)) = (first, last) else {
-            errors.push(mk(key, "the grid is empty".into(), "draw the map with `#`, `.`, `T` and `S`"));
+            errors.push(mk(
+                key,
+                "the grid is empty".into(),
+                "draw the map with `#`, `.`, `T` and `S`",
+            ));
             return Err(MapErrors(errors));
         };
         let mut rows: Vec<(usize, usize, Vec<char>)> = Vec::new(); // (raw row, lead, chars)
@@ -340,7 +344,12 @@ impl Map {
         let f = h.forward();
         let ahead = step(pos, f, 1);
         let (land, heading) = match m {
-            Motor::N => return Some(Landing { pose: (pos, h), entered: vec![] }),
+            Motor::N => {
+                return Some(Landing {
+                    pose: (pos, h),
+                    entered: vec![],
+                });
+            }
             Motor::F => (ahead, h),
             Motor::TR => (step(ahead, h.right(), 1), h.turned_right()),
             Motor::TL => (step(ahead, h.right(), -1), h.turned_left()),
@@ -351,7 +360,10 @@ impl Map {
         }
         let legal = entered.iter().all(|(p, _)| self.is_road(*p))
             && self.is_road(step(land, heading.forward(), 1));
-        legal.then_some(Landing { pose: (land, heading), entered })
+        legal.then_some(Landing {
+            pose: (land, heading),
+            entered,
+        })
     }
 
     /// Every structural problem of a parsed grid: (cell, what is wrong, what to do).
@@ -367,7 +379,8 @@ impl Map {
             return out;
         }
         for &(r, c) in &roads {
-            if self.is_road((r, c + 1)) && self.is_road((r + 1, c)) && self.is_road((r + 1, c + 1)) {
+            if self.is_road((r, c + 1)) && self.is_road((r + 1, c)) && self.is_road((r + 1, c + 1))
+            {
                 out.push((
                     (r, c),
                     "a 2 × 2 block of road starts here".to_string(),
@@ -485,7 +498,12 @@ fn explain_toml_error(msg: &str) -> (String, String) {
     }
 }
 
-fn locate_rows(src: &str, span: std::ops::Range<usize>, grid: &str, key: (usize, usize)) -> Locator {
+fn locate_rows(
+    src: &str,
+    span: std::ops::Range<usize>,
+    grid: &str,
+    key: (usize, usize),
+) -> Locator {
     let raw = src.get(span.clone()).unwrap_or("");
     let delim = if raw.starts_with("\"\"\"") || raw.starts_with("'''") {
         3
@@ -515,5 +533,8 @@ fn locate_rows(src: &str, span: std::ops::Range<usize>, grid: &str, key: (usize,
         rows.push(line_col(src, off));
         off += line.len() + 1;
     }
-    Locator { rows: Some(rows), key }
+    Locator {
+        rows: Some(rows),
+        key,
+    }
 }

@@ -142,7 +142,8 @@ impl World {
                 if map.tile(cell) == Tile::Light
                     && let Some(li) = light_at(cell)
                     && lights[li].axis == hd.axis()
-                    && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd)) == Some(&(li as u16))
+                    && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd))
+                        == Some(&(li as u16))
                 {
                     signs[id as usize][loc as usize] = li as u16;
                 }
@@ -287,6 +288,17 @@ impl World {
             state.next_flip.push(wait - 1);
         }
         state
+    }
+
+    /// A state with the agent on the first start pose and every N–S light green,
+    /// drawing no randomness (a placeholder until [`World::reset`]).
+    pub fn initial_state(&self) -> WorldState {
+        WorldState {
+            pose: self.starts[0],
+            phase: vec![0; self.signals.len()],
+            next_flip: vec![u64::MAX; self.signals.len()],
+            t: 0,
+        }
     }
 
     /// Place the agent at a pose (for tests and replays); the phases are kept.

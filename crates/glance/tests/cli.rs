@@ -1,0 +1,275 @@
+//! Smoke tests of every subcommand, with tiny budgets.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn glance(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_glance"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = glance(args);
+    assert!(
+        out.status.success(),
+        "glance {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = glance(args);
+    assert!(!out.status.success(), "glance {args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn maps_lists_the_four_builtins() {
+    let out = ok(&["maps"]);
+    for name in ["a ", "b ", "c ", "d "] {
+        assert!(out.lines().any(|l| l.starts_with(name)), "{out}");
+    }
+}
+
+#[test]
+fn map_show_draws_text_and_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("c.png");
+    let out = ok(&["map", "show", "c", "--png", s(&png)]);
+    assert!(
+        out.contains("2 cross(es), 2 three-way(s), 8 turn(s), 8 traffic light(s)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("##.##↑.←#↑.←##.##") || out.contains('↑'),
+        "{out}"
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (17 * 20, 11 * 20));
+}
+
+#[test]
+fn map_check_accepts_the_shipped_files_and_refuses_a_bad_one() {
+    for name in ["a", "b", "c", "d"] {
+        let out = ok(&["map", "check", s(&repo(&format!("maps/{name}.toml")))]);
+        assert!(out.contains(": ok."), "{out}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "name = \"b\"\ndescription = \"d\"\ngrid = \"\"\"\n####\n#..#\n####\n\"\"\"\n",
+    )
+    .unwrap();
+    let err = fails(&["map", "check", s(&bad)]);
+    assert!(
+        err.contains(&format!("{}:5:2: dead end", bad.display())),
+        "{err}"
+    );
+    let err = fails(&["map", "show", "nowhere.toml"]);
+    assert!(
+        err.contains(
+            "map \"nowhere.toml\" is neither a built-in map (a, b, c, d) nor a readable file"
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn config_prints_every_key() {
+    let out = ok(&["config"]);
+    for key in [
+        "alpha = 0.3",
+        "gamma = 0.9",
+        "map = \"c\"",
+        "red_light_reward = -10.0",
+        "epsilon_decay = 0.8",
+    ] {
+        assert!(out.contains(key), "{key} missing from\n{out}");
+    }
+}
+
+#[test]
+fn train_then_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let text = ok(&[
+        "train",
+        "--episodes",
+        "30",
+        "--steps",
+        "50",
+        "--seed",
+        "3",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(text.is_empty(), "--quiet prints nothing: {text}");
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "qtable.json",
+        "rules.md",
+        "curve.png",
+        "curve.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().count(), 31);
+    assert!(metrics.starts_with(
+        "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries,att_FL"
+    ));
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(
+        config.contains("episodes = 30") && config.contains("light_flip_p = 0.1"),
+        "{config}"
+    );
+
+    let rules = ok(&["rules", s(&out)]);
+    assert!(
+        rules.contains("| State | Action | Attention | Q-value | Visits | Table 2 |"),
+        "{rules}"
+    );
+    assert!(rules.contains("Table 2 rows matched:"), "{rules}");
+
+    // An existing run is not overwritten without --force.
+    let err = fails(&["train", "--episodes", "5", "--out", s(&out), "-q"]);
+    assert!(
+        err.contains("already holds results") && err.contains("--force"),
+        "{err}"
+    );
+    ok(&[
+        "train",
+        "--episodes",
+        "5",
+        "--out",
+        s(&out),
+        "-q",
+        "--force",
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("metrics.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        6
+    );
+}
+
+#[test]
+fn train_reads_a_config_file_and_flags_override_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("run.toml");
+    std::fs::write(
+        &cfg,
+        "map = \"a\"\ncritic = \"traffic\"\nepisodes = 7\nalpha = 0.5\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    ok(&[
+        "train",
+        "--config",
+        s(&cfg),
+        "--episodes",
+        "9",
+        "--set",
+        "gamma=0.8",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    let written = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    for line in [
+        "map = \"a\"",
+        "critic = \"traffic\"",
+        "episodes = 9",
+        "alpha = 0.5",
+        "gamma = 0.8",
+    ] {
+        assert!(written.contains(line), "{line} missing from\n{written}");
+    }
+    std::fs::write(&cfg, "alpha = 0.3\nalfa = 0.2\n").unwrap();
+    let err = fails(&["train", "--config", s(&cfg), "-q"]);
+    assert!(
+        err.contains(&format!("{}:2:1: unknown key `alfa`", cfg.display())),
+        "{err}"
+    );
+    let err = fails(&["train", "--set", "gamma=1.0", "-q", "--out", s(&out)]);
+    assert!(err.contains("gamma = 1 is outside [0, 1)"), "{err}");
+    let err = fails(&["train", "--episodes", "0", "-q", "--out", s(&out)]);
+    assert!(err.contains("episodes = 0"), "{err}");
+    let err = fails(&[
+        "train",
+        "--set",
+        "rules=missing.toml",
+        "-q",
+        "--out",
+        s(&out),
+    ]);
+    assert!(
+        err.contains("missing.toml: cannot read the rules file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn reproduce_writes_its_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("repro");
+    let text = ok(&[
+        "reproduce",
+        "--episodes",
+        "40",
+        "--seeds",
+        "2",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(text.contains("rules critic, map c, 2 seeds"), "{text}");
+    assert!(text.contains("traffic critic, map c, 2 seeds"), "{text}");
+    for f in [
+        "report.md",
+        "index.html",
+        "table2.csv",
+        "runs.csv",
+        "curves.csv",
+        "curves.png",
+        "curves.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    assert!(out.join("rules/seed-001/qtable.json").exists());
+    assert!(out.join("traffic/seed-002/metrics.csv").exists());
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(
+        html.contains("<svg") && html.contains("Table 2"),
+        "the page inlines its curves"
+    );
+    let err = fails(&[
+        "reproduce",
+        "--episodes",
+        "5",
+        "--seeds",
+        "1",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(err.contains("already holds results"), "{err}");
+}

@@ -1,0 +1,89 @@
+//! The same configuration and seed give byte-identical files, whatever the number of threads.
+
+use std::path::Path;
+
+use glance::config::Config;
+use glance::output::{metrics_csv, qtable_json, read_qtable, write_run};
+use glance::reproduce::{self, Options};
+use glance::run::{Setup, train};
+
+fn small(seed: u64) -> Config {
+    Config {
+        episodes: 200,
+        eval_episodes: 5,
+        seed,
+        ..Config::default()
+    }
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p
+                .extension()
+                .is_some_and(|x| x == "csv" || x == "json" || x == "toml" || x == "md")
+            {
+                out.push((
+                    p.strip_prefix(dir).unwrap().display().to_string(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn same_seed_same_files_different_seed_different_curve() {
+    let one = train(&Setup::new(small(7)).unwrap(), &|| {});
+    let two = train(&Setup::new(small(7)).unwrap(), &|| {});
+    let other = train(&Setup::new(small(8)).unwrap(), &|| {});
+    assert_eq!(metrics_csv(&one), metrics_csv(&two));
+    assert_eq!(qtable_json(&one.q), qtable_json(&two.q));
+    assert_ne!(metrics_csv(&one), metrics_csv(&other));
+
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    write_run(a.path(), &one).unwrap();
+    write_run(b.path(), &two).unwrap();
+    assert_eq!(files(a.path()), files(b.path()));
+    // The Q-table file reads back to the same table.
+    assert!(
+        read_qtable(&a.path().join("qtable.json")).unwrap() == one.q,
+        "the Q-table reads back exactly"
+    );
+    // The written configuration reruns the same run.
+    let again = Config::from_file(&a.path().join("config.toml")).unwrap();
+    assert_eq!(
+        metrics_csv(&train(&Setup::new(again).unwrap(), &|| {})),
+        metrics_csv(&one)
+    );
+}
+
+#[test]
+fn reproduce_gives_the_same_files_on_one_thread_and_on_two() {
+    let run = |jobs: usize| {
+        let dir = tempfile::tempdir().unwrap();
+        let options = Options {
+            base: Config {
+                episodes: 100,
+                eval_episodes: 3,
+                ..Config::default()
+            },
+            seeds: 3,
+            jobs: Some(jobs),
+            out: dir.path().to_path_buf(),
+        };
+        reproduce::run(options, &|| {}).unwrap().write().unwrap();
+        let f = files(dir.path());
+        assert!(f.len() > 10);
+        f
+    };
+    assert_eq!(run(1), run(2));
+}
