@@ -168,7 +168,7 @@ pub fn markdown(r: &Reproduction) -> String {
     for c in &r.critics {
         let _ = write!(
             out,
-            "\n## {} critic\n\n**{}**\n\nFraction of seeds whose greedy policy matches each Table 2 row:\n\n| {} |\n|{}|\n",
+            "\n## {} critic\n\n**{}**\n\nFraction of seeds whose greedy policy matches each Table 2 row:\n\n| {} |\n|{}\n",
             c.critic.name(),
             verdict(c),
             HEAD.join(" | "),
