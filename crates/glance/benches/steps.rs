@@ -32,7 +32,7 @@ fn paper_run(bencher: divan::Bencher, critic: CriticKind) {
     let setup = Setup::new(config).expect("the default configuration is valid");
     bencher
         .counter(ItemsCount::new(steps))
-        .bench_local(|| train(&setup, &|| {}));
+        .bench_local(|| train(&setup, &|| {}).expect("finite rewards"));
 }
 
 #[divan::bench(sample_count = 20)]

@@ -155,13 +155,7 @@ impl std::error::Error for ConfigError {}
 /// The largest number of steps a run may take, so that counters cannot overflow.
 pub const MAX_TOTAL_STEPS: u64 = 1 << 40;
 
-/// Turns a byte offset of `src` into a 1-based (line, column).
-pub fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let before = &src[..offset.min(src.len())];
-    let line = before.matches('\n').count() + 1;
-    let start = before.rfind('\n').map_or(0, |i| i + 1);
-    (line, before[start..].chars().count() + 1)
-}
+pub use glance_world::line_col;
 
 fn toml_message(e: &toml::de::Error) -> String {
     let m = e.message().trim().replace('\n', " ");

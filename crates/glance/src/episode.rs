@@ -144,7 +144,7 @@ impl<'a, P: Perception, R: Rng> Env<'a, P, R> {
 }
 
 /// What happened in one episode.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeMetrics {
     /// Sum of rewards.
     pub total_reward: f64,

@@ -25,10 +25,14 @@
 //!
 //! let config = Config { episodes: 20, eval_episodes: 2, ..Config::default() };
 //! let setup = Setup::new(config).unwrap();
-//! let result = train(&setup, &|| {});
+//! let result = train(&setup, &|| {}).unwrap();
 //! assert_eq!(result.episodes.len(), 20);
 //! ```
 
+// Nothing that comes from a file, a flag or an image may panic the library.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
+pub mod checkpoint;
 pub mod config;
 pub mod critic;
 pub mod episode;
@@ -40,4 +44,5 @@ pub mod readout;
 pub mod report;
 pub mod reproduce;
 pub mod run;
+pub mod session;
 pub mod state;

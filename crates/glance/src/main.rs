@@ -1,13 +1,18 @@
 //! The `glance` command line: a table of contents of what the tool does.
 
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
+use glance::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance::config::{Config, CriticKind};
-use glance::run::{Setup, load_map, train};
+use glance::run::{Setup, load_map};
+use glance::session::{self, Outcome, SessionOptions};
 use glance::{mapview, output, readout, report, reproduce};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -98,6 +103,12 @@ struct TrainArgs {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
+    /// Write a checkpoint every N episodes (Ctrl-C always writes one).
+    #[arg(long, value_name = "N")]
+    checkpoint_every: Option<usize>,
+    /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "map", "critic", "seed", "out", "force"])]
+    resume: Option<PathBuf>,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -122,27 +133,56 @@ struct ReproduceArgs {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
+    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
+    resume: Option<PathBuf>,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
 }
 
+/// Set by Ctrl-C or SIGTERM: runs stop at the end of their current episode.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The exit code of a run stopped by a signal (128 + SIGINT).
+const INTERRUPTED: u8 = 130;
+
+fn install_interrupt_handler() {
+    let result = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("\nstopping now, without a checkpoint");
+            std::process::exit(INTERRUPTED as i32);
+        }
+        eprintln!(
+            "\nstopping at the end of the current episode (press Ctrl-C again to stop at once)"
+        );
+    });
+    if let Err(e) = result {
+        eprintln!("warning: Ctrl-C will stop at once, without a checkpoint: {e}");
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    install_interrupt_handler();
     let result = match cli.command {
         Command::Reproduce(args) => cmd_reproduce(args),
         Command::Train(args) => cmd_train(args),
-        Command::Rules { dir } => cmd_rules(&dir),
-        Command::Map(MapCommand::Show { map, png }) => cmd_map_show(&map, png.as_deref()),
-        Command::Map(MapCommand::Check { file }) => cmd_map_check(&file),
-        Command::Maps => cmd_maps(),
+        Command::Rules { dir } => cmd_rules(&dir).map(|()| ExitCode::SUCCESS),
+        Command::Map(MapCommand::Show { map, png }) => {
+            cmd_map_show(&map, png.as_deref()).map(|()| ExitCode::SUCCESS)
+        }
+        Command::Map(MapCommand::Check { file }) => {
+            cmd_map_check(&file).map(|()| ExitCode::SUCCESS)
+        }
+        Command::Maps => cmd_maps().map(|()| ExitCode::SUCCESS),
         Command::Config => {
             print!("{}", Config::default().to_toml());
-            Ok(())
+            Ok(ExitCode::SUCCESS)
         }
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -191,89 +231,175 @@ fn progress_bar(total: u64, quiet: bool, what: &str) -> ProgressBar {
     pb
 }
 
-fn cmd_train(args: TrainArgs) -> Result<()> {
-    let critic = args.critic.clone();
-    let mut config = build_config(
-        &args.common,
-        &[("map", args.map.clone()), ("critic", critic)],
-    )?;
-    if let Some(seed) = args.seed {
-        config.seed = seed;
+/// The folder a run's files go to, when `--out` is not given.
+fn default_run_dir(cfg: &Config) -> PathBuf {
+    let map = Path::new(&cfg.map)
+        .file_stem()
+        .map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("glance-runs").join(format!("{map}-{}-seed{}", cfg.critic.name(), cfg.seed))
+}
+
+fn cmd_train(args: TrainArgs) -> Result<ExitCode> {
+    let (config, out, resume) = match &args.resume {
+        Some(dir) => {
+            let config = match Checkpoint::read(dir)? {
+                Some(ckpt) => ckpt.config,
+                None if session::is_finished(dir) => {
+                    bail!(
+                        "{}: the run there is finished; there is nothing to resume",
+                        dir.display()
+                    )
+                }
+                None => bail!(
+                    "{}: no {CHECKPOINT_FILE} to resume from; start a run with `glance train --out {}`",
+                    dir.display(),
+                    dir.display()
+                ),
+            };
+            (config, dir.clone(), true)
+        }
+        None => {
+            let critic = args.critic.clone();
+            let mut config = build_config(
+                &args.common,
+                &[("map", args.map.clone()), ("critic", critic)],
+            )?;
+            if let Some(seed) = args.seed {
+                config.seed = seed;
+            }
+            let out = args.out.clone().unwrap_or_else(|| default_run_dir(&config));
+            (config, out, false)
+        }
+    };
+    if args.checkpoint_every == Some(0) {
+        bail!("--checkpoint-every 0: give a number of episodes, at least 1");
     }
+    // Everything is checked before the folder is touched.
     let setup = Setup::new(config)?;
+    if !resume {
+        output::prepare_dir(&out, args.force, &["config.toml", "metrics.csv", CHECKPOINT_FILE])?;
+    }
     let cfg = &setup.config;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let map = Path::new(&cfg.map)
-            .file_stem()
-            .map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("glance-runs").join(format!("{map}-{}-seed{}", cfg.critic.name(), cfg.seed))
-    });
-    output::prepare_dir(&out, args.force, "metrics.csv")?;
     let pb = progress_bar(cfg.episodes as u64, args.quiet, "training");
-    let result = train(&setup, &|| pb.inc(1));
+    let options = SessionOptions {
+        checkpoint_every: args.checkpoint_every,
+        resume,
+    };
+    let outcome = session::run_in_dir(&setup, &out, options, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();
-    output::write_run(&out, &result)?;
-    let matches = readout::check_table2(&result.q);
-    let found = matches.iter().filter(|m| m.full()).count();
-    let motor = matches.iter().filter(|m| m.motor).count();
-    let attention = matches.iter().filter(|m| m.attention).count();
+    let result = match outcome? {
+        Outcome::Finished(run) => run,
+        Outcome::Interrupted { done, of } => {
+            eprintln!(
+                "interrupted after episode {done} of {of}; the checkpoint is in {}; resume with: glance train --resume {}",
+                out.join(CHECKPOINT_FILE).display(),
+                out.display()
+            );
+            return Ok(ExitCode::from(INTERRUPTED));
+        }
+    };
     if !args.quiet {
+        let matches = readout::check_table2(&result.q);
+        let avg: Vec<f64> = result.episodes.iter().map(|m| m.avg_reward()).collect();
         println!(
             "map {}, {} critic, seed {}: {} episodes; final 50-episode average reward {:.3}",
             cfg.map,
             cfg.critic.name(),
             cfg.seed,
             cfg.episodes,
-            glance::plot::moving_average(
-                &result
-                    .episodes
-                    .iter()
-                    .map(|m| m.avg_reward())
-                    .collect::<Vec<_>>(),
-                output::MA_WINDOW
-            )
-            .last()
-            .copied()
-            .unwrap_or(0.0)
+            glance::plot::moving_average(&avg, output::MA_WINDOW)
+                .last()
+                .copied()
+                .unwrap_or(0.0)
         );
         println!(
-            "Table 2 rows matched: {found} of 4 (motor {motor}, attention {attention}); evaluation: {} red lights, {} off-road moves in {} episodes",
-            result.eval.red_lights, result.eval.off_road, result.eval.episodes
+            "Table 2 rows matched: {} of 4 (motor {}, attention {}); evaluation: {} red lights in {} entries into signalised intersections, {} off-road moves, in {} episodes",
+            matches.iter().filter(|m| m.full()).count(),
+            matches.iter().filter(|m| m.motor).count(),
+            matches.iter().filter(|m| m.attention).count(),
+            result.eval.red_lights,
+            result.eval.signal_entries,
+            result.eval.off_road,
+            result.eval.episodes
         );
         println!("wrote {}", out.display());
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_reproduce(args: ReproduceArgs) -> Result<()> {
-    if args.seeds == 0 {
-        bail!("--seeds 0: the experiment needs at least one seed");
-    }
+fn cmd_reproduce(args: ReproduceArgs) -> Result<ExitCode> {
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
-    let mut base = build_config(&args.common, &[])?;
-    base.seed = args.seed;
-    output::prepare_dir(&args.out, args.force, "report.md")?;
+    let (base, settings, out) = match &args.resume {
+        Some(dir) => {
+            let base = Config::from_file(&dir.join("config.toml"))?;
+            let path = dir.join("reproduce.toml");
+            let text = std::fs::read_to_string(&path).with_context(|| {
+                format!(
+                    "{}: cannot read; is {} a reproduce folder?",
+                    path.display(),
+                    dir.display()
+                )
+            })?;
+            let settings: reproduce::Settings = toml::from_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+            (base, settings, dir.clone())
+        }
+        None => {
+            if args.seeds == 0 {
+                bail!("--seeds 0: the experiment needs at least one seed");
+            }
+            let mut base = build_config(&args.common, &[])?;
+            base.seed = args.seed;
+            Setup::new(base.clone())?;
+            output::prepare_dir(&args.out, args.force, &["reproduce.toml", "report.md"])?;
+            let settings = reproduce::Settings {
+                seeds: args.seeds,
+                seed: args.seed,
+            };
+            output::write_file(&args.out, "config.toml", base.to_toml().as_bytes())?;
+            output::write_file(
+                &args.out,
+                "reproduce.toml",
+                toml::to_string(&settings).unwrap_or_default().as_bytes(),
+            )?;
+            (base, settings, args.out.clone())
+        }
+    };
     let started = std::time::Instant::now();
-    let total = (base.episodes * args.seeds * 2) as u64;
+    let total = (base.episodes * settings.seeds * 2) as u64;
     let pb = progress_bar(total, args.quiet, "reproducing");
     let options = reproduce::Options {
-        base,
-        seeds: args.seeds,
+        base: Config {
+            seed: settings.seed,
+            ..base
+        },
+        seeds: settings.seeds,
         jobs: args.jobs,
-        out: args.out.clone(),
+        out: out.clone(),
+        resume: args.resume.is_some(),
     };
-    let repro = reproduce::run(options, &|| pb.inc(1))?;
+    let ended = reproduce::run(options, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();
+    let repro = match ended? {
+        reproduce::Ended::Done(r) => r,
+        reproduce::Ended::Interrupted { finished, total } => {
+            eprintln!(
+                "interrupted: {finished} of {total} runs finished, the others hold checkpoints; resume with: glance reproduce --resume {}",
+                out.display()
+            );
+            return Ok(ExitCode::from(INTERRUPTED));
+        }
+    };
     repro.write()?;
     print!("{}", report::terminal(&repro));
     println!(
         "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
-        args.out.display(),
+        out.display(),
         started.elapsed().as_secs_f64()
     );
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_rules(dir: &Path) -> Result<()> {

@@ -9,9 +9,12 @@ use glance_learn::QTable;
 use glance_world::{Action, Attention};
 use serde_json::{Map, Value, json};
 
+use crate::checkpoint::write_atomic;
+use crate::config::Config;
+use crate::episode::EpisodeMetrics;
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::{TABLE2, check_table2, format_rule_table};
-use crate::run::RunResult;
+use crate::run::{Evaluation, RunResult};
 use crate::state;
 
 /// The format name and version written into every Q-table file.
@@ -20,12 +23,18 @@ pub const QTABLE_FORMAT: &str = "glance-qtable";
 pub const QTABLE_VERSION: u64 = 1;
 /// The window of the moving average (Fig. 4, bottom row).
 pub const MA_WINDOW: usize = 50;
+/// The file holding a run's greedy evaluation; written last, it marks a finished run.
+pub const EVALUATION_FILE: &str = "evaluation.csv";
 
-/// Refuse to write into a folder that already holds results, unless `force`.
-pub fn prepare_dir(dir: &Path, force: bool, marker: &str) -> Result<()> {
-    if dir.join(marker).exists() && !force {
+/// Refuse to write into a folder that already holds results (any of
+/// `markers`), unless `force`.
+pub fn prepare_dir(dir: &Path, force: bool, markers: &[&str]) -> Result<()> {
+    if let Some(marker) = markers.iter().find(|m| dir.join(m).exists())
+        && !force
+    {
         bail!(
-            "{} already holds results ({marker}); pass --force to replace them, or choose another --out",
+            "{} already holds results ({marker}); pass --resume {} to continue it, --force to replace it, or choose another --out",
+            dir.display(),
             dir.display()
         );
     }
@@ -33,13 +42,10 @@ pub fn prepare_dir(dir: &Path, force: bool, marker: &str) -> Result<()> {
         .with_context(|| format!("{}: cannot create the folder", dir.display()))
 }
 
-/// Write `contents` to `dir/name` through a temporary file, so that a reader
-/// never sees half a file.
+/// Write `contents` to `dir/name` atomically (see [`write_atomic`]).
 pub fn write_file(dir: &Path, name: &str, contents: &[u8]) -> Result<PathBuf> {
     let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp"));
-    std::fs::write(&tmp, contents).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, &path).with_context(|| format!("{}: cannot write", path.display()))?;
+    write_atomic(&path, contents).with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(path)
 }
 
@@ -154,7 +160,8 @@ pub fn read_qtable(path: &Path) -> Result<QTable> {
             let v = qv
                 .get(&name)
                 .and_then(Value::as_f64)
-                .ok_or_else(|| bad(&format!("state {code}: no number for action {name}")))?;
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(&format!("state {code}: no finite number for action {name}")))?;
             let n = nv
                 .get(&name)
                 .and_then(Value::as_u64)
@@ -222,7 +229,98 @@ pub fn run_panels(run: &RunResult) -> Vec<Panel> {
     ]
 }
 
-/// Write every file of a run into `dir` (which must exist).
+/// `evaluation.csv`: the greedy evaluation in one row.
+pub fn evaluation_csv(eval: &Evaluation) -> String {
+    format!(
+        "episodes,avg_reward,off_road,red_lights,signal_entries\n{},{},{},{},{}\n",
+        eval.episodes, eval.avg_reward, eval.off_road, eval.red_lights, eval.signal_entries
+    )
+}
+
+/// The data rows of a CSV file of ours, split into fields, after checking its header.
+fn csv_rows(path: &Path, header_start: &str) -> Result<Vec<Vec<String>>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut lines = text.lines();
+    if !lines.next().is_some_and(|h| h.starts_with(header_start)) {
+        bail!(
+            "{}: not a file glance wrote (its header does not start with {header_start:?})",
+            path.display()
+        );
+    }
+    Ok(lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect())
+}
+
+fn field<T: std::str::FromStr>(path: &Path, row: &[String], i: usize, line: usize) -> Result<T> {
+    row.get(i).and_then(|v| v.parse().ok()).ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}:{}: field {} is missing or not a number",
+            path.display(),
+            line,
+            i + 1
+        )
+    })
+}
+
+/// Read a finished run folder back, checking that it holds `config`'s run.
+pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
+    let written = Config::from_file(&dir.join("config.toml"))?;
+    if &written != config {
+        bail!(
+            "{}: holds a run with another configuration; use another --out, or --force to replace it",
+            dir.display()
+        );
+    }
+    let path = dir.join("metrics.csv");
+    let mut episodes = Vec::new();
+    for (i, row) in csv_rows(&path, "episode,avg_reward")?.iter().enumerate() {
+        let line = i + 2;
+        let mut m = EpisodeMetrics {
+            total_reward: field(&path, row, 3, line)?,
+            steps: config.episode_steps as u32,
+            off_road: field(&path, row, 4, line)?,
+            red_lights: field(&path, row, 5, line)?,
+            signal_entries: field(&path, row, 6, line)?,
+            attention: [0; Attention::COUNT],
+        };
+        for k in 0..Attention::COUNT {
+            m.attention[k] = field(&path, row, 7 + k, line)?;
+        }
+        episodes.push(m);
+    }
+    if episodes.len() != config.episodes {
+        bail!(
+            "{}: holds {} episodes, not {}",
+            path.display(),
+            episodes.len(),
+            config.episodes
+        );
+    }
+    let q = read_qtable(&dir.join("qtable.json"))?;
+    let path = dir.join(EVALUATION_FILE);
+    let rows = csv_rows(&path, "episodes,avg_reward")?;
+    let row = rows
+        .first()
+        .ok_or_else(|| anyhow::anyhow!("{}: no data row", path.display()))?;
+    let eval = Evaluation {
+        episodes: field(&path, row, 0, 2)?,
+        avg_reward: field(&path, row, 1, 2)?,
+        off_road: field(&path, row, 2, 2)?,
+        red_lights: field(&path, row, 3, 2)?,
+        signal_entries: field(&path, row, 4, 2)?,
+    };
+    Ok(RunResult {
+        config: config.clone(),
+        episodes,
+        q,
+        eval,
+    })
+}
+
+/// Write every file of a run into `dir` (which must exist); `evaluation.csv`
+/// comes last and marks the run finished.
 pub fn write_run(dir: &Path, run: &RunResult) -> Result<()> {
     write_file(dir, "config.toml", run.config.to_toml().as_bytes())?;
     write_file(dir, "metrics.csv", metrics_csv(run).as_bytes())?;

@@ -205,8 +205,10 @@ pub fn html(r: &Reproduction, svg: &str) -> String {
     );
     let _ = write!(
         out,
-        "<h1>glance reproduce</h1><p>The paper's experiment: map <code>{}</code>, α = {}, γ = {}, ε-greedy, {} episodes of {} steps, {} seeds under each critic.</p>\n<div>{}</div>\n",
+        "<h1>glance reproduce</h1><p>The paper's experiment: map <code>{}</code> ({}: {}), α = {}, γ = {}, ε-greedy, {} episodes of {} steps, {} seeds under each critic.</p>\n<div>{}</div>\n",
         escape(&b.map),
+        escape(&r.map_name),
+        escape(&r.map_description),
         b.alpha,
         b.gamma,
         b.episodes,
@@ -252,6 +254,11 @@ pub fn html(r: &Reproduction, svg: &str) -> String {
         }
         out.push_str("</table></details>\n");
     }
+    let _ = write!(
+        out,
+        "<details><summary>Configuration (every run's, critic and seed aside)</summary><pre>{}</pre></details>\n",
+        escape(&b.to_toml())
+    );
     out.push_str("<p>Data: <a href=\"table2.csv\">table2.csv</a>, <a href=\"runs.csv\">runs.csv</a>, <a href=\"curves.csv\">curves.csv</a>.</p></body></html>\n");
     out
 }

@@ -2,6 +2,7 @@
 //! ε-greedy) under both critics and many seeds, summarised as SPEC §7 asks.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
 use rayon::prelude::*;
@@ -10,7 +11,8 @@ use crate::config::{Config, CriticKind};
 use crate::output::{self, MA_WINDOW};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::{TABLE2, check_table2};
-use crate::run::{RunResult, Setup, train};
+use crate::run::{RunResult, Setup};
+use crate::session::{Outcome, SessionOptions, run_in_dir};
 use crate::state;
 
 /// What to run.
@@ -24,6 +26,27 @@ pub struct Options {
     pub jobs: Option<usize>,
     /// Output folder.
     pub out: PathBuf,
+    /// Read back the runs already finished in `out` and continue interrupted ones.
+    pub resume: bool,
+}
+
+/// The experiment's own settings, kept in `DIR/reproduce.toml` for `--resume`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// Seeds per critic.
+    pub seeds: usize,
+    /// The first seed.
+    pub seed: u64,
+}
+
+/// How the experiment ended.
+#[derive(Clone, Debug)]
+pub enum Ended {
+    /// Every run finished.
+    Done(Box<Reproduction>),
+    /// Stopped on request: `finished` of `total` runs are done; the others hold checkpoints.
+    Interrupted { finished: usize, total: usize },
 }
 
 /// Mean and standard deviation over seeds, per episode.
@@ -243,10 +266,15 @@ impl CriticSummary {
 pub struct Reproduction {
     pub options: Options,
     pub critics: Vec<CriticSummary>,
+    /// The map's own name and description (from its file).
+    pub map_name: String,
+    pub map_description: String,
 }
 
-/// Run every (critic, seed) pair in parallel; `progress` is called after every episode of any run.
-pub fn run(options: Options, progress: &(dyn Fn() + Sync)) -> Result<Reproduction> {
+/// Run every (critic, seed) pair in parallel, each in its own folder under
+/// `options.out` (finished runs are read back when resuming); stop at the end
+/// of the current episodes once `stop` is set. `progress` counts episodes.
+pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Result<Ended> {
     let mut setups = Vec::new();
     for critic in [CriticKind::Rules, CriticKind::Traffic] {
         for i in 0..options.seeds {
@@ -258,13 +286,51 @@ pub fn run(options: Options, progress: &(dyn Fn() + Sync)) -> Result<Reproductio
             setups.push(Setup::new(config)?);
         }
     }
+    let (map_name, map_description) = setups
+        .first()
+        .map(|s| {
+            (
+                s.world.map().name.clone(),
+                s.world.map().description.clone(),
+            )
+        })
+        .unwrap_or_default();
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = options.jobs {
         builder = builder.num_threads(j);
     }
     let pool = builder.build().context("cannot start the worker threads")?;
-    let results: Vec<RunResult> =
-        pool.install(|| setups.par_iter().map(|s| train(s, progress)).collect());
+    let session = SessionOptions {
+        checkpoint_every: None,
+        resume: options.resume,
+    };
+    let outcomes: Vec<Result<Outcome>> = pool.install(|| {
+        setups
+            .par_iter()
+            .map(|s| {
+                run_in_dir(
+                    s,
+                    &run_dir(&options.out, &s.config),
+                    session,
+                    stop,
+                    progress,
+                )
+            })
+            .collect()
+    });
+    let mut results = Vec::new();
+    let total = outcomes.len();
+    for outcome in outcomes {
+        if let Outcome::Finished(run) = outcome? {
+            results.push(run);
+        }
+    }
+    if results.len() < total {
+        return Ok(Ended::Interrupted {
+            finished: results.len(),
+            total,
+        });
+    }
     let mut critics = Vec::new();
     let mut it = results.into_iter();
     for critic in [CriticKind::Rules, CriticKind::Traffic] {
@@ -273,27 +339,25 @@ pub fn run(options: Options, progress: &(dyn Fn() + Sync)) -> Result<Reproductio
             it.by_ref().take(options.seeds).collect(),
         ));
     }
-    Ok(Reproduction { options, critics })
+    Ok(Ended::Done(Box::new(Reproduction {
+        options,
+        critics,
+        map_name,
+        map_description,
+    })))
 }
 
 /// The folder of one run inside the experiment folder.
-pub fn run_dir(out: &Path, run: &RunResult) -> PathBuf {
-    out.join(run.config.critic.name())
-        .join(format!("seed-{:03}", run.config.seed))
+pub fn run_dir(out: &Path, config: &Config) -> PathBuf {
+    out.join(config.critic.name())
+        .join(format!("seed-{:03}", config.seed))
 }
 
 impl Reproduction {
-    /// Write every run folder, the CSV summaries, the curves and the reports.
+    /// Write the CSV summaries, the curves and the reports (the run folders
+    /// are written as each run finishes).
     pub fn write(&self) -> Result<()> {
         let out = &self.options.out;
-        for c in &self.critics {
-            for run in &c.runs {
-                let dir = run_dir(out, run);
-                std::fs::create_dir_all(&dir)
-                    .with_context(|| format!("{}: cannot create", dir.display()))?;
-                output::write_run(&dir, run)?;
-            }
-        }
         output::write_file(out, "table2.csv", self.table2_csv().as_bytes())?;
         output::write_file(out, "runs.csv", self.runs_csv().as_bytes())?;
         output::write_file(out, "curves.csv", self.curves_csv().as_bytes())?;

@@ -8,6 +8,7 @@ use glance_world::{Action, Map, MapErrors, World, builtin, builtin_names};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::checkpoint::{Checkpoint, CheckpointError};
 use crate::config::{Config, ConfigError, CriticKind};
 use crate::critic::{Critic, Rule, RulesError, TABLE2_RULES, parse_rules};
 use crate::episode::{Env, EpisodeMetrics, Mode, run_episode};
@@ -149,32 +150,147 @@ pub struct RunResult {
     pub eval: Evaluation,
 }
 
-/// Learn for `config.episodes` episodes, then evaluate; `progress` is called after every episode.
-pub fn train(setup: &Setup, progress: &(dyn Fn() + Sync)) -> RunResult {
-    let cfg = &setup.config;
-    let mut learner = setup.learner();
-    let mut env = setup.env(STREAM_WORLD);
-    let mut agent_rng = stream(cfg.seed, STREAM_AGENT);
-    let mut episodes = Vec::with_capacity(cfg.episodes);
-    for ep in 0..cfg.episodes {
-        learner.begin_episode(ep, cfg.episodes);
-        episodes.push(run_episode(
-            &mut env,
-            &mut learner,
+/// Q-values became NaN or infinite: the run cannot go on.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "Q({state}, {action}) became {value} at step {step} (episode {episode}): the rewards or the learning rate are too large for 64-bit numbers; lower them"
+)]
+pub struct Diverged {
+    pub state: String,
+    pub action: String,
+    pub value: f64,
+    /// 1-based learning step.
+    pub step: u64,
+    /// 1-based episode.
+    pub episode: usize,
+}
+
+/// A run in progress: the learner, its environment, its random streams and the
+/// metrics so far. It can be checkpointed after any episode and resumed from
+/// the checkpoint to the same end.
+pub struct Trainer<'a> {
+    setup: &'a Setup,
+    learner: QLearner,
+    env: Env<'a, Symbolic, Rng>,
+    agent_rng: Rng,
+    episodes: Vec<EpisodeMetrics>,
+}
+
+impl<'a> Trainer<'a> {
+    /// A fresh run.
+    pub fn new(setup: &'a Setup) -> Trainer<'a> {
+        Trainer {
+            learner: setup.learner(),
+            env: setup.env(STREAM_WORLD),
+            agent_rng: stream(setup.config.seed, STREAM_AGENT),
+            episodes: Vec::with_capacity(setup.config.episodes),
+            setup,
+        }
+    }
+
+    /// Continue from `ckpt`, which must belong to this setup's configuration.
+    pub fn resume(setup: &'a Setup, ckpt: &Checkpoint) -> Result<Trainer<'a>, CheckpointError> {
+        if ckpt.config != setup.config {
+            return Err(CheckpointError(
+                "the checkpoint belongs to another configuration".into(),
+            ));
+        }
+        let q = ckpt.table().ok_or_else(|| {
+            CheckpointError("the checkpoint's Q-table does not match its shape".into())
+        })?;
+        if q.n_states() != Symbolic.n_states() || q.n_actions() != Action::COUNT {
+            return Err(CheckpointError(
+                "the checkpoint's Q-table has the wrong shape for this world".into(),
+            ));
+        }
+        let updates = (ckpt.episode as u64).saturating_mul(setup.config.episode_steps as u64);
+        Ok(Trainer {
+            learner: setup.learner().with_table(q, updates),
+            env: Env::new(
+                &setup.world,
+                Symbolic,
+                &setup.critic,
+                ckpt.world_rng.clone(),
+            ),
+            agent_rng: ckpt.agent_rng.clone(),
+            episodes: ckpt.metrics.clone(),
+            setup,
+        })
+    }
+
+    /// Episodes completed.
+    pub fn done(&self) -> usize {
+        self.episodes.len()
+    }
+
+    /// Every episode of the configuration is done.
+    pub fn finished(&self) -> bool {
+        self.done() >= self.setup.config.episodes
+    }
+
+    /// Learn for one more episode.
+    pub fn episode(&mut self) -> Result<&EpisodeMetrics, Diverged> {
+        let cfg = &self.setup.config;
+        let ep = self.done();
+        self.learner.begin_episode(ep, cfg.episodes);
+        let m = run_episode(
+            &mut self.env,
+            &mut self.learner,
             Mode::Learn,
             cfg.episode_steps,
-            &mut agent_rng,
+            &mut self.agent_rng,
             None,
-        ));
+        );
+        if let Some(d) = self.learner.divergence() {
+            return Err(Diverged {
+                state: Symbolic.format(d.state),
+                action: Action::from_index(d.action)
+                    .map_or_else(|| d.action.to_string(), |a| a.to_string()),
+                value: d.value,
+                step: d.update + 1,
+                episode: ep + 1,
+            });
+        }
+        self.episodes.push(m);
+        Ok(&self.episodes[ep])
+    }
+
+    /// The whole learning state now.
+    pub fn checkpoint(&self) -> Checkpoint {
+        let q = self.learner.q();
+        Checkpoint {
+            config: self.setup.config.clone(),
+            episode: self.done(),
+            n_states: q.n_states(),
+            n_actions: q.n_actions(),
+            q: q.values().to_vec(),
+            visits: q.all_visits().to_vec(),
+            world_rng: self.env.rng().clone(),
+            agent_rng: self.agent_rng.clone(),
+            metrics: self.episodes.clone(),
+        }
+    }
+
+    /// Evaluate the greedy policy and hand over the results.
+    pub fn finish(self) -> RunResult {
+        let eval = evaluate(self.setup, &self.learner, self.setup.config.eval_episodes);
+        RunResult {
+            config: self.setup.config.clone(),
+            episodes: self.episodes,
+            q: self.learner.q().clone(),
+            eval,
+        }
+    }
+}
+
+/// Learn for `config.episodes` episodes, then evaluate; `progress` is called after every episode.
+pub fn train(setup: &Setup, progress: &(dyn Fn() + Sync)) -> Result<RunResult, Diverged> {
+    let mut trainer = Trainer::new(setup);
+    while !trainer.finished() {
+        trainer.episode()?;
         progress();
     }
-    let eval = evaluate(setup, &learner, cfg.eval_episodes);
-    RunResult {
-        config: cfg.clone(),
-        episodes,
-        q: learner.q().clone(),
-        eval,
-    }
+    Ok(trainer.finish())
 }
 
 /// Run the greedy policy of `learner` for `n` episodes on the evaluation stream.

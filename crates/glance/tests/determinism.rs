@@ -1,6 +1,7 @@
 //! The same configuration and seed give byte-identical files, whatever the number of threads.
 
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 use glance::config::Config;
 use glance::output::{metrics_csv, qtable_json, read_qtable, write_run};
@@ -41,9 +42,9 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn same_seed_same_files_different_seed_different_curve() {
-    let one = train(&Setup::new(small(7)).unwrap(), &|| {});
-    let two = train(&Setup::new(small(7)).unwrap(), &|| {});
-    let other = train(&Setup::new(small(8)).unwrap(), &|| {});
+    let one = train(&Setup::new(small(7)).unwrap(), &|| {}).unwrap();
+    let two = train(&Setup::new(small(7)).unwrap(), &|| {}).unwrap();
+    let other = train(&Setup::new(small(8)).unwrap(), &|| {}).unwrap();
     assert_eq!(metrics_csv(&one), metrics_csv(&two));
     assert_eq!(qtable_json(&one.q), qtable_json(&two.q));
     assert_ne!(metrics_csv(&one), metrics_csv(&other));
@@ -61,7 +62,7 @@ fn same_seed_same_files_different_seed_different_curve() {
     // The written configuration reruns the same run.
     let again = Config::from_file(&a.path().join("config.toml")).unwrap();
     assert_eq!(
-        metrics_csv(&train(&Setup::new(again).unwrap(), &|| {})),
+        metrics_csv(&train(&Setup::new(again).unwrap(), &|| {}).unwrap()),
         metrics_csv(&one)
     );
 }
@@ -79,8 +80,12 @@ fn reproduce_gives_the_same_files_on_one_thread_and_on_two() {
             seeds: 3,
             jobs: Some(jobs),
             out: dir.path().to_path_buf(),
+            resume: false,
         };
-        reproduce::run(options, &|| {}).unwrap().write().unwrap();
+        match reproduce::run(options, &AtomicBool::new(false), &|_| {}).unwrap() {
+            reproduce::Ended::Done(r) => r.write().unwrap(),
+            reproduce::Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
+        }
         let f = files(dir.path());
         assert!(f.len() > 10);
         f

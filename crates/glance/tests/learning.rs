@@ -1,16 +1,23 @@
 //! The paper's result, learned: Table 2 recovered on map `c` (SPEC §7).
 
+use std::sync::atomic::AtomicBool;
+
 use glance::config::Config;
 use glance::reproduce::{self, Options, at_least_90_percent};
 
 fn paper_experiment() -> reproduce::Reproduction {
+    let dir = tempfile::tempdir().unwrap();
     let options = Options {
         base: Config::default(),
         seeds: 10,
         jobs: None,
-        out: std::env::temp_dir(),
+        out: dir.path().to_path_buf(),
+        resume: false,
     };
-    reproduce::run(options, &|| {}).unwrap()
+    match reproduce::run(options, &AtomicBool::new(false), &|_| {}).unwrap() {
+        reproduce::Ended::Done(r) => *r,
+        reproduce::Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
+    }
 }
 
 #[test]

@@ -20,6 +20,9 @@
 //! assert_eq!(agent.q().greedy(0), 1);
 //! ```
 
+// Nothing that comes from a file, a flag or an image may panic the library.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
 mod policy;
 mod qtable;
 
@@ -53,6 +56,20 @@ pub struct QLearner {
     policy: Policy,
     /// The policy's parameter (ε or τ) for the current episode.
     param: f64,
+    /// Updates made so far.
+    updates: u64,
+    /// The first update that made a value NaN or infinite.
+    divergence: Option<Divergence>,
+}
+
+/// The first update that made a Q-value NaN or infinite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Divergence {
+    pub state: usize,
+    pub action: usize,
+    pub value: f64,
+    /// 0-based index of the update (one update per learning step).
+    pub update: u64,
 }
 
 impl QLearner {
@@ -70,7 +87,22 @@ impl QLearner {
             gamma,
             param: policy.schedule().value(0, 1),
             policy,
+            updates: 0,
+            divergence: None,
         }
+    }
+
+    /// Continue from a stored table, `updates` updates into the run.
+    pub fn with_table(mut self, q: QTable, updates: u64) -> QLearner {
+        self.q = q;
+        self.updates = updates;
+        self
+    }
+
+    /// The first update that made a value NaN or infinite, if any: the values
+    /// after it are meaningless.
+    pub fn divergence(&self) -> Option<Divergence> {
+        self.divergence
     }
 
     /// The exploration parameter (ε or τ) in force this episode.
@@ -93,8 +125,17 @@ impl Learner for QLearner {
     fn learn(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
         let target = r + self.gamma * self.q.max(s_next);
         let v = (1.0 - self.alpha) * self.q.get(s, a) + self.alpha * target;
+        if !v.is_finite() && self.divergence.is_none() {
+            self.divergence = Some(Divergence {
+                state: s,
+                action: a,
+                value: v,
+                update: self.updates,
+            });
+        }
         self.q.set(s, a, v);
         self.q.visit(s, a);
+        self.updates += 1;
     }
 
     fn q(&self) -> &QTable {

@@ -270,6 +270,16 @@ impl QTable {
         }
     }
 
+    /// Every value, row-major by state.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Every visit count, row-major by state.
+    pub fn all_visits(&self) -> &[u32] {
+        &self.visits
+    }
+
     /// True when no value is NaN or infinite.
     pub fn all_finite(&self) -> bool {
         self.values.iter().all(|v| v.is_finite())

@@ -20,6 +20,9 @@
 //! # let _ = (Heading::N, Location::FR);
 //! ```
 
+// Nothing that comes from a file, a flag or an image may panic the library.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
 mod builtin;
 mod geom;
 mod map;
@@ -27,5 +30,5 @@ mod world;
 
 pub use builtin::{BUILTIN, builtin, builtin_names};
 pub use geom::{Action, Attention, Heading, Location, Motor};
-pub use map::{Landing, MAX_CELLS, Map, MapError, MapErrors, Pos, Tile, step};
+pub use map::{Landing, MAX_CELLS, Map, MapError, MapErrors, Pos, Tile, line_col, step};
 pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};

@@ -98,9 +98,12 @@ struct MapFile {
     grid: toml::Spanned<String>,
 }
 
-/// Turns a byte offset of the source into a 1-based (line, column).
-fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(src.len());
+/// Turns a byte offset of `src` into a 1-based (line, column in characters).
+pub fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(src.len());
+    while !src.is_char_boundary(offset) {
+        offset -= 1;
+    }
     let before = &src[..offset];
     let line = before.matches('\n').count() + 1;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
@@ -514,7 +517,9 @@ fn locate_rows(
         return Locator { rows: None, key };
     }
     let mut start = span.start + delim;
-    let mut content = &raw[delim..raw.len() - delim];
+    let Some(mut content) = raw.get(delim..raw.len() - delim) else {
+        return Locator { rows: None, key };
+    };
     if delim == 3 {
         if let Some(rest) = content.strip_prefix("\r\n") {
             content = rest;
