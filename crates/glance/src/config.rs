@@ -251,8 +251,8 @@ impl Config {
             ("red_light_reward", self.red_light_reward),
             ("attention_reward", self.attention_reward),
         ] {
-            if !v.is_finite() || v.abs() > 1e12 {
-                return bad(key, v, "the finite numbers of magnitude at most 1e12");
+            if !v.is_finite() {
+                return bad(key, v, "the finite numbers");
             }
         }
         if self.episodes == 0 {

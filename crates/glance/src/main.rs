@@ -277,7 +277,11 @@ fn cmd_train(args: TrainArgs) -> Result<ExitCode> {
     // Everything is checked before the folder is touched.
     let setup = Setup::new(config)?;
     if !resume {
-        output::prepare_dir(&out, args.force, &["config.toml", "metrics.csv", CHECKPOINT_FILE])?;
+        output::prepare_dir(
+            &out,
+            args.force,
+            &["config.toml", "metrics.csv", CHECKPOINT_FILE],
+        )?;
     }
     let cfg = &setup.config;
     let pb = progress_bar(cfg.episodes as u64, args.quiet, "training");

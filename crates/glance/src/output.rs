@@ -339,5 +339,6 @@ pub fn write_run(dir: &Path, run: &RunResult) -> Result<()> {
         &run_panels(run),
     )
     .map_err(|e| anyhow::anyhow!("{}: cannot draw the learning curve: {e}", dir.display()))?;
+    write_file(dir, EVALUATION_FILE, evaluation_csv(&run.eval).as_bytes())?;
     Ok(())
 }

@@ -254,9 +254,9 @@ pub fn html(r: &Reproduction, svg: &str) -> String {
         }
         out.push_str("</table></details>\n");
     }
-    let _ = write!(
+    let _ = writeln!(
         out,
-        "<details><summary>Configuration (every run's, critic and seed aside)</summary><pre>{}</pre></details>\n",
+        "<details><summary>Configuration (every run's, critic and seed aside)</summary><pre>{}</pre></details>",
         escape(&b.to_toml())
     );
     out.push_str("<p>Data: <a href=\"table2.csv\">table2.csv</a>, <a href=\"runs.csv\">runs.csv</a>, <a href=\"curves.csv\">curves.csv</a>.</p></body></html>\n");

@@ -322,7 +322,7 @@ pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync))
     let total = outcomes.len();
     for outcome in outcomes {
         if let Outcome::Finished(run) = outcome? {
-            results.push(run);
+            results.push(*run);
         }
     }
     if results.len() < total {

@@ -150,17 +150,14 @@ pub struct RunResult {
     pub eval: Evaluation,
 }
 
-/// Q-values became NaN or infinite: the run cannot go on.
+/// Q-values or rewards became NaN or infinite: the run cannot go on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error(
-    "Q({state}, {action}) became {value} at step {step} (episode {episode}): the rewards or the learning rate are too large for 64-bit numbers; lower them"
+    "{what} (episode {episode}): the rewards or the learning rate are too large for 64-bit numbers; lower them"
 )]
 pub struct Diverged {
-    pub state: String,
-    pub action: String,
-    pub value: f64,
-    /// 1-based learning step.
-    pub step: u64,
+    /// What became non-finite, and where.
+    pub what: String,
     /// 1-based episode.
     pub episode: usize,
 }
@@ -242,12 +239,21 @@ impl<'a> Trainer<'a> {
             None,
         );
         if let Some(d) = self.learner.divergence() {
+            let action = Action::from_index(d.action)
+                .map_or_else(|| d.action.to_string(), |a| a.to_string());
             return Err(Diverged {
-                state: Symbolic.format(d.state),
-                action: Action::from_index(d.action)
-                    .map_or_else(|| d.action.to_string(), |a| a.to_string()),
-                value: d.value,
-                step: d.update + 1,
+                what: format!(
+                    "Q({}, {action}) became {} at step {}",
+                    Symbolic.format(d.state),
+                    d.value,
+                    d.update + 1
+                ),
+                episode: ep + 1,
+            });
+        }
+        if !m.total_reward.is_finite() {
+            return Err(Diverged {
+                what: format!("the rewards of the episode add up to {}", m.total_reward),
                 episode: ep + 1,
             });
         }

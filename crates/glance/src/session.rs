@@ -24,7 +24,7 @@ pub struct SessionOptions {
 #[derive(Clone, Debug)]
 pub enum Outcome {
     /// Every episode done and every file written.
-    Finished(RunResult),
+    Finished(Box<RunResult>),
     /// Stopped on request after `done` of `of` episodes; the checkpoint holds
     /// the state (none when `done` is 0).
     Interrupted { done: usize, of: usize },
@@ -52,7 +52,7 @@ pub fn run_in_dir(
     let mut trainer = if options.resume && is_finished(dir) {
         let run = output::read_run(dir, &setup.config)?;
         progress(episodes as u64);
-        return Ok(Outcome::Finished(run));
+        return Ok(Outcome::Finished(Box::new(run)));
     } else if let Some(ckpt) = options
         .resume
         .then(|| Checkpoint::read(dir))
@@ -115,5 +115,5 @@ pub fn run_in_dir(
     let run = trainer.finish();
     output::write_run(dir, &run)?;
     let _ = std::fs::remove_file(dir.join(CHECKPOINT_FILE));
-    Ok(Outcome::Finished(run))
+    Ok(Outcome::Finished(Box::new(run)))
 }
