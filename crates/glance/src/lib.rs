@@ -36,6 +36,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod critic;
 pub mod episode;
+pub mod harness;
 pub mod mapview;
 pub mod output;
 pub mod perception;

@@ -122,9 +122,14 @@ pub fn qtable_json(q: &QTable) -> String {
 pub fn read_qtable(path: &Path) -> Result<QTable> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
-    let doc: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a glance Q-table (invalid JSON)", path.display()))?;
-    let bad = |what: &str| anyhow::anyhow!("{}: {what}", path.display());
+    parse_qtable(&path.display().to_string(), &text)
+}
+
+/// Parse the text of a `qtable.json`; `name` names it in every error.
+pub fn parse_qtable(name: &str, text: &str) -> Result<QTable> {
+    let bad = |what: &str| anyhow::anyhow!("{name}: {what}");
+    let doc: Value = serde_json::from_str(text)
+        .map_err(|e| bad(&format!("not a glance Q-table (invalid JSON: {e})")))?;
     if doc.get("format").and_then(Value::as_str) != Some(QTABLE_FORMAT) {
         return Err(bad(
             "not a glance Q-table (no \"format\": \"glance-qtable\")",

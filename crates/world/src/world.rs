@@ -358,6 +358,12 @@ impl World {
         if k >= 1e18 { u64::MAX } else { k as u64 + 1 }
     }
 
+    /// The value the light at `light` shows to the approach it governs, if there is a light there.
+    pub fn light_value_at(&self, state: &WorldState, light: Pos) -> Option<SignValue> {
+        let li = self.light_cells.iter().position(|c| *c == light)?;
+        Some(self.light_value(state, li as u16))
+    }
+
     /// Set the phase of the intersection governing `light` so that it shows `value`
     /// to the approach it faces (for tests and demonstrations).
     pub fn set_light(&self, state: &mut WorldState, light: Pos, value: SignValue) -> bool {
