@@ -35,14 +35,13 @@ fn city() -> impl Strategy<Value = Map> {
                 let (rows, cols) = (lines(&row_gaps), lines(&col_gaps));
                 let (h, w) = (rows[rows.len() - 1] + 2, cols[cols.len() - 1] + 2);
                 let mut grid = vec![vec!['#'; w]; h];
+                let (first_col, last_col) = (cols[0], cols[cols.len() - 1]);
                 for &r in &rows {
-                    for c in cols[0]..=cols[cols.len() - 1] {
-                        grid[r][c] = '.';
-                    }
+                    grid[r][first_col..=last_col].fill('.');
                 }
                 for &c in &cols {
-                    for r in rows[0]..=rows[rows.len() - 1] {
-                        grid[r][c] = '.';
+                    for row in &mut grid[rows[0]..=rows[rows.len() - 1]] {
+                        row[c] = '.';
                     }
                 }
                 // Remove some segments between neighbouring line crossings.
@@ -51,9 +50,7 @@ fn city() -> impl Strategy<Value = Map> {
                     for j in 0..cols.len() - 1 {
                         bit += 2;
                         if cut >> (bit % 64) & 3 == 0 && i > 0 && i + 1 < rows.len() {
-                            for c in cols[j] + 1..cols[j + 1] {
-                                grid[r][c] = '#';
-                            }
+                            grid[r][cols[j] + 1..cols[j + 1]].fill('#');
                         }
                     }
                 }
