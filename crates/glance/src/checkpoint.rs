@@ -6,7 +6,6 @@
 //! corrupted one, the version a file from another glance.
 
 use std::fmt;
-use std::io::Write as _;
 use std::path::Path;
 
 use glance_learn::QTable;
@@ -14,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::episode::EpisodeMetrics;
+use crate::io::write_atomic;
 use crate::run::Rng;
 
 /// The file a run folder keeps its checkpoint in.
@@ -172,26 +172,4 @@ impl Checkpoint {
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         write_atomic(&dir.join(CHECKPOINT_FILE), &self.encode())
     }
-}
-
-/// Write `path` through a temporary file beside it, flushed to disk before the
-/// rename, so that a reader never sees half a file and a crash leaves the old one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)?;
-    if let Some(parent) = path.parent()
-        && let Ok(d) = std::fs::File::open(parent)
-    {
-        let _ = d.sync_all();
-    }
-    Ok(())
 }

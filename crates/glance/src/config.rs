@@ -170,7 +170,7 @@ fn toml_message(e: &toml::de::Error) -> String {
 impl Config {
     /// Read a configuration file: keys it does not set keep their defaults.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
-        let src = std::fs::read_to_string(path).map_err(|e| {
+        let src = crate::io::read_text(path).map_err(|e| {
             ConfigError(format!(
                 "{}: cannot read the configuration file: {e}",
                 path.display()
@@ -259,6 +259,13 @@ impl Config {
             return Err(ConfigError(
                 "episodes = 0: a run needs at least one episode".into(),
             ));
+        }
+        if self.episode_steps > u32::MAX as usize {
+            return Err(ConfigError(format!(
+                "episode_steps = {} is more than the {} steps an episode may have",
+                self.episode_steps,
+                u32::MAX
+            )));
         }
         if self.episode_steps == 0 {
             return Err(ConfigError(

@@ -37,6 +37,7 @@ pub mod config;
 pub mod critic;
 pub mod episode;
 pub mod harness;
+pub mod io;
 pub mod mapview;
 pub mod output;
 pub mod perception;

@@ -339,7 +339,7 @@ fn cmd_reproduce(args: ReproduceArgs) -> Result<ExitCode> {
         Some(dir) => {
             let base = Config::from_file(&dir.join("config.toml"))?;
             let path = dir.join("reproduce.toml");
-            let text = std::fs::read_to_string(&path).with_context(|| {
+            let text = glance::io::read_text(&path).with_context(|| {
                 format!(
                     "{}: cannot read; is {} a reproduce folder?",
                     path.display(),

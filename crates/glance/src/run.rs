@@ -53,7 +53,7 @@ pub fn load_map(name: &str) -> Result<Map, SetupError> {
         return Ok(map?);
     }
     let src =
-        std::fs::read_to_string(name).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
+        crate::io::read_text(Path::new(name)).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
     Ok(Map::parse(name, &src)?)
 }
 
@@ -62,7 +62,7 @@ pub fn load_rules(path: &str) -> Result<Vec<Rule>, SetupError> {
     if path.is_empty() {
         return Ok(parse_rules("<built-in Table 2 rules>", TABLE2_RULES)?);
     }
-    let src = std::fs::read_to_string(Path::new(path))
+    let src = crate::io::read_text(Path::new(path))
         .map_err(|e| SetupError::RulesFile(path.to_string(), e))?;
     Ok(parse_rules(path, &src)?)
 }

@@ -10,8 +10,9 @@ use crate::geom::{Heading, Motor};
 /// A grid position as (row, column); rows grow southward.
 pub type Pos = (i32, i32);
 
-/// The largest map accepted, in cells, so that a typo cannot ask for gigabytes.
-pub const MAX_CELLS: usize = 1 << 20;
+/// The largest map accepted, in cells (512 × 512), so that a typo cannot ask
+/// for gigabytes: a compiled world takes about 160 bytes a cell.
+pub const MAX_CELLS: usize = 1 << 18;
 
 /// What one grid cell holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -195,7 +196,7 @@ impl Map {
         let height = rows.len();
         if width.saturating_mul(height) > MAX_CELLS {
             errors.push(mk(
-                key,
+                locator.at(first, 0),
                 format!("the grid is {width} × {height} cells, more than the {MAX_CELLS} allowed"),
                 "draw a smaller map",
             ));
