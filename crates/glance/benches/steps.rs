@@ -67,7 +67,7 @@ impl Learner for NaiveQ {
         Scan::of(row).pick(row, rng)
     }
 
-    fn learn(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
+    fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, _rng: &mut R) {
         let best = Scan::of(&self.values[s_next * 28..s_next * 28 + 28]).best;
         let v = &mut self.values[s * 28 + a];
         *v = 0.7 * *v + 0.3 * (r + 0.9 * best);

@@ -8,7 +8,7 @@
 use std::fmt;
 use std::path::Path;
 
-use glance_learn::QTable;
+use glance_learn::{AgentState, QTable};
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
@@ -32,11 +32,8 @@ pub struct Checkpoint {
     pub config: Config,
     /// Episodes completed.
     pub episode: usize,
-    /// Q-table shape, values and visit counts.
-    pub n_states: usize,
-    pub n_actions: usize,
-    pub q: Vec<f64>,
-    pub visits: Vec<u32>,
+    /// The learner's tables (values and visits), traces and pending action.
+    pub agent: AgentState,
     /// The world's random generator (starts, light phases and flips).
     pub world_rng: Rng,
     /// The agent's random generator (exploration, ties).
@@ -58,13 +55,14 @@ impl fmt::Display for CheckpointError {
 impl std::error::Error for CheckpointError {}
 
 impl Checkpoint {
-    /// The stored Q-table.
+    /// The stored table the greedy policy reads (the last of the agent's tables).
     pub fn table(&self) -> Option<QTable> {
+        let (values, visits) = self.agent.tables.last()?;
         QTable::from_parts(
-            self.n_states,
-            self.n_actions,
-            self.q.clone(),
-            self.visits.clone(),
+            self.agent.n_states,
+            self.agent.n_actions,
+            values.clone(),
+            visits.clone(),
         )
     }
 

@@ -36,6 +36,40 @@ pub enum PolicyKind {
     Softmax,
 }
 
+/// The learning method (SPEC §9: other learners beside the paper's Q-learning).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LearnerKind {
+    QLearning,
+    Sarsa,
+    ExpectedSarsa,
+    DoubleQ,
+    /// Watkins's Q(λ), with `lambda`.
+    QLambda,
+}
+
+impl LearnerKind {
+    /// Every learner, in the order reports list them.
+    pub const ALL: [LearnerKind; 5] = [
+        LearnerKind::QLearning,
+        LearnerKind::Sarsa,
+        LearnerKind::ExpectedSarsa,
+        LearnerKind::DoubleQ,
+        LearnerKind::QLambda,
+    ];
+
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnerKind::QLearning => "q-learning",
+            LearnerKind::Sarsa => "sarsa",
+            LearnerKind::ExpectedSarsa => "expected-sarsa",
+            LearnerKind::DoubleQ => "double-q",
+            LearnerKind::QLambda => "q-lambda",
+        }
+    }
+}
+
 /// How an exploration parameter changes over a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -67,6 +101,12 @@ pub struct Config {
     /// the map's value, else 0.1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub light_flip_p: Option<f64>,
+    /// `q-learning` (the paper's), `sarsa`, `expected-sarsa`, `double-q` or `q-lambda`.
+    pub learner: LearnerKind,
+    /// Trace decay λ of `q-lambda`, in [0, 1].
+    pub lambda: f64,
+    /// Initial value of every Q(s, a); above what can be earned, it is optimistic.
+    pub q_init: f64,
     /// Learning rate α, in (0, 1].
     pub alpha: f64,
     /// Discount factor γ, in [0, 1).
@@ -117,6 +157,9 @@ impl Default for Config {
             episode_steps: 100,
             seed: 1,
             light_flip_p: None,
+            learner: LearnerKind::QLearning,
+            lambda: 0.9,
+            q_init: 0.0,
             alpha: 0.3,
             gamma: 0.9,
             policy: PolicyKind::EpsilonGreedy,
@@ -227,6 +270,7 @@ impl Config {
             ("epsilon_end", self.epsilon_end),
             ("epsilon_decay", self.epsilon_decay),
             ("tau_decay", self.tau_decay),
+            ("lambda", self.lambda),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return bad(key, v, "[0, 1]");
@@ -250,6 +294,7 @@ impl Config {
             ("stop_reward", self.stop_reward),
             ("red_light_reward", self.red_light_reward),
             ("attention_reward", self.attention_reward),
+            ("q_init", self.q_init),
         ] {
             if !v.is_finite() {
                 return bad(key, v, "the finite numbers");
@@ -290,6 +335,20 @@ impl Config {
     /// The fully resolved configuration as TOML (written as `config.toml`).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The learning method.
+    pub fn method(&self) -> glance_learn::Method {
+        use glance_learn::Method;
+        match self.learner {
+            LearnerKind::QLearning => Method::QLearning,
+            LearnerKind::Sarsa => Method::Sarsa,
+            LearnerKind::ExpectedSarsa => Method::ExpectedSarsa,
+            LearnerKind::DoubleQ => Method::DoubleQ,
+            LearnerKind::QLambda => Method::QLambda {
+                lambda: self.lambda,
+            },
+        }
     }
 
     /// The learner's exploration policy.

@@ -225,7 +225,7 @@ where
         let before = on_step.is_some().then(|| env.world_state().clone());
         let t = env.step(a);
         if mode == Mode::Learn {
-            learner.learn(s, a, t.reward, t.state);
+            learner.learn(s, a, t.reward, t.state, agent_rng);
         }
         m.total_reward += t.reward;
         m.steps += 1;

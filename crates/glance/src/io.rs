@@ -29,7 +29,10 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
 /// Write `path` through a temporary file beside it, flushed to disk before the
 /// rename, so that a reader never sees half a file and a crash leaves the old one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp"));
     {
         let mut f = std::fs::File::create(&tmp)?;

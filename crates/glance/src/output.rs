@@ -9,9 +9,9 @@ use glance_learn::QTable;
 use glance_world::{Action, Attention};
 use serde_json::{Map, Value, json};
 
-use crate::io::{read_text, write_atomic};
 use crate::config::Config;
 use crate::episode::EpisodeMetrics;
+use crate::io::{read_text, write_atomic};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::{TABLE2, check_table2, format_rule_table};
 use crate::run::{Evaluation, RunResult};
@@ -120,8 +120,8 @@ pub fn qtable_json(q: &QTable) -> String {
 
 /// Read a `qtable.json` back; every problem names the file.
 pub fn read_qtable(path: &Path) -> Result<QTable> {
-    let text = read_text(path)
-        .with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
+    let text =
+        read_text(path).with_context(|| format!("{}: cannot read the Q-table", path.display()))?;
     parse_qtable(&path.display().to_string(), &text)
 }
 
@@ -244,8 +244,7 @@ pub fn evaluation_csv(eval: &Evaluation) -> String {
 
 /// The data rows of a CSV file of ours, split into fields, after checking its header.
 fn csv_rows(path: &Path, header_start: &str) -> Result<Vec<Vec<String>>> {
-    let text = read_text(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = read_text(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let mut lines = text.lines();
     if !lines.next().is_some_and(|h| h.starts_with(header_start)) {
         bail!(

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use glance_learn::{Learner, QLearner, QTable};
+use glance_learn::{Agent, Learner, QTable};
 use glance_world::{Action, Map, MapErrors, World, builtin, builtin_names};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -52,8 +52,8 @@ pub fn load_map(name: &str) -> Result<Map, SetupError> {
     if let Some(map) = builtin(name) {
         return Ok(map?);
     }
-    let src =
-        crate::io::read_text(Path::new(name)).map_err(|e| SetupError::MapFile(name.to_string(), e))?;
+    let src = crate::io::read_text(Path::new(name))
+        .map_err(|e| SetupError::MapFile(name.to_string(), e))?;
     Ok(Map::parse(name, &src)?)
 }
 
@@ -110,13 +110,15 @@ impl Setup {
     }
 
     /// A fresh learner for this configuration.
-    pub fn learner(&self) -> QLearner {
-        QLearner::new(
+    pub fn learner(&self) -> Agent {
+        Agent::with_initial(
+            self.config.method(),
             Symbolic.n_states(),
             Action::COUNT,
             self.config.alpha,
             self.config.gamma,
             self.config.exploration(),
+            self.config.q_init,
         )
     }
 }
@@ -167,7 +169,7 @@ pub struct Diverged {
 /// the checkpoint to the same end.
 pub struct Trainer<'a> {
     setup: &'a Setup,
-    learner: QLearner,
+    learner: Agent,
     env: Env<'a, Symbolic, Rng>,
     agent_rng: Rng,
     episodes: Vec<EpisodeMetrics>,
@@ -192,17 +194,12 @@ impl<'a> Trainer<'a> {
                 "the checkpoint belongs to another configuration".into(),
             ));
         }
-        let q = ckpt.table().ok_or_else(|| {
-            CheckpointError("the checkpoint's Q-table does not match its shape".into())
-        })?;
-        if q.n_states() != Symbolic.n_states() || q.n_actions() != Action::COUNT {
-            return Err(CheckpointError(
-                "the checkpoint's Q-table has the wrong shape for this world".into(),
-            ));
-        }
-        let updates = (ckpt.episode as u64).saturating_mul(setup.config.episode_steps as u64);
+        let learner = setup
+            .learner()
+            .restore(ckpt.agent.clone())
+            .map_err(|e| CheckpointError(format!("its learner does not fit: {e}")))?;
         Ok(Trainer {
-            learner: setup.learner().with_table(q, updates),
+            learner,
             env: Env::new(
                 &setup.world,
                 Symbolic,
@@ -263,14 +260,10 @@ impl<'a> Trainer<'a> {
 
     /// The whole learning state now.
     pub fn checkpoint(&self) -> Checkpoint {
-        let q = self.learner.q();
         Checkpoint {
             config: self.setup.config.clone(),
             episode: self.done(),
-            n_states: q.n_states(),
-            n_actions: q.n_actions(),
-            q: q.values().to_vec(),
-            visits: q.all_visits().to_vec(),
+            agent: self.learner.state(),
             world_rng: self.env.rng().clone(),
             agent_rng: self.agent_rng.clone(),
             metrics: self.episodes.clone(),

@@ -7,7 +7,7 @@ use glance::episode::Env;
 use glance::perception::Symbolic;
 use glance::run::stream;
 use glance::state;
-use glance_learn::{Learner, Policy, QLearner, Schedule};
+use glance_learn::{Agent, Learner, Method, Policy, Schedule};
 use glance_world::{Action, Heading, Location, Map, SignValue, Tile, World, step};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};
@@ -158,12 +158,13 @@ proptest! {
         let world = World::new(map, 0.2);
         let rules = Critic::rules(&parse_rules("t", TABLE2_RULES).unwrap(), &Config::default());
         let traffic = Critic::traffic(&Config::default());
-        for critic in [&rules, &traffic] {
+        let methods = [Method::QLearning, Method::Sarsa, Method::ExpectedSarsa, Method::DoubleQ, Method::QLambda { lambda: 0.9 }];
+        for (critic, method) in [&rules, &traffic].into_iter().flat_map(|c| methods.map(|m| (c, m))) {
             let run = || {
                 let mut env = Env::new(&world, Symbolic, critic, stream(seed, 1));
                 let mut agent = stream(seed, 2);
                 let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
-                let mut learner = QLearner::new(state::N_STATES, Action::COUNT, 0.3, 0.9, policy);
+                let mut learner = Agent::new(method, state::N_STATES, Action::COUNT, 0.3, 0.9, policy);
                 let mut trace = Vec::new();
                 for ep in 0..3 {
                     learner.begin_episode(ep, 3);
@@ -171,7 +172,7 @@ proptest! {
                     for _ in 0..steps {
                         let a = learner.act(s, &mut agent);
                         let t = env.step(a);
-                        learner.learn(s, a, t.reward, t.state);
+                        learner.learn(s, a, t.reward, t.state, &mut agent);
                         trace.push((s, a, t.reward.to_bits(), t.state));
                         s = t.state;
                     }

@@ -347,7 +347,7 @@ fn non_finite_q_values_stop_the_run_with_state_and_step() {
     let ckpt = Checkpoint::read(&dir)
         .unwrap()
         .expect("the checkpoint is kept");
-    assert!(ckpt.q.iter().all(|v| v.is_finite()));
+    assert!(ckpt.table().unwrap().all_finite());
 }
 
 #[test]

@@ -89,10 +89,15 @@ impl PartialEq for QTable {
 impl QTable {
     /// All values zero, no visits.
     pub fn new(n_states: usize, n_actions: usize) -> QTable {
+        QTable::filled(n_states, n_actions, 0.0)
+    }
+
+    /// All values `v`, no visits.
+    pub fn filled(n_states: usize, n_actions: usize, v: f64) -> QTable {
         QTable::from_parts(
             n_states,
             n_actions,
-            vec![0.0; n_states * n_actions],
+            vec![v; n_states * n_actions],
             vec![0; n_states * n_actions],
         )
         .unwrap_or_else(|| QTable::empty(n_actions))

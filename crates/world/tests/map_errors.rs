@@ -156,5 +156,8 @@ fn every_problem_is_reported_not_only_the_first() {
 fn a_map_larger_than_the_bound_is_refused() {
     let row = format!("{}\n", "#".repeat(600));
     let grid = row.repeat(500);
-    assert_error(&file(&grid), "t.toml:4:1: the grid is 600 × 500 cells, more than the 262144 allowed; draw a smaller map");
+    assert_error(
+        &file(&grid),
+        "t.toml:4:1: the grid is 600 × 500 cells, more than the 262144 allowed; draw a smaller map",
+    );
 }
