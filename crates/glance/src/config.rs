@@ -222,6 +222,26 @@ impl Config {
         Config::from_toml(&path.display().to_string(), &src)
     }
 
+    /// Read a configuration file whose keys override `defaults` (rather than
+    /// the built-in defaults): an experiment's own defaults stay under the file.
+    pub fn from_file_over(path: &Path, defaults: &Config) -> Result<Config, ConfigError> {
+        let file = path.display().to_string();
+        let src = crate::io::read_text(path)
+            .map_err(|e| ConfigError(format!("{file}: cannot read the configuration file: {e}")))?;
+        Config::from_toml(&file, &src)?;
+        let mut table = toml::Table::try_from(defaults).map_err(|e| ConfigError(e.to_string()))?;
+        let given: toml::Table =
+            toml::from_str(&src).map_err(|e| ConfigError(format!("{file}: {}", e.message())))?;
+        table.extend(given);
+        let config: Config = table
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError(format!("{file}: {}", e.message())))?;
+        config
+            .validate()
+            .map_err(|e| ConfigError(format!("{file}: {}", e.0)))?;
+        Ok(config)
+    }
+
     /// Parse configuration text; `file` names it in error messages.
     pub fn from_toml(file: &str, src: &str) -> Result<Config, ConfigError> {
         let config: Config = toml::from_str(src).map_err(|e| {

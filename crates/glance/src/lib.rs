@@ -36,6 +36,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod critic;
 pub mod episode;
+pub mod experiment;
 pub mod harness;
 pub mod io;
 pub mod mapview;

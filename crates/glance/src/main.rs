@@ -33,6 +33,9 @@ enum Command {
     Reproduce(ReproduceArgs),
     /// Train one agent and write its run folder.
     Train(TrainArgs),
+    /// Experiments beyond the paper: every learner, knowledge transfer.
+    #[command(subcommand)]
+    Experiment(ExperimentCommand),
     /// Print the greedy rule table of a trained run, Table 2 rows marked.
     Rules {
         /// A run folder (holding qtable.json).
@@ -45,6 +48,47 @@ enum Command {
     Maps,
     /// Print the default configuration: every key with its default value.
     Config,
+}
+
+#[derive(Subcommand)]
+enum ExperimentCommand {
+    /// Every learner (Q-learning, SARSA, Expected SARSA, Double Q, Q(λ)) on the map under both critics.
+    Learners(ExperimentArgs),
+    /// Learn on a chain of maps carrying the Q-table, against the last map from scratch.
+    Transfer {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The chain of maps, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "a,b,c,d")]
+        maps: Vec<String>,
+    },
+}
+
+#[derive(Args)]
+struct ExperimentArgs {
+    #[command(flatten)]
+    common: ConfigArgs,
+    /// Output folder [default: glance-experiments/NAME].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Seeds per arm.
+    #[arg(long, default_value_t = 10)]
+    seeds: usize,
+    /// The first seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Replace the results already in the output folder.
+    #[arg(long)]
+    force: bool,
+    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
+    resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -168,6 +212,12 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Reproduce(args) => cmd_reproduce(args),
         Command::Train(args) => cmd_train(args),
+        Command::Experiment(ExperimentCommand::Learners(args)) => {
+            cmd_experiment("learners", args, vec![])
+        }
+        Command::Experiment(ExperimentCommand::Transfer { args, maps }) => {
+            cmd_experiment("transfer", args, maps)
+        }
         Command::Rules { dir } => cmd_rules(&dir).map(|()| ExitCode::SUCCESS),
         Command::Map(MapCommand::Show { map, png }) => {
             cmd_map_show(&map, png.as_deref()).map(|()| ExitCode::SUCCESS)
@@ -192,9 +242,18 @@ fn main() -> ExitCode {
 
 /// Defaults < configuration file < flags.
 fn build_config(args: &ConfigArgs, extra: &[(&str, Option<String>)]) -> Result<Config> {
+    build_config_over(&Config::default(), args, extra)
+}
+
+/// `defaults` < configuration file < flags.
+fn build_config_over(
+    defaults: &Config,
+    args: &ConfigArgs,
+    extra: &[(&str, Option<String>)],
+) -> Result<Config> {
     let mut config = match &args.config {
-        Some(path) => Config::from_file(path)?,
-        None => Config::default(),
+        Some(path) => Config::from_file_over(path, defaults)?,
+        None => defaults.clone(),
     };
     let mut sets: Vec<String> = Vec::new();
     if let Some(n) = args.episodes {
@@ -398,6 +457,118 @@ fn cmd_reproduce(args: ReproduceArgs) -> Result<ExitCode> {
     };
     repro.write()?;
     print!("{}", report::terminal(&repro));
+    println!(
+        "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
+    use glance::experiment::{self, Ended, Settings};
+    if args.jobs == Some(0) {
+        bail!("--jobs 0: give at least one worker thread");
+    }
+    let (base, settings, out) = match &args.resume {
+        Some(dir) => {
+            let base = Config::from_file(&dir.join("config.toml"))?;
+            let path = dir.join("experiment.toml");
+            let text = glance::io::read_text(&path).with_context(|| {
+                format!(
+                    "{}: cannot read; is {} an experiment folder?",
+                    path.display(),
+                    dir.display()
+                )
+            })?;
+            let settings: Settings = toml::from_str(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+            if settings.experiment != name {
+                bail!(
+                    "{}: holds a `{}` experiment, not `{name}`",
+                    dir.display(),
+                    settings.experiment
+                );
+            }
+            (base, settings, dir.clone())
+        }
+        None => {
+            if args.seeds == 0 {
+                bail!("--seeds 0: the experiment needs at least one seed");
+            }
+            let mut base = build_config_over(&experiment::defaults(name), &args.common, &[])?;
+            base.seed = args.seed;
+            Setup::new(base.clone())?;
+            for m in &maps {
+                load_map(m).with_context(|| "--maps")?;
+            }
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("glance-experiments").join(name));
+            output::prepare_dir(&out, args.force, &["experiment.toml", "report.md"])?;
+            let settings = Settings {
+                experiment: name.to_string(),
+                seeds: args.seeds,
+                seed: args.seed,
+                maps,
+            };
+            output::write_file(&out, "config.toml", base.to_toml().as_bytes())?;
+            output::write_file(
+                &out,
+                "experiment.toml",
+                toml::to_string(&settings).unwrap_or_default().as_bytes(),
+            )?;
+            (base, settings, out)
+        }
+    };
+    let started = std::time::Instant::now();
+    let options = experiment::Options {
+        base: Config {
+            seed: settings.seed,
+            ..base
+        },
+        seeds: settings.seeds,
+        jobs: args.jobs,
+        out: out.clone(),
+        resume: args.resume.is_some(),
+    };
+    let runs_per_seed = if name == "learners" {
+        10
+    } else {
+        settings.maps.len() + 1
+    };
+    let total = (options.base.episodes * settings.seeds * runs_per_seed) as u64;
+    let pb = progress_bar(total, args.quiet, name);
+    let interrupted = |finished: usize, total: usize| {
+        eprintln!(
+            "interrupted: {finished} of {total} finished, the others hold checkpoints; resume with: glance experiment {name} --resume {}",
+            out.display()
+        );
+        Ok(ExitCode::from(INTERRUPTED))
+    };
+    let table = if name == "learners" {
+        let ended = experiment::learners(options, &STOP, &|n| pb.inc(n));
+        pb.finish_and_clear();
+        match ended? {
+            Ended::Done(r) => {
+                r.write()?;
+                r.terminal()
+            }
+            Ended::Interrupted { finished, total } => return interrupted(finished, total),
+        }
+    } else {
+        let ended = experiment::transfer(options, settings.maps.clone(), &STOP, &|n| pb.inc(n));
+        pb.finish_and_clear();
+        match ended? {
+            Ended::Done(r) => {
+                r.write()?;
+                r.terminal()
+            }
+            Ended::Interrupted { finished, total } => return interrupted(finished, total),
+        }
+    };
+    print!("{table}");
     println!(
         "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
         out.display(),

@@ -12,6 +12,7 @@ use crate::output::{self, MA_WINDOW};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::{TABLE2, check_table2};
 use crate::run::{RunResult, Setup};
+
 use crate::session::{Outcome, SessionOptions, run_in_dir};
 use crate::state;
 
@@ -176,7 +177,8 @@ pub struct CriticSummary {
 }
 
 impl CriticSummary {
-    fn of(critic: CriticKind, runs: Vec<RunResult>) -> CriticSummary {
+    /// Summarise the runs (one per seed) of one critic.
+    pub fn of(critic: CriticKind, runs: Vec<RunResult>) -> CriticSummary {
         let avg: Vec<Vec<f64>> = runs
             .iter()
             .map(|r| r.episodes.iter().map(|m| m.avg_reward()).collect())
@@ -271,86 +273,131 @@ pub struct Reproduction {
     pub map_description: String,
 }
 
-/// Run every (critic, seed) pair in parallel, each in its own folder under
-/// `options.out` (finished runs are read back when resuming); stop at the end
-/// of the current episodes once `stop` is set. `progress` counts episodes.
-pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Result<Ended> {
+/// One arm of an experiment: a configuration run over many seeds, in `out/label/seed-NNN`.
+#[derive(Clone, Debug)]
+pub struct Arm {
+    pub label: String,
+    pub config: Config,
+}
+
+/// How a set of arms ended.
+#[derive(Clone, Debug)]
+pub enum ArmsEnded {
+    /// Every run finished: per arm, its runs by seed.
+    Done(Vec<Vec<RunResult>>),
+    /// Stopped on request: `finished` of `total` runs are done.
+    Interrupted { finished: usize, total: usize },
+}
+
+/// Run every (arm, seed) pair in parallel on `jobs` threads (all cores when
+/// `None`), each in its own folder under `out` (finished runs are read back and
+/// checkpoints continued when `resume`); stop at the end of the current
+/// episodes once `stop` is set. Seeds are `arm.config.seed`, `+ 1`, ….
+/// `progress` counts episodes.
+pub fn run_arms(
+    arms: &[Arm],
+    seeds: usize,
+    jobs: Option<usize>,
+    out: &Path,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<ArmsEnded> {
     let mut setups = Vec::new();
-    for critic in [CriticKind::Rules, CriticKind::Traffic] {
-        for i in 0..options.seeds {
+    for arm in arms {
+        for i in 0..seeds {
             let config = Config {
-                critic,
-                seed: options.base.seed.wrapping_add(i as u64),
-                ..options.base.clone()
+                seed: arm.config.seed.wrapping_add(i as u64),
+                ..arm.config.clone()
             };
-            setups.push(Setup::new(config)?);
+            let dir = out
+                .join(&arm.label)
+                .join(format!("seed-{:03}", config.seed));
+            setups.push((Setup::new(config)?, dir));
         }
     }
-    let (map_name, map_description) = setups
-        .first()
-        .map(|s| {
-            (
-                s.world.map().name.clone(),
-                s.world.map().description.clone(),
-            )
-        })
-        .unwrap_or_default();
     let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(j) = options.jobs {
+    if let Some(j) = jobs {
         builder = builder.num_threads(j);
     }
     let pool = builder.build().context("cannot start the worker threads")?;
     let session = SessionOptions {
         checkpoint_every: None,
-        resume: options.resume,
+        resume,
     };
     let outcomes: Vec<Result<Outcome>> = pool.install(|| {
         setups
             .par_iter()
-            .map(|s| {
-                run_in_dir(
-                    s,
-                    &run_dir(&options.out, &s.config),
-                    session,
-                    stop,
-                    progress,
-                )
-            })
+            .map(|(setup, dir)| run_in_dir(setup, dir, session, stop, progress))
             .collect()
     });
-    let mut results = Vec::new();
     let total = outcomes.len();
+    let mut results = Vec::new();
     for outcome in outcomes {
         if let Outcome::Finished(run) = outcome? {
             results.push(*run);
         }
     }
     if results.len() < total {
-        return Ok(Ended::Interrupted {
+        return Ok(ArmsEnded::Interrupted {
             finished: results.len(),
             total,
         });
     }
-    let mut critics = Vec::new();
     let mut it = results.into_iter();
-    for critic in [CriticKind::Rules, CriticKind::Traffic] {
-        critics.push(CriticSummary::of(
-            critic,
-            it.by_ref().take(options.seeds).collect(),
-        ));
-    }
+    Ok(ArmsEnded::Done(
+        arms.iter()
+            .map(|_| it.by_ref().take(seeds).collect())
+            .collect(),
+    ))
+}
+
+/// The map's own name and description, for reports.
+pub fn map_text(config: &Config) -> (String, String) {
+    crate::run::load_map(&config.map)
+        .map(|m| (m.name, m.description))
+        .unwrap_or_default()
+}
+
+/// Run the paper's experiment: both critics × `options.seeds` seeds (see [`run_arms`]).
+pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Result<Ended> {
+    let arms: Vec<Arm> = [CriticKind::Rules, CriticKind::Traffic]
+        .into_iter()
+        .map(|critic| Arm {
+            label: critic.name().to_string(),
+            config: Config {
+                critic,
+                ..options.base.clone()
+            },
+        })
+        .collect();
+    let ended = run_arms(
+        &arms,
+        options.seeds,
+        options.jobs,
+        &options.out,
+        options.resume,
+        stop,
+        progress,
+    )?;
+    let runs = match ended {
+        ArmsEnded::Done(runs) => runs,
+        ArmsEnded::Interrupted { finished, total } => {
+            return Ok(Ended::Interrupted { finished, total });
+        }
+    };
+    let critics = arms
+        .iter()
+        .zip(runs)
+        .map(|(arm, runs)| CriticSummary::of(arm.config.critic, runs))
+        .collect();
+    let (map_name, map_description) = map_text(&options.base);
     Ok(Ended::Done(Box::new(Reproduction {
         options,
         critics,
         map_name,
         map_description,
     })))
-}
-
-/// The folder of one run inside the experiment folder.
-pub fn run_dir(out: &Path, config: &Config) -> PathBuf {
-    out.join(config.critic.name())
-        .join(format!("seed-{:03}", config.seed))
 }
 
 impl Reproduction {

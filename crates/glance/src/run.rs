@@ -76,6 +76,8 @@ pub struct Setup {
     pub world: World,
     /// The critic.
     pub critic: Critic,
+    /// Values to start learning from instead of `q_init` (knowledge transfer).
+    pub initial: Option<QTable>,
 }
 
 impl Setup {
@@ -96,6 +98,7 @@ impl Setup {
             world: World::new(map, p),
             critic,
             config,
+            initial: None,
         })
     }
 
@@ -111,7 +114,7 @@ impl Setup {
 
     /// A fresh learner for this configuration.
     pub fn learner(&self) -> Agent {
-        Agent::with_initial(
+        let mut agent = Agent::with_initial(
             self.config.method(),
             Symbolic.n_states(),
             Action::COUNT,
@@ -119,7 +122,11 @@ impl Setup {
             self.config.gamma,
             self.config.exploration(),
             self.config.q_init,
-        )
+        );
+        if let Some(q) = &self.initial {
+            agent.seed_values(q);
+        }
+        agent
     }
 }
 

@@ -273,3 +273,78 @@ fn reproduce_writes_its_report() {
     ]);
     assert!(err.contains("already holds results"), "{err}");
 }
+
+#[test]
+fn experiments_run_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("learners");
+    let text = ok(&[
+        "experiment",
+        "learners",
+        "--episodes",
+        "20",
+        "--seeds",
+        "2",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    for name in [
+        "q-learning",
+        "sarsa",
+        "expected-sarsa",
+        "double-q",
+        "q-lambda",
+    ] {
+        assert!(text.contains(name), "{name} missing from\n{text}");
+    }
+    for f in [
+        "learners.csv",
+        "report.md",
+        "index.html",
+        "curves.png",
+        "experiment.toml",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    assert!(out.join("double-q-traffic/seed-002/qtable.json").exists());
+    // Everything is finished: resuming reads it all back and writes the same table.
+    let before = std::fs::read_to_string(out.join("learners.csv")).unwrap();
+    ok(&["experiment", "learners", "--resume", s(&out), "-q"]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("learners.csv")).unwrap(),
+        before
+    );
+    let err = fails(&["experiment", "transfer", "--resume", s(&out), "-q"]);
+    assert!(
+        err.contains("holds a `learners` experiment, not `transfer`"),
+        "{err}"
+    );
+
+    let out = dir.path().join("transfer");
+    let text = ok(&[
+        "experiment",
+        "transfer",
+        "--maps",
+        "a,b",
+        "--episodes",
+        "20",
+        "--seeds",
+        "2",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert!(text.contains("jump-start"), "{text}");
+    assert!(out.join("transfer.csv").exists() && out.join("scratch/seed-002/metrics.csv").exists());
+    let err = fails(&[
+        "experiment",
+        "transfer",
+        "--maps",
+        "a,nowhere",
+        "--out",
+        s(&dir.path().join("t2")),
+        "-q",
+    ]);
+    assert!(err.contains("--maps") && err.contains("nowhere"), "{err}");
+}

@@ -107,6 +107,25 @@ impl Agent {
         }
     }
 
+    /// Start from the values of `q` (learned elsewhere, e.g. on another map):
+    /// every table takes them; visits start again from zero. `false` when the
+    /// shapes differ.
+    pub fn seed_values(&mut self, q: &QTable) -> bool {
+        let (ns, na) = (self.q.n_states(), self.q.n_actions());
+        if (q.n_states(), q.n_actions()) != (ns, na) {
+            return false;
+        }
+        let fresh = |q: &QTable| QTable::from_parts(ns, na, q.values().to_vec(), vec![0; ns * na]);
+        let Some(table) = fresh(q) else {
+            return false;
+        };
+        if let Some(pair) = &mut self.pair {
+            **pair = (table.clone(), table.clone());
+        }
+        self.q = table;
+        true
+    }
+
     /// The method.
     pub fn method(&self) -> Method {
         self.method

@@ -1,0 +1,727 @@
+//! Experiments beyond the paper (SPEC §9): every learner under both critics,
+//! and knowledge transfer from simple maps to complex ones (Fig. 3 caption).
+//! Each run lives in its own folder, so that experiments stop and resume like
+//! single runs.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+
+use crate::config::{Config, CriticKind, LearnerKind};
+use crate::output::{self, MA_WINDOW};
+use crate::plot::{self, PALETTE, Panel, Series};
+use crate::readout::TABLE2;
+use crate::report::escape;
+use crate::reproduce::{Arm, ArmsEnded, CriticSummary, run_arms};
+use crate::run::{RunResult, Setup};
+use crate::session::{Outcome, SessionOptions, run_in_dir};
+
+/// Mean and the half-width of a 95% confidence interval (Student's t) over seeds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    pub mean: f64,
+    pub ci95: f64,
+    pub n: usize,
+}
+
+impl Estimate {
+    /// The estimate of a sample.
+    pub fn of(xs: &[f64]) -> Estimate {
+        let n = xs.len();
+        if n == 0 {
+            return Estimate::default();
+        }
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        if n < 2 {
+            return Estimate {
+                mean,
+                ci95: f64::NAN,
+                n,
+            };
+        }
+        let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64;
+        Estimate {
+            mean,
+            ci95: t975(n - 1) * libm::sqrt(var / n as f64),
+            n,
+        }
+    }
+}
+
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.ci95.is_finite() {
+            write!(f, "{:.3} ± {:.3}", self.mean, self.ci95)
+        } else {
+            write!(f, "{:.3}", self.mean)
+        }
+    }
+}
+
+/// The 97.5% quantile of Student's t with `df` degrees of freedom.
+fn t975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    T.get(df.wrapping_sub(1)).copied().unwrap_or(1.96)
+}
+
+/// How an experiment ended.
+#[derive(Clone, Debug)]
+pub enum Ended<T> {
+    Done(T),
+    /// Stopped on request: `finished` of `total` runs are done; the others hold checkpoints.
+    Interrupted {
+        finished: usize,
+        total: usize,
+    },
+}
+
+/// An experiment's own settings, kept in `DIR/experiment.toml` for `--resume`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// `learners` or `transfer`.
+    pub experiment: String,
+    pub seeds: usize,
+    pub seed: u64,
+    /// The chain of maps (transfer).
+    #[serde(default)]
+    pub maps: Vec<String>,
+}
+
+/// Where and how an experiment runs.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// The configuration every run starts from.
+    pub base: Config,
+    /// Seeds per arm: `base.seed`, `base.seed + 1`, ….
+    pub seeds: usize,
+    /// Worker threads; `None` for all cores.
+    pub jobs: Option<usize>,
+    pub out: PathBuf,
+    pub resume: bool,
+}
+
+/// An experiment's defaults, under any configuration file and flags. Transfer
+/// explores at a constant ε = 0.1 for 500 episodes a map, on both arms: with ε
+/// falling from 1.0 on every map, exploration would drown the carried values.
+pub fn defaults(experiment: &str) -> Config {
+    match experiment {
+        "transfer" => Config {
+            episodes: 500,
+            epsilon_schedule: crate::config::ScheduleKind::Constant,
+            epsilon_start: 0.1,
+            ..Config::default()
+        },
+        _ => Config::default(),
+    }
+}
+
+/// Mean average reward per step over the last tenth of a run's episodes.
+pub fn final_reward(run: &RunResult) -> f64 {
+    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
+    let tenth = (avg.len() / 10).max(1);
+    avg[avg.len().saturating_sub(tenth)..].iter().sum::<f64>() / tenth.min(avg.len()).max(1) as f64
+}
+
+/// Every learner under both critics.
+#[derive(Clone, Debug)]
+pub struct Learners {
+    pub options: Options,
+    /// Per arm: its learner and its summary (critic, runs, recovery, curves).
+    pub arms: Vec<(LearnerKind, CriticSummary)>,
+}
+
+/// Run `glance experiment learners`.
+pub fn learners(
+    options: Options,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<Learners>> {
+    let mut arms = Vec::new();
+    let mut kinds = Vec::new();
+    for critic in [CriticKind::Rules, CriticKind::Traffic] {
+        for learner in LearnerKind::ALL {
+            kinds.push(learner);
+            arms.push(Arm {
+                label: format!("{}-{}", learner.name(), critic.name()),
+                config: Config {
+                    learner,
+                    critic,
+                    ..options.base.clone()
+                },
+            });
+        }
+    }
+    let runs = match run_arms(
+        &arms,
+        options.seeds,
+        options.jobs,
+        &options.out,
+        options.resume,
+        stop,
+        progress,
+    )? {
+        ArmsEnded::Done(runs) => runs,
+        ArmsEnded::Interrupted { finished, total } => {
+            return Ok(Ended::Interrupted { finished, total });
+        }
+    };
+    let arms = arms
+        .iter()
+        .zip(runs)
+        .zip(kinds)
+        .map(|((arm, runs), kind)| (kind, CriticSummary::of(arm.config.critic, runs)))
+        .collect();
+    Ok(Ended::Done(Learners { options, arms }))
+}
+
+impl Learners {
+    /// One row per (learner, critic): rewards with 95% intervals, evaluation, Table 2 recovery.
+    pub fn rows(&self) -> Vec<Vec<String>> {
+        self.arms
+            .iter()
+            .map(|(kind, c)| {
+                let finals: Vec<f64> = c.runs.iter().map(final_reward).collect();
+                let evals: Vec<f64> = c.runs.iter().map(|r| r.eval.avg_reward).collect();
+                let reds: Vec<f64> = c.runs.iter().map(|r| r.eval.red_lights as f64).collect();
+                let mut row = vec![
+                    kind.name().to_string(),
+                    c.critic.name().to_string(),
+                    c.runs.len().to_string(),
+                    Estimate::of(&finals).to_string(),
+                    Estimate::of(&evals).to_string(),
+                    Estimate::of(&reds).to_string(),
+                    format!("{}/{}", c.no_red_seeds, c.runs.len()),
+                    format!("{:.0}", c.mean_signal_entries),
+                ];
+                for rec in &c.recovery {
+                    row.push(format!("{}/{}", rec.motor, rec.seeds));
+                    row.push(format!("{}/{}", rec.attention, rec.seeds));
+                }
+                row
+            })
+            .collect()
+    }
+
+    fn head() -> Vec<String> {
+        let mut h: Vec<String> = [
+            "learner",
+            "critic",
+            "seeds",
+            "final reward",
+            "eval reward",
+            "eval red lights",
+            "seeds with no red",
+            "light entries",
+        ]
+        .map(String::from)
+        .to_vec();
+        for row in TABLE2 {
+            h.push(format!("rule {} motor", row.rule));
+            h.push(format!("rule {} attention", row.rule));
+        }
+        h
+    }
+
+    /// `learners.csv`: the rows with numbers split into columns a spreadsheet reads.
+    pub fn csv(&self) -> String {
+        let mut out = String::from(
+            "learner,critic,seeds,final_reward_mean,final_reward_ci95,eval_reward_mean,eval_reward_ci95,eval_red_lights_mean,no_red_seeds,signal_entries_mean",
+        );
+        for row in TABLE2 {
+            let _ = write!(out, ",rule{r}_motor,rule{r}_attention", r = row.rule);
+        }
+        out.push('\n');
+        for (kind, c) in &self.arms {
+            let finals = Estimate::of(&c.runs.iter().map(final_reward).collect::<Vec<_>>());
+            let evals = Estimate::of(&c.runs.iter().map(|r| r.eval.avg_reward).collect::<Vec<_>>());
+            let _ = write!(
+                out,
+                "{},{},{},{},{},{},{},{},{},{}",
+                kind.name(),
+                c.critic.name(),
+                c.runs.len(),
+                finals.mean,
+                finals.ci95,
+                evals.mean,
+                evals.ci95,
+                c.mean_red_lights,
+                c.no_red_seeds,
+                c.mean_signal_entries
+            );
+            for rec in &c.recovery {
+                let _ = write!(
+                    out,
+                    ",{},{}",
+                    rec.fraction(rec.motor),
+                    rec.fraction(rec.attention)
+                );
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The table for the terminal.
+    pub fn terminal(&self) -> String {
+        text_table(&Learners::head(), &self.rows())
+    }
+
+    /// Write `learners.csv`, the curves, `report.md` and `index.html` (run folders are already written).
+    pub fn write(&self) -> Result<()> {
+        let out = &self.options.out;
+        output::write_file(out, "learners.csv", self.csv().as_bytes())?;
+        let panels: Vec<Panel> = [CriticKind::Rules, CriticKind::Traffic]
+            .into_iter()
+            .map(|critic| Panel {
+                title: format!(
+                    "{} critic: {MA_WINDOW}-episode average reward, mean ± 1 s.d. over seeds",
+                    critic.name()
+                ),
+                y_label: "avg reward".into(),
+                series: self
+                    .arms
+                    .iter()
+                    .filter(|(_, c)| c.critic == critic)
+                    .enumerate()
+                    .map(|(i, (kind, c))| {
+                        band_series(kind.name(), &c.curve_ma.mean, &c.curve_ma.sd, i)
+                    })
+                    .collect(),
+            })
+            .collect();
+        let title = format!(
+            "every learner on map {}, {} seeds",
+            self.options.base.map, self.options.seeds
+        );
+        plot::write_curves(
+            &out.join("curves.png"),
+            &out.join("curves.svg"),
+            &title,
+            &panels,
+        )
+        .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
+        let intro = format!(
+            "Every learner on map `{}` under both critics, {} seeds each (α = {}, γ = {}, λ = {} for Q(λ), {} episodes of {} steps). Rewards are average reward per step: the final one over the last tenth of the episodes, the evaluation one over {} greedy episodes; ± is a 95% confidence interval over seeds (Student's t). Rule columns count the seeds whose greedy policy matches Table 2's motor action and attention.",
+            self.options.base.map,
+            self.options.seeds,
+            self.options.base.alpha,
+            self.options.base.gamma,
+            self.options.base.lambda,
+            self.options.base.episodes,
+            self.options.base.episode_steps,
+            self.options.base.eval_episodes
+        );
+        write_reports(
+            out,
+            "glance experiment learners",
+            &intro,
+            &Learners::head(),
+            &self.rows(),
+            &self.options.base,
+        )
+    }
+}
+
+/// A series with a ±1 s.d. band.
+fn band_series(label: &str, mean: &[f64], sd: &[f64], i: usize) -> Series {
+    Series {
+        label: label.to_string(),
+        mean: mean.to_vec(),
+        band: Some((
+            mean.iter().zip(sd).map(|(m, s)| m - s).collect(),
+            mean.iter().zip(sd).map(|(m, s)| m + s).collect(),
+        )),
+        color: PALETTE[i % PALETTE.len()],
+    }
+}
+
+/// A plain-text table with aligned columns.
+fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..head.len())
+        .map(|i| {
+            rows.iter()
+                .filter_map(|r| r.get(i))
+                .map(|c| c.chars().count())
+                .chain([head[i].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let line = |cells: &[String]| {
+        let mut l = cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:<w$}"))
+            .collect::<Vec<_>>()
+            .join("  ");
+        l.truncate(l.trim_end().len());
+        l
+    };
+    let mut out = line(head) + "\n";
+    for r in rows {
+        out.push_str(&line(r));
+        out.push('\n');
+    }
+    out
+}
+
+/// `report.md` and a self-contained `index.html` with the curves inline.
+fn write_reports(
+    out: &Path,
+    title: &str,
+    intro: &str,
+    head: &[String],
+    rows: &[Vec<String>],
+    base: &Config,
+) -> Result<()> {
+    let mut md = format!(
+        "# {title}\n\n{intro}\n\n![curves](curves.png)\n\n| {} |\n|{}\n",
+        head.join(" | "),
+        "---|".repeat(head.len())
+    );
+    for r in rows {
+        let _ = writeln!(md, "| {} |", r.join(" | "));
+    }
+    output::write_file(out, "report.md", md.as_bytes())?;
+    let svg = std::fs::read_to_string(out.join("curves.svg")).unwrap_or_default();
+    let mut html = format!(
+        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0;font-size:90%}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:left}}th{{background:#f3f3f3}}</style></head><body>\n<h1>{t}</h1><p>{}</p>\n<div>{}</div>\n<table><tr>{}</tr>",
+        escape(intro),
+        svg.find("<svg").map_or("", |i| &svg[i..]),
+        head.iter()
+            .map(|h| format!("<th>{}</th>", escape(h)))
+            .collect::<String>(),
+        t = escape(title)
+    );
+    for r in rows {
+        let _ = write!(
+            html,
+            "<tr>{}</tr>",
+            r.iter()
+                .map(|c| format!("<td>{}</td>", escape(c)))
+                .collect::<String>()
+        );
+    }
+    let _ = write!(
+        html,
+        "</table><details><summary>Configuration</summary><pre>{}</pre></details></body></html>\n",
+        escape(&base.to_toml())
+    );
+    output::write_file(out, "index.html", html.as_bytes())
+        .map(|_| ())
+        .with_context(|| format!("{}: cannot write the report", out.display()))
+}
+
+/// What transfer measures on one learning curve (average reward per step per episode).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurveStats {
+    /// Mean over the first 50 episodes (or the first tenth when shorter).
+    pub jump_start: f64,
+    /// First episode (1-based) whose 50-episode average closes 95% of the way
+    /// from the curve's start to its final reward.
+    pub to_95: f64,
+    /// Mean over every episode (the area under the curve, per episode).
+    pub auc: f64,
+    /// Mean over the last tenth.
+    pub final_reward: f64,
+}
+
+impl CurveStats {
+    /// Measure one curve.
+    pub fn of(avg: &[f64]) -> CurveStats {
+        let n = avg.len().max(1);
+        let first = MA_WINDOW.min((n / 10).max(1)).min(avg.len()).max(1);
+        let tenth = (n / 10).max(1).min(avg.len()).max(1);
+        let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
+        let jump_start = mean(&avg[..first.min(avg.len())]);
+        let final_reward = mean(&avg[avg.len() - tenth.min(avg.len())..]);
+        let ma = plot::moving_average(avg, MA_WINDOW);
+        let goal = jump_start + 0.95 * (final_reward - jump_start);
+        let rising = final_reward >= jump_start;
+        let to_95 = ma
+            .iter()
+            .position(|&v| if rising { v >= goal } else { v <= goal })
+            .map_or(n as f64, |i| (i + 1) as f64);
+        CurveStats {
+            jump_start,
+            to_95,
+            auc: mean(avg),
+            final_reward,
+        }
+    }
+}
+
+/// Learning on a chain of maps, carrying the Q-table, against the last map from scratch.
+#[derive(Clone, Debug)]
+pub struct Transfer {
+    pub options: Options,
+    /// The maps of the chain, in order.
+    pub maps: Vec<String>,
+    /// Per seed: the runs of the chain, stage by stage.
+    pub chains: Vec<Vec<RunResult>>,
+    /// Per seed: the run on the last map from scratch.
+    pub scratch: Vec<RunResult>,
+}
+
+/// Run `glance experiment transfer`: per seed, learn on `maps[0]`, continue on
+/// each next map from the values learned so far, and learn on the last map from
+/// scratch; seeds run in parallel.
+pub fn transfer(
+    options: Options,
+    maps: Vec<String>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<Transfer>> {
+    if maps.is_empty() {
+        anyhow::bail!("--maps: give at least one map");
+    }
+    for m in &maps {
+        Setup::new(Config {
+            map: m.clone(),
+            ..options.base.clone()
+        })?;
+    }
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = options.jobs {
+        builder = builder.num_threads(j);
+    }
+    let pool = builder.build().context("cannot start the worker threads")?;
+    let session = SessionOptions {
+        checkpoint_every: None,
+        resume: options.resume,
+    };
+    let seeds: Vec<u64> = (0..options.seeds as u64)
+        .map(|i| options.base.seed.wrapping_add(i))
+        .collect();
+    let per_seed: Vec<Result<Option<(Vec<RunResult>, RunResult)>>> = pool.install(|| {
+        seeds
+            .par_iter()
+            .map(|&seed| -> Result<Option<(Vec<RunResult>, RunResult)>> {
+                let base = Config {
+                    seed,
+                    ..options.base.clone()
+                };
+                let seed_dir = format!("seed-{seed:03}");
+                let mut chain = Vec::new();
+                let mut carried = None;
+                for (k, map) in maps.iter().enumerate() {
+                    let mut setup = Setup::new(Config {
+                        map: map.clone(),
+                        ..base.clone()
+                    })?;
+                    setup.initial = carried.take();
+                    let name = Path::new(map)
+                        .file_stem()
+                        .map_or(map.clone(), |s| s.to_string_lossy().into_owned());
+                    let dir = options
+                        .out
+                        .join("chain")
+                        .join(&seed_dir)
+                        .join(format!("{}-{name}", k + 1));
+                    match run_in_dir(&setup, &dir, session, stop, progress)? {
+                        Outcome::Finished(run) => {
+                            carried = Some(run.q.clone());
+                            chain.push(*run);
+                        }
+                        Outcome::Interrupted { .. } => return Ok(None),
+                    }
+                }
+                let last = maps.last().cloned().unwrap_or_default();
+                let setup = Setup::new(Config { map: last, ..base })?;
+                let dir = options.out.join("scratch").join(&seed_dir);
+                match run_in_dir(&setup, &dir, session, stop, progress)? {
+                    Outcome::Finished(run) => Ok(Some((chain, *run))),
+                    Outcome::Interrupted { .. } => Ok(None),
+                }
+            })
+            .collect()
+    });
+    let total = per_seed.len();
+    let mut chains = Vec::new();
+    let mut scratch = Vec::new();
+    for r in per_seed {
+        if let Some((c, s)) = r? {
+            chains.push(c);
+            scratch.push(s);
+        }
+    }
+    if chains.len() < total {
+        return Ok(Ended::Interrupted {
+            finished: chains.len(),
+            total,
+        });
+    }
+    Ok(Ended::Done(Transfer {
+        options,
+        maps,
+        chains,
+        scratch,
+    }))
+}
+
+impl Transfer {
+    fn stats(runs: &[&RunResult]) -> Vec<CurveStats> {
+        runs.iter()
+            .map(|r| {
+                CurveStats::of(
+                    &r.episodes
+                        .iter()
+                        .map(|m| m.avg_reward())
+                        .collect::<Vec<_>>(),
+                )
+            })
+            .collect()
+    }
+
+    /// Per measure: (name, transferred, from scratch, paired difference).
+    pub fn measures(&self) -> Vec<(&'static str, Estimate, Estimate, Estimate)> {
+        let last: Vec<&RunResult> = self.chains.iter().filter_map(|c| c.last()).collect();
+        let scratch: Vec<&RunResult> = self.scratch.iter().collect();
+        let (t, s) = (Transfer::stats(&last), Transfer::stats(&scratch));
+        let pick = |f: fn(&CurveStats) -> f64| {
+            let a: Vec<f64> = t.iter().map(f).collect();
+            let b: Vec<f64> = s.iter().map(f).collect();
+            let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
+            (Estimate::of(&a), Estimate::of(&b), Estimate::of(&d))
+        };
+        let named: [(&'static str, fn(&CurveStats) -> f64); 4] = [
+            ("jump-start (first episodes' reward)", |c| c.jump_start),
+            ("episodes to 95% of the final reward", |c| c.to_95),
+            ("area under the curve (mean reward)", |c| c.auc),
+            ("final reward (last tenth)", |c| c.final_reward),
+        ];
+        named
+            .into_iter()
+            .map(|(name, f)| {
+                let (a, b, d) = pick(f);
+                (name, a, b, d)
+            })
+            .collect()
+    }
+
+    fn head() -> Vec<String> {
+        [
+            "measure",
+            "transferred",
+            "from scratch",
+            "difference (paired)",
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+
+    fn rows(&self) -> Vec<Vec<String>> {
+        self.measures()
+            .into_iter()
+            .map(|(name, a, b, d)| {
+                vec![
+                    name.to_string(),
+                    a.to_string(),
+                    b.to_string(),
+                    d.to_string(),
+                ]
+            })
+            .collect()
+    }
+
+    /// The table for the terminal.
+    pub fn terminal(&self) -> String {
+        text_table(&Transfer::head(), &self.rows())
+    }
+
+    /// `transfer.csv`: one row per measure with means and 95% half-widths.
+    pub fn csv(&self) -> String {
+        let mut out = String::from(
+            "measure,transferred_mean,transferred_ci95,scratch_mean,scratch_ci95,difference_mean,difference_ci95\n",
+        );
+        for (name, a, b, d) in self.measures() {
+            let _ = writeln!(
+                out,
+                "{name},{},{},{},{},{},{}",
+                a.mean, a.ci95, b.mean, b.ci95, d.mean, d.ci95
+            );
+        }
+        out
+    }
+
+    /// Write `transfer.csv`, the curves, `report.md` and `index.html`.
+    pub fn write(&self) -> Result<()> {
+        let out = &self.options.out;
+        output::write_file(out, "transfer.csv", self.csv().as_bytes())?;
+        let band = |runs: Vec<&RunResult>| {
+            let curves: Vec<Vec<f64>> = runs
+                .iter()
+                .map(|r| {
+                    plot::moving_average(
+                        &r.episodes
+                            .iter()
+                            .map(|m| m.avg_reward())
+                            .collect::<Vec<_>>(),
+                        MA_WINDOW,
+                    )
+                })
+                .collect();
+            let n = curves.first().map_or(0, Vec::len);
+            let k = curves.len().max(1) as f64;
+            let mean: Vec<f64> = (0..n)
+                .map(|i| curves.iter().map(|c| c[i]).sum::<f64>() / k)
+                .collect();
+            let sd: Vec<f64> = (0..n)
+                .map(|i| {
+                    libm::sqrt(curves.iter().map(|c| (c[i] - mean[i]).powi(2)).sum::<f64>() / k)
+                })
+                .collect();
+            (mean, sd)
+        };
+        let last = self.maps.last().cloned().unwrap_or_default();
+        let (tm, ts) = band(self.chains.iter().filter_map(|c| c.last()).collect());
+        let (sm, ss) = band(self.scratch.iter().collect());
+        let panels = vec![Panel {
+            title: format!(
+                "map {last}: {MA_WINDOW}-episode average reward, mean ± 1 s.d. over seeds"
+            ),
+            y_label: "avg reward".into(),
+            series: vec![
+                band_series(
+                    &format!("after {}", self.maps[..self.maps.len() - 1].join(", ")),
+                    &tm,
+                    &ts,
+                    0,
+                ),
+                band_series("from scratch", &sm, &ss, 1),
+            ],
+        }];
+        let title = format!("transfer {} vs {last} from scratch", self.maps.join(" → "));
+        plot::write_curves(
+            &out.join("curves.png"),
+            &out.join("curves.svg"),
+            &title,
+            &panels,
+        )
+        .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
+        let intro = format!(
+            "Learn on {} in turn, carrying the Q-table from map to map, against learning on {last} from scratch; {} seeds, {} episodes a map, {} critic, {} learner. Measures on the last map's curve of average reward per step; ± is a 95% confidence interval over seeds (Student's t); the difference is paired by seed.",
+            self.maps.join(" → "),
+            self.options.seeds,
+            self.options.base.episodes,
+            self.options.base.critic.name(),
+            self.options.base.learner.name()
+        );
+        write_reports(
+            out,
+            "glance experiment transfer",
+            &intro,
+            &Transfer::head(),
+            &self.rows(),
+            &self.options.base,
+        )
+    }
+}

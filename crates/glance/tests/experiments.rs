@@ -1,0 +1,83 @@
+//! Experiments beyond the paper: every learner, and knowledge transfer.
+
+use std::sync::atomic::AtomicBool;
+
+use glance::config::{Config, CriticKind, LearnerKind};
+use glance::experiment::{self, Ended, Options};
+use glance::readout::check_table2;
+use glance::reproduce::{Arm, ArmsEnded, run_arms};
+
+#[test]
+fn every_learner_recovers_the_table2_motor_rules_on_a_small_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let arms: Vec<Arm> = LearnerKind::ALL
+        .into_iter()
+        .map(|learner| Arm {
+            label: learner.name().into(),
+            config: Config {
+                map: "a".into(),
+                learner,
+                critic: CriticKind::Rules,
+                episodes: 1000,
+                eval_episodes: 5,
+                ..Config::default()
+            },
+        })
+        .collect();
+    let ArmsEnded::Done(runs) = run_arms(
+        &arms,
+        5,
+        None,
+        dir.path(),
+        false,
+        &AtomicBool::new(false),
+        &|_| {},
+    )
+    .unwrap() else {
+        panic!("nothing asked it to stop");
+    };
+    for (arm, runs) in arms.iter().zip(runs) {
+        for seed_run in &runs {
+            for (row, m) in check_table2(&seed_run.q).iter().enumerate() {
+                assert!(
+                    m.motor,
+                    "{}, seed {}: Table 2 row {row} motor not learned",
+                    arm.label, seed_run.config.seed
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn transfer_from_simple_maps_jump_starts_the_complex_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = Options {
+        base: Config {
+            eval_episodes: 2,
+            ..experiment::defaults("transfer")
+        },
+        seeds: 10,
+        jobs: None,
+        out: dir.path().to_path_buf(),
+        resume: false,
+    };
+    let maps = ["a", "b", "c", "d"].map(String::from).to_vec();
+    let Ended::Done(t) =
+        experiment::transfer(options, maps, &AtomicBool::new(false), &|_| {}).unwrap()
+    else {
+        panic!("nothing asked it to stop");
+    };
+    let measures = t.measures();
+    let (name, transferred, scratch, diff) = &measures[0];
+    assert!(name.starts_with("jump-start"));
+    // Stated margin: at least 0.3 reward per step better at the start, the 95% interval above zero.
+    assert!(
+        diff.mean > 0.3 && diff.mean - diff.ci95 > 0.0,
+        "jump-start {transferred} vs {scratch}: {diff}"
+    );
+    t.write().unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("transfer.csv")).unwrap();
+    assert!(csv.starts_with("measure,transferred_mean"));
+    assert!(dir.path().join("chain/seed-001/4-d/qtable.json").exists());
+}
