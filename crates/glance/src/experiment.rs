@@ -410,9 +410,9 @@ fn write_reports(
                 .collect::<String>()
         );
     }
-    let _ = write!(
+    let _ = writeln!(
         html,
-        "</table><details><summary>Configuration</summary><pre>{}</pre></details></body></html>\n",
+        "</table><details><summary>Configuration</summary><pre>{}</pre></details></body></html>",
         escape(&base.to_toml())
     );
     output::write_file(out, "index.html", html.as_bytes())
@@ -459,6 +459,13 @@ impl CurveStats {
     }
 }
 
+/// One seed's transfer runs: the chain's, stage by stage, and the one from scratch
+/// (`None` when stopped).
+type SeedRuns = Option<(Vec<RunResult>, RunResult)>;
+
+/// One of transfer's measures of a curve.
+type Measure = fn(&CurveStats) -> f64;
+
 /// Learning on a chain of maps, carrying the Q-table, against the last map from scratch.
 #[derive(Clone, Debug)]
 pub struct Transfer {
@@ -501,10 +508,10 @@ pub fn transfer(
     let seeds: Vec<u64> = (0..options.seeds as u64)
         .map(|i| options.base.seed.wrapping_add(i))
         .collect();
-    let per_seed: Vec<Result<Option<(Vec<RunResult>, RunResult)>>> = pool.install(|| {
+    let per_seed: Vec<Result<SeedRuns>> = pool.install(|| {
         seeds
             .par_iter()
-            .map(|&seed| -> Result<Option<(Vec<RunResult>, RunResult)>> {
+            .map(|&seed| -> Result<SeedRuns> {
                 let base = Config {
                     seed,
                     ..options.base.clone()
@@ -592,7 +599,7 @@ impl Transfer {
             let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
             (Estimate::of(&a), Estimate::of(&b), Estimate::of(&d))
         };
-        let named: [(&'static str, fn(&CurveStats) -> f64); 4] = [
+        let named: [(&'static str, Measure); 4] = [
             ("jump-start (first episodes' reward)", |c| c.jump_start),
             ("episodes to 95% of the final reward", |c| c.to_95),
             ("area under the curve (mean reward)", |c| c.auc),
