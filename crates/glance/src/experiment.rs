@@ -4,7 +4,7 @@
 //! single runs.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
@@ -15,7 +15,7 @@ use crate::output::{self, MA_WINDOW};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::TABLE2;
 use crate::report::escape;
-use crate::reproduce::{Arm, ArmsEnded, CriticSummary, run_arms};
+use crate::reproduce::{Arm, ArmsEnded, Band, CriticSummary, run_arms};
 use crate::run::{RunResult, Setup};
 use crate::session::{Outcome, SessionOptions, run_in_dir};
 
@@ -95,18 +95,7 @@ pub struct Settings {
     pub maps: Vec<String>,
 }
 
-/// Where and how an experiment runs.
-#[derive(Clone, Debug)]
-pub struct Options {
-    /// The configuration every run starts from.
-    pub base: Config,
-    /// Seeds per arm: `base.seed`, `base.seed + 1`, ….
-    pub seeds: usize,
-    /// Worker threads; `None` for all cores.
-    pub jobs: Option<usize>,
-    pub out: PathBuf,
-    pub resume: bool,
-}
+pub use crate::reproduce::Options;
 
 /// An experiment's defaults, under any configuration file and flags. Transfer
 /// explores at a constant ε = 0.1 for 500 episodes a map, on both arms: with ε
@@ -301,13 +290,6 @@ impl Learners {
             "every learner on map {}, {} seeds",
             self.options.base.map, self.options.seeds
         );
-        plot::write_curves(
-            &out.join("curves.png"),
-            &out.join("curves.svg"),
-            &title,
-            &panels,
-        )
-        .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
         let intro = format!(
             "Every learner on map `{}` under both critics, {} seeds each (α = {}, γ = {}, λ = {} for Q(λ), {} episodes of {} steps). Rewards are average reward per step: the final one over the last tenth of the episodes, the evaluation one over {} greedy episodes; ± is a 95% confidence interval over seeds (Student's t). Rule columns count the seeds whose greedy policy matches Table 2's motor action and attention.",
             self.options.base.map,
@@ -321,10 +303,11 @@ impl Learners {
         );
         write_reports(
             out,
+            &panels,
+            &title,
             "glance experiment learners",
             &intro,
-            &Learners::head(),
-            &self.rows(),
+            (&Learners::head(), &self.rows()),
             &self.options.base,
         )
     }
@@ -373,15 +356,24 @@ fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
     out
 }
 
-/// `report.md` and a self-contained `index.html` with the curves inline.
+/// `curves.png` and `curves.svg` of `panels`, then `report.md` and a
+/// self-contained `index.html` with the curves inline.
 fn write_reports(
     out: &Path,
+    panels: &[Panel],
+    curves_title: &str,
     title: &str,
     intro: &str,
-    head: &[String],
-    rows: &[Vec<String>],
+    (head, rows): (&[String], &[Vec<String>]),
     base: &Config,
 ) -> Result<()> {
+    plot::write_curves(
+        &out.join("curves.png"),
+        &out.join("curves.svg"),
+        curves_title,
+        panels,
+    )
+    .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
     let mut md = format!(
         "# {title}\n\n{intro}\n\n![curves](curves.png)\n\n| {} |\n|{}\n",
         head.join(" | "),
@@ -676,17 +668,8 @@ impl Transfer {
                     )
                 })
                 .collect();
-            let n = curves.first().map_or(0, Vec::len);
-            let k = curves.len().max(1) as f64;
-            let mean: Vec<f64> = (0..n)
-                .map(|i| curves.iter().map(|c| c[i]).sum::<f64>() / k)
-                .collect();
-            let sd: Vec<f64> = (0..n)
-                .map(|i| {
-                    libm::sqrt(curves.iter().map(|c| (c[i] - mean[i]).powi(2)).sum::<f64>() / k)
-                })
-                .collect();
-            (mean, sd)
+            let b = Band::of(&curves);
+            (b.mean, b.sd)
         };
         let last = self.maps.last().cloned().unwrap_or_default();
         let (tm, ts) = band(self.chains.iter().filter_map(|c| c.last()).collect());
@@ -707,13 +690,6 @@ impl Transfer {
             ],
         }];
         let title = format!("transfer {} vs {last} from scratch", self.maps.join(" → "));
-        plot::write_curves(
-            &out.join("curves.png"),
-            &out.join("curves.svg"),
-            &title,
-            &panels,
-        )
-        .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
         let intro = format!(
             "Learn on {} in turn, carrying the Q-table from map to map, against learning on {last} from scratch; {} seeds, {} episodes a map, {} critic, {} learner. Measures on the last map's curve of average reward per step; ± is a 95% confidence interval over seeds (Student's t); the difference is paired by seed.",
             self.maps.join(" → "),
@@ -724,10 +700,11 @@ impl Transfer {
         );
         write_reports(
             out,
+            &panels,
+            &title,
             "glance experiment transfer",
             &intro,
-            &Transfer::head(),
-            &self.rows(),
+            (&Transfer::head(), &self.rows()),
             &self.options.base,
         )
     }

@@ -58,7 +58,8 @@ pub struct Band {
 }
 
 impl Band {
-    fn of(curves: &[Vec<f64>]) -> Band {
+    /// The band of curves of equal length.
+    pub fn of(curves: &[Vec<f64>]) -> Band {
         let n = curves.first().map_or(0, Vec::len);
         let k = curves.len().max(1) as f64;
         let mut mean = vec![0.0; n];
