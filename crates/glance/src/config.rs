@@ -105,6 +105,11 @@ pub struct Config {
     pub learner: LearnerKind,
     /// Trace decay λ of `q-lambda`, in [0, 1].
     pub lambda: f64,
+    /// Who chooses the attention: `learned` (the agent, the paper's), or a
+    /// baseline: `random` (drawn uniformly each step) or one location always
+    /// (`FL`, `FF`, `FR`, `L`, `F`, `R`, or `N` for none). Baselines need
+    /// Q-learning and ε-greedy.
+    pub attention: String,
     /// Initial value of every Q(s, a); above what can be earned, it is optimistic.
     pub q_init: f64,
     /// Learning rate α, in (0, 1].
@@ -159,6 +164,7 @@ impl Default for Config {
             light_flip_p: None,
             learner: LearnerKind::QLearning,
             lambda: 0.9,
+            attention: "learned".into(),
             q_init: 0.0,
             alpha: 0.3,
             gamma: 0.9,
@@ -344,6 +350,20 @@ impl Config {
                 "episodes × episode_steps (or eval_episodes × episode_steps) exceeds {MAX_TOTAL_STEPS} steps; ask for fewer"
             )));
         }
+        if self.attention != "learned" {
+            if self.forced_groups().is_none() {
+                return Err(ConfigError(format!(
+                    "attention = {:?} is not one of learned, random, FL, FF, FR, L, F, R, N",
+                    self.attention
+                )));
+            }
+            if self.learner != LearnerKind::QLearning || self.policy != PolicyKind::EpsilonGreedy {
+                return Err(ConfigError(format!(
+                    "attention = {:?} is a baseline for learner = \"q-learning\" with policy = \"epsilon-greedy\"; set those keys or attention = \"learned\"",
+                    self.attention
+                )));
+            }
+        }
         if self.map.trim().is_empty() {
             return Err(ConfigError(
                 "map is empty: give a built-in name (a, b, c, d) or a map file".into(),
@@ -355,6 +375,35 @@ impl Config {
     /// The fully resolved configuration as TOML (written as `config.toml`).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// For an attention baseline, the groups of actions the agent chooses
+    /// among (one group per attention it may be given); `None` for `learned`
+    /// or a value that is not an attention.
+    pub fn forced_groups(&self) -> Option<Vec<Vec<usize>>> {
+        use glance_world::{Action, Attention, Motor};
+        let group = |att: Attention| {
+            Motor::ALL
+                .iter()
+                .map(|&motor| {
+                    Action {
+                        motor,
+                        attention: att,
+                    }
+                    .index()
+                })
+                .collect::<Vec<_>>()
+        };
+        match self.attention.as_str() {
+            "learned" => None,
+            "random" => Some(
+                (0..Attention::COUNT)
+                    .filter_map(Attention::from_index)
+                    .map(group)
+                    .collect(),
+            ),
+            name => Attention::parse(name).map(|att| vec![group(att)]),
+        }
     }
 
     /// The learning method.
@@ -432,6 +481,28 @@ mod tests {
             let e = Config::from_toml("run.toml", text).unwrap_err().0;
             assert!(e.starts_with(&format!("run.toml: {key}")), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn attention_baselines_are_checked() {
+        let e = Config::from_toml("run.toml", "attention = \"XX\"")
+            .unwrap_err()
+            .0;
+        assert!(
+            e.contains("attention = \"XX\" is not one of learned, random"),
+            "{e}"
+        );
+        let e = Config::from_toml("run.toml", "attention = \"FR\"\nlearner = \"sarsa\"")
+            .unwrap_err()
+            .0;
+        assert!(
+            e.contains("is a baseline for learner = \"q-learning\""),
+            "{e}"
+        );
+        let c = Config::from_toml("run.toml", "attention = \"random\"").unwrap();
+        assert_eq!(c.forced_groups().unwrap().len(), 7);
+        let c = Config::from_toml("run.toml", "attention = \"N\"").unwrap();
+        assert_eq!(c.forced_groups().unwrap(), vec![vec![6, 13, 20, 27]]);
     }
 
     #[test]

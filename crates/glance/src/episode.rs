@@ -220,7 +220,7 @@ where
     for _ in 0..steps {
         let a = match mode {
             Mode::Learn => learner.act(s, agent_rng),
-            Mode::Evaluate => learner.q().greedy(s),
+            Mode::Evaluate => learner.greedy(s, agent_rng),
         };
         let before = on_step.is_some().then(|| env.world_state().clone());
         let t = env.step(a);

@@ -119,12 +119,12 @@ pub fn final_reward(run: &RunResult) -> f64 {
     avg[avg.len().saturating_sub(tenth)..].iter().sum::<f64>() / tenth.min(avg.len()).max(1) as f64
 }
 
-/// Every learner under both critics.
+/// Every learner and attention baseline under both critics.
 #[derive(Clone, Debug)]
 pub struct Learners {
     pub options: Options,
-    /// Per arm: its learner and its summary (critic, runs, recovery, curves).
-    pub arms: Vec<(LearnerKind, CriticSummary)>,
+    /// Per arm: its learner or baseline and its summary (critic, runs, recovery, curves).
+    pub arms: Vec<(String, CriticSummary)>,
 }
 
 /// Run `glance experiment learners`.
@@ -134,18 +134,28 @@ pub fn learners(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Ended<Learners>> {
     let mut arms = Vec::new();
-    let mut kinds = Vec::new();
+    let mut names = Vec::new();
     for critic in [CriticKind::Rules, CriticKind::Traffic] {
-        for learner in LearnerKind::ALL {
-            kinds.push(learner);
+        let learners =
+            LearnerKind::ALL.map(|learner| (learner.name().to_string(), learner, "learned"));
+        // Baselines: Q-learning whose attention is not its own.
+        let baselines = [
+            ("random-attention", "random"),
+            ("always-FR", "FR"),
+            ("always-N", "N"),
+        ]
+        .map(|(name, attention)| (name.to_string(), LearnerKind::QLearning, attention));
+        for (name, learner, attention) in learners.into_iter().chain(baselines) {
             arms.push(Arm {
-                label: format!("{}-{}", learner.name(), critic.name()),
+                label: format!("{name}-{}", critic.name()),
                 config: Config {
                     learner,
                     critic,
+                    attention: attention.to_string(),
                     ..options.base.clone()
                 },
             });
+            names.push(name);
         }
     }
     let runs = match run_arms(
@@ -165,8 +175,8 @@ pub fn learners(
     let arms = arms
         .iter()
         .zip(runs)
-        .zip(kinds)
-        .map(|((arm, runs), kind)| (kind, CriticSummary::of(arm.config.critic, runs)))
+        .zip(names)
+        .map(|((arm, runs), name)| (name, CriticSummary::of(arm.config.critic, runs)))
         .collect();
     Ok(Ended::Done(Learners { options, arms }))
 }
@@ -181,7 +191,7 @@ impl Learners {
                 let evals: Vec<f64> = c.runs.iter().map(|r| r.eval.avg_reward).collect();
                 let reds: Vec<f64> = c.runs.iter().map(|r| r.eval.red_lights as f64).collect();
                 let mut row = vec![
-                    kind.name().to_string(),
+                    kind.clone(),
                     c.critic.name().to_string(),
                     c.runs.len().to_string(),
                     Estimate::of(&finals).to_string(),
@@ -234,7 +244,7 @@ impl Learners {
             let _ = write!(
                 out,
                 "{},{},{},{},{},{},{},{},{},{}",
-                kind.name(),
+                kind,
                 c.critic.name(),
                 c.runs.len(),
                 finals.mean,
@@ -280,9 +290,7 @@ impl Learners {
                     .iter()
                     .filter(|(_, c)| c.critic == critic)
                     .enumerate()
-                    .map(|(i, (kind, c))| {
-                        band_series(kind.name(), &c.curve_ma.mean, &c.curve_ma.sd, i)
-                    })
+                    .map(|(i, (kind, c))| band_series(kind, &c.curve_ma.mean, &c.curve_ma.sd, i))
                     .collect(),
             })
             .collect();

@@ -126,7 +126,11 @@ impl Setup {
         if let Some(q) = &self.initial {
             agent.seed_values(q);
         }
-        agent
+        // A baseline's groups were checked with the configuration; a refusal leaves the agent free.
+        match self.config.forced_groups() {
+            Some(groups) => agent.clone().with_forced(groups).unwrap_or(agent),
+            None => agent,
+        }
     }
 }
 

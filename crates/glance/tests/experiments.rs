@@ -81,3 +81,38 @@ fn transfer_from_simple_maps_jump_starts_the_complex_one() {
     assert!(csv.starts_with("measure,transferred_mean"));
     assert!(dir.path().join("chain/seed-001/4-d/qtable.json").exists());
 }
+
+#[test]
+fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = |attention: &str| Arm {
+        label: attention.into(),
+        config: Config {
+            critic: CriticKind::Traffic,
+            attention: attention.into(),
+            eval_episodes: 50,
+            ..Config::default()
+        },
+    };
+    let arms = [arm("learned"), arm("N")];
+    let ArmsEnded::Done(runs) = run_arms(
+        &arms,
+        5,
+        None,
+        dir.path(),
+        false,
+        &AtomicBool::new(false),
+        &|_| {},
+    )
+    .unwrap() else {
+        panic!("nothing asked it to stop");
+    };
+    let reds =
+        |runs: &[glance::run::RunResult]| runs.iter().map(|r| r.eval.red_lights).sum::<u64>();
+    let (learned, blind) = (reds(&runs[0]), reds(&runs[1]));
+    // Stated margin: at least twice as many, and at least 100 more over 5 seeds × 50 episodes.
+    assert!(
+        blind >= 2 * learned && blind >= learned + 100,
+        "learned {learned}, always-N {blind}"
+    );
+}

@@ -52,9 +52,16 @@ pub struct Agent {
     traces: Vec<(usize, f64)>,
     /// The action already chosen for the next state (SARSA, Q(λ)).
     next: Option<(usize, usize)>,
+    /// Baselines: each step one group of actions is drawn uniformly and the
+    /// agent chooses within it (something outside the agent decides the rest).
+    forced: Option<Vec<Vec<usize>>>,
     updates: u64,
     divergence: Option<Divergence>,
 }
+
+/// The value of actions an agent may never take (see [`Agent::with_forced`]):
+/// finite, so that tables stay finite, and below anything that can be learned.
+pub const FORBIDDEN: f64 = -1e300;
 
 /// All an agent has learned, for checkpoints.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,8 +109,84 @@ impl Agent {
             policy,
             traces: Vec::new(),
             next: None,
+            forced: None,
             updates: 0,
             divergence: None,
+        }
+    }
+
+    /// Restrict the agent to `groups`: every step one group is drawn uniformly
+    /// and the agent chooses within it, ε-greedily; the target of Q-learning is
+    /// the mean over groups of the best value within each. Actions in no group
+    /// are worth [`FORBIDDEN`]. `None` when a group is empty, an action is out of
+    /// range, or the method is not Q-learning.
+    pub fn with_forced(mut self, groups: Vec<Vec<usize>>) -> Option<Agent> {
+        let n = self.q.n_actions();
+        if self.method != Method::QLearning
+            || groups.is_empty()
+            || groups
+                .iter()
+                .any(|g| g.is_empty() || g.iter().any(|a| *a >= n))
+        {
+            return None;
+        }
+        for a in (0..n).filter(|a| !groups.iter().any(|g| g.contains(a))) {
+            for s in 0..self.q.n_states() {
+                self.q.set(s, a, FORBIDDEN);
+            }
+        }
+        self.forced = Some(groups);
+        Some(self)
+    }
+
+    /// Best value and action within `group` in state `s` (lowest index on ties).
+    fn best_in(&self, s: usize, group: &[usize]) -> (f64, usize) {
+        let mut best = (f64::NEG_INFINITY, group[0]);
+        for &a in group {
+            let v = self.q.get(s, a);
+            if v > best.0 {
+                best = (v, a);
+            }
+        }
+        best
+    }
+
+    /// The value of `s` when the groups are forced: mean over groups of the best within each.
+    fn forced_value(&self, s: usize, groups: &[Vec<usize>]) -> f64 {
+        groups.iter().map(|g| self.best_in(s, g).0).sum::<f64>() / groups.len() as f64
+    }
+
+    /// Choose within a drawn group: ε-greedy, greedy ties at random, or
+    /// greedy with ties toward the lowest index when `greedy`.
+    fn choose_forced<R: Rng>(
+        &self,
+        s: usize,
+        groups: &[Vec<usize>],
+        greedy: bool,
+        rng: &mut R,
+    ) -> usize {
+        let g = if groups.len() == 1 {
+            0
+        } else {
+            rng.random_range(0..groups.len())
+        };
+        let group = &groups[g];
+        if !greedy && self.param > 0.0 && rng.random::<f64>() < self.param {
+            return group[rng.random_range(0..group.len())];
+        }
+        let (best, first) = self.best_in(s, group);
+        if greedy {
+            return first;
+        }
+        let ties: Vec<usize> = group
+            .iter()
+            .copied()
+            .filter(|a| self.q.get(s, *a) == best)
+            .collect();
+        if ties.len() == 1 {
+            ties[0]
+        } else {
+            ties[rng.random_range(0..ties.len())]
         }
     }
 
@@ -254,6 +337,9 @@ impl Learner for Agent {
 
     #[inline]
     fn act<R: Rng>(&mut self, s: usize, rng: &mut R) -> usize {
+        if let Some(groups) = &self.forced {
+            return self.choose_forced(s, groups, false, rng);
+        }
         match self.next.take() {
             Some((ns, a)) if ns == s => a,
             _ => self.policy.select(&self.q, s, self.param, rng),
@@ -264,7 +350,11 @@ impl Learner for Agent {
     fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
         match self.method {
             Method::QLearning => {
-                let target = r + self.gamma * self.q.max(s_next);
+                let next = match &self.forced {
+                    Some(groups) => self.forced_value(s_next, groups),
+                    None => self.q.max(s_next),
+                };
+                let target = r + self.gamma * next;
                 self.step_toward(s, a, target);
             }
             Method::Sarsa => {
@@ -327,6 +417,13 @@ impl Learner for Agent {
         }
         self.q.visit(s, a);
         self.updates += 1;
+    }
+
+    fn greedy<R: Rng>(&self, s: usize, rng: &mut R) -> usize {
+        match &self.forced {
+            Some(groups) => self.choose_forced(s, groups, true, rng),
+            None => self.q.greedy(s),
+        }
     }
 
     fn q(&self) -> &QTable {
@@ -407,6 +504,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Forced to one group, the agent never leaves it, and learns the best action within it.
+    #[test]
+    fn forced_groups_restrict_choice_and_learning() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+        let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
+        let mut agent = Agent::new(Method::QLearning, 1, 4, 0.3, 0.9, policy)
+            .with_forced(vec![vec![1, 3]])
+            .unwrap();
+        agent.begin_episode(0, 1);
+        for _ in 0..500 {
+            let a = agent.act(0, &mut rng);
+            assert!(a == 1 || a == 3);
+            agent.learn(0, a, if a == 3 { 1.0 } else { 0.0 }, 0, &mut rng);
+        }
+        assert_eq!(agent.greedy(0, &mut rng), 3);
+        assert_eq!(
+            agent.q().greedy(0),
+            3,
+            "forbidden actions stay below learned ones"
+        );
+        assert_eq!(agent.q().get(0, 0), FORBIDDEN);
+        assert!(
+            Agent::new(Method::Sarsa, 1, 4, 0.3, 0.9, policy)
+                .with_forced(vec![vec![1]])
+                .is_none()
+        );
     }
 
     #[test]

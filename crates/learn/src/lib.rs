@@ -29,7 +29,7 @@ mod agent;
 mod policy;
 mod qtable;
 
-pub use agent::{Agent, AgentState, Divergence, Method};
+pub use agent::{Agent, AgentState, Divergence, FORBIDDEN, Method};
 pub use policy::{Policy, Schedule};
 pub use qtable::{QTable, Scan};
 
@@ -47,6 +47,11 @@ pub trait Learner {
     /// Learn from the transition (s, a, r, s′). On-policy methods choose the
     /// next action here, with `rng`, and [`Learner::act`] returns it.
     fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R);
+    /// The greedy action in `s` (evaluation): ties toward the lowest index.
+    /// Agents that do not choose every part of their action draw the rest with `rng`.
+    fn greedy<R: Rng>(&self, s: usize, _rng: &mut R) -> usize {
+        self.q().greedy(s)
+    }
     /// The learned action values (the ones the greedy policy reads).
     fn q(&self) -> &QTable;
 }
