@@ -334,8 +334,8 @@ fn band_series(label: &str, mean: &[f64], sd: &[f64], i: usize) -> Series {
     }
 }
 
-/// A plain-text table with aligned columns.
-fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
+/// A plain-text table with aligned columns (the last column unpadded).
+pub fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
     let widths: Vec<usize> = (0..head.len())
         .map(|i| {
             rows.iter()

@@ -49,3 +49,4 @@ pub mod reproduce;
 pub mod run;
 pub mod session;
 pub mod state;
+pub mod sweep;

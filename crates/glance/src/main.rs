@@ -33,6 +33,8 @@ enum Command {
     Reproduce(ReproduceArgs),
     /// Train one agent and write its run folder.
     Train(TrainArgs),
+    /// Run the cross product of configuration values × seeds from a sweep file.
+    Sweep(SweepArgs),
     /// Experiments beyond the paper: every learner, knowledge transfer.
     #[command(subcommand)]
     Experiment(ExperimentCommand),
@@ -48,6 +50,28 @@ enum Command {
     Maps,
     /// Print the default configuration: every key with its default value.
     Config,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    /// The sweep file (TOML: seeds, seed, [base] keys, [grid] lists of values).
+    #[arg(required_unless_present = "resume")]
+    file: Option<PathBuf>,
+    /// Output folder [default: glance-sweeps/FILE-STEM].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Replace the results already in the output folder.
+    #[arg(long)]
+    force: bool,
+    /// Continue the sweep in DIR: finished runs are kept, interrupted ones continue.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["file", "out", "force"])]
+    resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -212,6 +236,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Reproduce(args) => cmd_reproduce(args),
         Command::Train(args) => cmd_train(args),
+        Command::Sweep(args) => cmd_sweep(args),
         Command::Experiment(ExperimentCommand::Learners(args)) => {
             cmd_experiment("learners", args, vec![])
         }
@@ -575,6 +600,61 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_sweep(args: SweepArgs) -> Result<ExitCode> {
+    use glance::sweep::{self, Sweep};
+    if args.jobs == Some(0) {
+        bail!("--jobs 0: give at least one worker thread");
+    }
+    let (path, out) = match (&args.resume, &args.file) {
+        (Some(dir), _) => (dir.join("sweep.toml"), dir.clone()),
+        (None, Some(file)) => {
+            let stem = file
+                .file_stem()
+                .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+            (
+                file.clone(),
+                args.out
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from("glance-sweeps").join(stem)),
+            )
+        }
+        (None, None) => bail!("give a sweep file, or --resume DIR"),
+    };
+    let text = glance::io::read_text(&path)
+        .with_context(|| format!("{}: cannot read the sweep file", path.display()))?;
+    let plan = Sweep::parse(&path.display().to_string(), &text)?;
+    if args.resume.is_none() {
+        output::prepare_dir(&out, args.force, &["sweep.toml", "summary.csv"])?;
+        output::write_file(&out, "sweep.toml", text.as_bytes())?;
+    }
+    let total: u64 = plan
+        .points
+        .iter()
+        .map(|(_, c)| c.episodes as u64)
+        .sum::<u64>()
+        * plan.seeds as u64;
+    let pb = progress_bar(total, args.quiet, "sweeping");
+    let ended = sweep::run(plan, args.jobs, &out, args.resume.is_some(), &STOP, &|n| {
+        pb.inc(n)
+    });
+    pb.finish_and_clear();
+    match ended? {
+        glance::experiment::Ended::Done(swept) => {
+            swept.write(&out)?;
+            print!("{}", swept.terminal());
+            println!("\nwrote {} (sweep.csv, summary.csv)", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        glance::experiment::Ended::Interrupted { finished, total } => {
+            eprintln!(
+                "interrupted: {finished} of {total} runs finished, the others hold checkpoints; resume with: glance sweep --resume {}",
+                out.display()
+            );
+            Ok(ExitCode::from(INTERRUPTED))
+        }
+    }
 }
 
 fn cmd_rules(dir: &Path) -> Result<()> {

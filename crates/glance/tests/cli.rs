@@ -348,3 +348,30 @@ fn experiments_run_and_resume() {
     ]);
     assert!(err.contains("--maps") && err.contains("nowhere"), "{err}");
 }
+
+#[test]
+fn sweep_runs_a_grid_and_refuses_a_bad_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("grid.toml");
+    std::fs::write(
+        &file,
+        "seeds = 2\n[base]\nepisodes = 20\n[grid]\ngamma = [0.5, 0.9]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let text = ok(&["sweep", s(&file), "--out", s(&out), "-q"]);
+    assert!(
+        text.contains("gamma") && text.contains("0.5") && text.contains("0.9"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 20);
+    assert!(
+        out.join("summary.csv").exists() && out.join("gamma-0.5/seed-002/qtable.json").exists()
+    );
+    ok(&["sweep", "--resume", s(&out), "-q"]);
+    assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
+    std::fs::write(&file, "[grid]\ngamma = [1.5]\n").unwrap();
+    let err = fails(&["sweep", s(&file), "--out", s(&dir.path().join("o2")), "-q"]);
+    assert!(err.contains("gamma = 1.5 is outside [0, 1)"), "{err}");
+}

@@ -116,3 +116,39 @@ fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention(
         "learned {learned}, always-N {blind}"
     );
 }
+
+#[test]
+fn a_sweep_stopped_half_way_and_resumed_gives_the_csv_of_one_run_straight_through() {
+    use glance::sweep::{self, Sweep};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let text = "seeds = 2\n[base]\nepisodes = 200\neval_episodes = 2\n[grid]\nalpha = [0.2, 0.4]\ncritic = [\"rules\", \"traffic\"]\n";
+    let plan = || Sweep::parse("s.toml", text).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let (cut, whole) = (tmp.path().join("cut"), tmp.path().join("whole"));
+    let stop = AtomicBool::new(false);
+    let count = AtomicU64::new(0);
+    let half = |n: u64| {
+        if count.fetch_add(n, Ordering::SeqCst) + n >= 800 {
+            stop.store(true, Ordering::SeqCst);
+        }
+    };
+    let never = AtomicBool::new(false);
+    assert!(matches!(
+        sweep::run(plan(), Some(2), &cut, false, &stop, &half).unwrap(),
+        Ended::Interrupted { .. }
+    ));
+    let Ended::Done(resumed) = sweep::run(plan(), Some(2), &cut, true, &never, &|_| {}).unwrap()
+    else {
+        panic!("resuming finishes");
+    };
+    let Ended::Done(straight) =
+        sweep::run(plan(), Some(2), &whole, false, &never, &|_| {}).unwrap()
+    else {
+        panic!("finishes");
+    };
+    let csv = resumed.tidy_csv();
+    assert_eq!(csv, straight.tidy_csv());
+    assert_eq!(resumed.summary_csv(), straight.summary_csv());
+    assert_eq!(csv.lines().count(), 1 + 4 * 2 * 200);
+    assert!(csv.starts_with("alpha,critic,seed,episode,avg_reward"));
+}
