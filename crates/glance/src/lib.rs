@@ -32,6 +32,7 @@
 // Nothing that comes from a file, a flag or an image may panic the library.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod aliasing;
 pub mod checkpoint;
 pub mod config;
 pub mod critic;

@@ -43,6 +43,14 @@ enum Command {
         /// A run folder (holding qtable.json).
         dir: PathBuf,
     },
+    /// Perceptual aliasing of a trained run: states that stand for several world situations.
+    Aliasing {
+        /// A run folder (holding config.toml and qtable.json).
+        dir: PathBuf,
+        /// Greedy episodes to observe.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+    },
     /// Show or check a map.
     #[command(subcommand)]
     Map(MapCommand),
@@ -244,6 +252,9 @@ fn main() -> ExitCode {
             cmd_experiment("transfer", args, maps)
         }
         Command::Rules { dir } => cmd_rules(&dir).map(|()| ExitCode::SUCCESS),
+        Command::Aliasing { dir, episodes } => {
+            cmd_aliasing(&dir, episodes).map(|()| ExitCode::SUCCESS)
+        }
         Command::Map(MapCommand::Show { map, png }) => {
             cmd_map_show(&map, png.as_deref()).map(|()| ExitCode::SUCCESS)
         }
@@ -655,6 +666,26 @@ fn cmd_sweep(args: SweepArgs) -> Result<ExitCode> {
             Ok(ExitCode::from(INTERRUPTED))
         }
     }
+}
+
+fn cmd_aliasing(dir: &Path, episodes: usize) -> Result<()> {
+    let config = Config::from_file(&dir.join("config.toml")).with_context(|| {
+        format!(
+            "{}: not a run folder written by `glance train`",
+            dir.display()
+        )
+    })?;
+    let q = output::read_qtable(&dir.join("qtable.json"))?;
+    let setup = Setup::new(config)?;
+    let rows = glance::aliasing::aliasing(&setup, &q, episodes);
+    print!("{}", glance::aliasing::table(&rows));
+    output::write_file(dir, "aliasing.csv", glance::aliasing::csv(&rows).as_bytes())?;
+    println!(
+        "\n{} aliased states in {episodes} greedy episodes; wrote {}",
+        rows.len(),
+        dir.join("aliasing.csv").display()
+    );
+    Ok(())
 }
 
 fn cmd_rules(dir: &Path) -> Result<()> {

@@ -140,6 +140,12 @@ fn train_then_rules() {
         "{config}"
     );
 
+    let aliasing = ok(&["aliasing", s(&out), "--episodes", "5"]);
+    assert!(
+        aliasing.contains("aliased states in 5 greedy episodes"),
+        "{aliasing}"
+    );
+    assert!(out.join("aliasing.csv").exists());
     let rules = ok(&["rules", s(&out)]);
     assert!(
         rules.contains("| State | Action | Attention | Q-value | Visits | Table 2 |"),

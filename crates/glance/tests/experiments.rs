@@ -152,3 +152,29 @@ fn a_sweep_stopped_half_way_and_resumed_gives_the_csv_of_one_run_straight_throug
     assert_eq!(csv.lines().count(), 1 + 4 * 2 * 200);
     assert!(csv.starts_with("alpha,critic,seed,episode,avg_reward"));
 }
+
+#[test]
+fn an_agent_that_never_looks_aliases_red_and_green_and_fr_tells_them_apart() {
+    let config = Config {
+        critic: CriticKind::Traffic,
+        attention: "N".into(),
+        episodes: 300,
+        ..Config::default()
+    };
+    let setup = glance::run::Setup::new(config).unwrap();
+    let run = glance::run::train(&setup, &|| {}).unwrap();
+    let rows = glance::aliasing::aliasing(&setup, &run.q, 50);
+    let one_before = rows
+        .iter()
+        .find(|r| glance::state::format(r.state) == "1010009")
+        .expect("one cell before a cross is aliased");
+    assert!(
+        one_before.situations.iter().any(|(s, _)| s == "992999"),
+        "{one_before:?}"
+    );
+    assert!(
+        one_before.situations.iter().any(|(s, _)| s == "993999"),
+        "{one_before:?}"
+    );
+    assert_eq!(one_before.tells_apart, vec![glance_world::Location::FR]);
+}

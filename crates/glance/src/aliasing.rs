@@ -1,0 +1,140 @@
+//! Perceptual aliasing: the agent states that stand for more than one world
+//! situation (a light red or green when the agent did not look at it), how
+//! often each occurs under the greedy policy, and which attention would have
+//! told them apart.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use glance_learn::{Agent, QTable};
+use glance_world::{Location, World, WorldState};
+
+use crate::episode::{Mode, StepRecord, run_episode};
+use crate::run::{STREAM_EVAL, Setup, stream};
+use crate::state::{self, SignDigit};
+
+/// The sign digits of all six locations as the world is: what an agent without
+/// the bottleneck would see (FL FF FR L F R; 9 where no sign faces it).
+pub fn situation(world: &World, ws: &WorldState) -> String {
+    Location::ALL
+        .iter()
+        .map(|&loc| SignDigit::of(world.sign(ws, loc)).digit())
+        .collect()
+}
+
+/// One aliased state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Aliased {
+    pub state: usize,
+    /// Steps spent in it.
+    pub occurrences: u64,
+    /// The world situations behind it (six sign digits), with how often each occurred.
+    pub situations: Vec<(String, u64)>,
+    /// The locations whose sign differs between those situations: attending
+    /// one of them would have told the situations apart.
+    pub tells_apart: Vec<Location>,
+}
+
+/// Run `episodes` greedy episodes of `q` on the evaluation stream and collect
+/// every state that more than one situation maps to, most frequent first.
+pub fn aliasing(setup: &Setup, q: &QTable, episodes: usize) -> Vec<Aliased> {
+    let mut learner: Agent = setup.learner();
+    learner.seed_values(q);
+    let mut env = setup.env(STREAM_EVAL);
+    let mut rng = stream(setup.config.seed, STREAM_EVAL + 1);
+    let mut seen: BTreeMap<usize, BTreeMap<String, u64>> = BTreeMap::new();
+    for _ in 0..episodes {
+        let world = env.world();
+        let mut record = |r: &StepRecord| {
+            *seen
+                .entry(r.state)
+                .or_default()
+                .entry(situation(world, &r.before))
+                .or_default() += 1;
+        };
+        run_episode(
+            &mut env,
+            &mut learner,
+            Mode::Evaluate,
+            setup.config.episode_steps,
+            &mut rng,
+            Some(&mut record),
+        );
+    }
+    let mut out: Vec<Aliased> = seen
+        .into_iter()
+        .filter(|(_, sits)| sits.len() > 1)
+        .map(|(state, sits)| {
+            let situations: Vec<(String, u64)> = sits.into_iter().collect();
+            let tells_apart = Location::ALL
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| {
+                    let first = situations[0].0.as_bytes()[*i];
+                    situations.iter().any(|(s, _)| s.as_bytes()[*i] != first)
+                })
+                .map(|(_, l)| *l)
+                .collect();
+            Aliased {
+                state,
+                occurrences: situations.iter().map(|(_, n)| n).sum(),
+                situations,
+                tells_apart,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| {
+        b.occurrences
+            .cmp(&a.occurrences)
+            .then(a.state.cmp(&b.state))
+    });
+    out
+}
+
+fn names(locs: &[Location]) -> String {
+    if locs.is_empty() {
+        "none".into()
+    } else {
+        locs.iter().map(|l| l.name()).collect::<Vec<_>>().join(" ")
+    }
+}
+
+/// The table as text (one aliased state a line).
+pub fn table(rows: &[Aliased]) -> String {
+    let mut out = String::from(
+        "state    steps   situations (FL FF FR L F R sign digits: steps)   attend to tell apart\n",
+    );
+    for r in rows {
+        let sits: Vec<String> = r
+            .situations
+            .iter()
+            .map(|(s, n)| format!("{s}: {n}"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "{}  {:>6}   {:<46}  {}",
+            state::format(r.state),
+            r.occurrences,
+            sits.join(", "),
+            names(&r.tells_apart)
+        );
+    }
+    out
+}
+
+/// `aliasing.csv`: one row per (aliased state, situation).
+pub fn csv(rows: &[Aliased]) -> String {
+    let mut out = String::from("state,state_steps,situation,situation_steps,tells_apart\n");
+    for r in rows {
+        for (s, n) in &r.situations {
+            let _ = writeln!(
+                out,
+                "{},{},{s},{n},{}",
+                state::format(r.state),
+                r.occurrences,
+                names(&r.tells_apart)
+            );
+        }
+    }
+    out
+}
