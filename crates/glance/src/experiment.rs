@@ -15,7 +15,7 @@ use crate::output::{self, MA_WINDOW};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::TABLE2;
 use crate::report::escape;
-use crate::reproduce::{Arm, ArmsEnded, Band, CriticSummary, run_arms};
+use crate::reproduce::{Arm, Band, CriticSummary, run_arms};
 use crate::run::{RunResult, Setup};
 use crate::session::{Outcome, SessionOptions, run_in_dir};
 
@@ -71,16 +71,7 @@ fn t975(df: usize) -> f64 {
     T.get(df.wrapping_sub(1)).copied().unwrap_or(1.96)
 }
 
-/// How an experiment ended.
-#[derive(Clone, Debug)]
-pub enum Ended<T> {
-    Done(T),
-    /// Stopped on request: `finished` of `total` runs are done; the others hold checkpoints.
-    Interrupted {
-        finished: usize,
-        total: usize,
-    },
-}
+pub use crate::reproduce::Ended;
 
 /// An experiment's own settings, kept in `DIR/experiment.toml` for `--resume`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -167,8 +158,8 @@ pub fn learners(
         stop,
         progress,
     )? {
-        ArmsEnded::Done(runs) => runs,
-        ArmsEnded::Interrupted { finished, total } => {
+        Ended::Done(runs) => runs,
+        Ended::Interrupted { finished, total } => {
             return Ok(Ended::Interrupted { finished, total });
         }
     };

@@ -41,13 +41,23 @@ pub struct Settings {
     pub seed: u64,
 }
 
-/// How the experiment ended.
+/// How an experiment (or a set of runs) ended.
 #[derive(Clone, Debug)]
-pub enum Ended {
+pub enum Ended<T> {
     /// Every run finished.
-    Done(Box<Reproduction>),
+    Done(T),
     /// Stopped on request: `finished` of `total` runs are done; the others hold checkpoints.
     Interrupted { finished: usize, total: usize },
+}
+
+impl<T> Ended<T> {
+    /// Transform what a finished experiment holds.
+    pub fn map<U>(self, f: impl FnOnce(T) -> U) -> Ended<U> {
+        match self {
+            Ended::Done(t) => Ended::Done(f(t)),
+            Ended::Interrupted { finished, total } => Ended::Interrupted { finished, total },
+        }
+    }
 }
 
 /// Mean and standard deviation over seeds, per episode.
@@ -281,15 +291,6 @@ pub struct Arm {
     pub config: Config,
 }
 
-/// How a set of arms ended.
-#[derive(Clone, Debug)]
-pub enum ArmsEnded {
-    /// Every run finished: per arm, its runs by seed.
-    Done(Vec<Vec<RunResult>>),
-    /// Stopped on request: `finished` of `total` runs are done.
-    Interrupted { finished: usize, total: usize },
-}
-
 /// Run every (arm, seed) pair in parallel on `jobs` threads (all cores when
 /// `None`), each in its own folder under `out` (finished runs are read back and
 /// checkpoints continued when `resume`); stop at the end of the current
@@ -303,7 +304,7 @@ pub fn run_arms(
     resume: bool,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<ArmsEnded> {
+) -> Result<Ended<Vec<Vec<RunResult>>>> {
     let mut setups = Vec::new();
     for arm in arms {
         for i in 0..seeds {
@@ -340,13 +341,13 @@ pub fn run_arms(
         }
     }
     if results.len() < total {
-        return Ok(ArmsEnded::Interrupted {
+        return Ok(Ended::Interrupted {
             finished: results.len(),
             total,
         });
     }
     let mut it = results.into_iter();
-    Ok(ArmsEnded::Done(
+    Ok(Ended::Done(
         arms.iter()
             .map(|_| it.by_ref().take(seeds).collect())
             .collect(),
@@ -361,7 +362,11 @@ pub fn map_text(config: &Config) -> (String, String) {
 }
 
 /// Run the paper's experiment: both critics × `options.seeds` seeds (see [`run_arms`]).
-pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync)) -> Result<Ended> {
+pub fn run(
+    options: Options,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<Box<Reproduction>>> {
     let arms: Vec<Arm> = [CriticKind::Rules, CriticKind::Traffic]
         .into_iter()
         .map(|critic| Arm {
@@ -382,8 +387,8 @@ pub fn run(options: Options, stop: &AtomicBool, progress: &(dyn Fn(u64) + Sync))
         progress,
     )?;
     let runs = match ended {
-        ArmsEnded::Done(runs) => runs,
-        ArmsEnded::Interrupted { finished, total } => {
+        Ended::Done(runs) => runs,
+        Ended::Interrupted { finished, total } => {
             return Ok(Ended::Interrupted { finished, total });
         }
     };

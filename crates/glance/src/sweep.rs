@@ -25,7 +25,7 @@ use crate::experiment::{Ended, Estimate, final_reward};
 use crate::output;
 use crate::plot::{self};
 use crate::readout::{TABLE2, check_table2};
-use crate::reproduce::{Arm, ArmsEnded, run_arms};
+use crate::reproduce::{Arm, run_arms};
 use crate::run::RunResult;
 
 #[derive(Deserialize)]
@@ -199,10 +199,10 @@ pub fn run(
             },
         })
         .collect();
-    match run_arms(&arms, sweep.seeds, jobs, out, resume, stop, progress)? {
-        ArmsEnded::Done(runs) => Ok(Ended::Done(Swept { sweep, runs })),
-        ArmsEnded::Interrupted { finished, total } => Ok(Ended::Interrupted { finished, total }),
-    }
+    Ok(
+        run_arms(&arms, sweep.seeds, jobs, out, resume, stop, progress)?
+            .map(|runs| Swept { sweep, runs }),
+    )
 }
 
 impl Swept {

@@ -5,7 +5,7 @@ use std::sync::atomic::AtomicBool;
 use glance::config::{Config, CriticKind, LearnerKind};
 use glance::experiment::{self, Ended, Options};
 use glance::readout::check_table2;
-use glance::reproduce::{Arm, ArmsEnded, run_arms};
+use glance::reproduce::{Arm, run_arms};
 
 #[test]
 fn every_learner_recovers_the_table2_motor_rules_on_a_small_map() {
@@ -24,7 +24,7 @@ fn every_learner_recovers_the_table2_motor_rules_on_a_small_map() {
             },
         })
         .collect();
-    let ArmsEnded::Done(runs) = run_arms(
+    let Ended::Done(runs) = run_arms(
         &arms,
         5,
         None,
@@ -95,7 +95,7 @@ fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention(
         },
     };
     let arms = [arm("learned"), arm("N")];
-    let ArmsEnded::Done(runs) = run_arms(
+    let Ended::Done(runs) = run_arms(
         &arms,
         5,
         None,
