@@ -77,7 +77,7 @@ pub use crate::reproduce::Ended;
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
-    /// `learners` or `transfer`.
+    /// `reproduce`, `learners` or `transfer`.
     pub experiment: String,
     pub seeds: usize,
     pub seed: u64,

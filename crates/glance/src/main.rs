@@ -30,7 +30,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the paper's experiment (map c, both critics, many seeds) and write its report.
-    Reproduce(ReproduceArgs),
+    Reproduce(ExperimentArgs),
     /// Train one agent and write its run folder.
     Train(TrainArgs),
     /// Run the cross product of configuration values × seeds from a sweep file.
@@ -100,10 +100,10 @@ enum ExperimentCommand {
 struct ExperimentArgs {
     #[command(flatten)]
     common: ConfigArgs,
-    /// Output folder [default: glance-experiments/NAME].
+    /// Output folder [default: glance-reproduce, or glance-experiments/NAME].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Seeds per arm.
+    /// Seeds per arm (per critic for reproduce).
     #[arg(long, default_value_t = 10)]
     seeds: usize,
     /// The first seed.
@@ -184,33 +184,6 @@ struct TrainArgs {
     checkpoint_every: Option<usize>,
     /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "map", "critic", "seed", "out", "force"])]
-    resume: Option<PathBuf>,
-    /// No progress bar.
-    #[arg(long, short)]
-    quiet: bool,
-}
-
-#[derive(Args)]
-struct ReproduceArgs {
-    #[command(flatten)]
-    common: ConfigArgs,
-    /// Output folder.
-    #[arg(long, default_value = "glance-reproduce")]
-    out: PathBuf,
-    /// Seeds per critic.
-    #[arg(long, default_value_t = 10)]
-    seeds: usize,
-    /// The first seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Worker threads [default: all cores].
-    #[arg(long)]
-    jobs: Option<usize>,
-    /// Replace the results already in the output folder.
-    #[arg(long)]
-    force: bool,
-    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
     resume: Option<PathBuf>,
     /// No progress bar.
     #[arg(long, short)]
@@ -426,46 +399,72 @@ fn cmd_train(args: TrainArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_reproduce(args: ReproduceArgs) -> Result<ExitCode> {
+/// Start an experiment (`reproduce`, `learners`, `transfer`) in a new folder,
+/// recording its settings there, or read them back with `--resume DIR`.
+fn start_or_resume(
+    name: &str,
+    args: &ExperimentArgs,
+    maps: Vec<String>,
+    default_out: PathBuf,
+) -> Result<(Config, glance::experiment::Settings, PathBuf)> {
+    use glance::experiment::{self, Settings};
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
-    let (base, settings, out) = match &args.resume {
-        Some(dir) => {
-            let base = Config::from_file(&dir.join("config.toml"))?;
-            let path = dir.join("reproduce.toml");
-            let text = glance::io::read_text(&path).with_context(|| {
-                format!(
-                    "{}: cannot read; is {} a reproduce folder?",
-                    path.display(),
-                    dir.display()
-                )
-            })?;
-            let settings: reproduce::Settings = toml::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
-            (base, settings, dir.clone())
+    if let Some(dir) = &args.resume {
+        let base = Config::from_file(&dir.join("config.toml"))?;
+        let path = dir.join("experiment.toml");
+        let text = glance::io::read_text(&path).with_context(|| {
+            format!(
+                "{}: cannot read; is {} an experiment folder?",
+                path.display(),
+                dir.display()
+            )
+        })?;
+        let settings: Settings = toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+        if settings.experiment != name {
+            bail!(
+                "{}: holds a `{}` experiment, not `{name}`",
+                dir.display(),
+                settings.experiment
+            );
         }
-        None => {
-            if args.seeds == 0 {
-                bail!("--seeds 0: the experiment needs at least one seed");
-            }
-            let mut base = build_config(&args.common, &[])?;
-            base.seed = args.seed;
-            Setup::new(base.clone())?;
-            output::prepare_dir(&args.out, args.force, &["reproduce.toml", "report.md"])?;
-            let settings = reproduce::Settings {
-                seeds: args.seeds,
-                seed: args.seed,
-            };
-            output::write_file(&args.out, "config.toml", base.to_toml().as_bytes())?;
-            output::write_file(
-                &args.out,
-                "reproduce.toml",
-                toml::to_string(&settings).unwrap_or_default().as_bytes(),
-            )?;
-            (base, settings, args.out.clone())
-        }
+        return Ok((base, settings, dir.clone()));
+    }
+    if args.seeds == 0 {
+        bail!("--seeds 0: the experiment needs at least one seed");
+    }
+    let mut base = build_config_over(&experiment::defaults(name), &args.common, &[])?;
+    base.seed = args.seed;
+    Setup::new(base.clone())?;
+    for m in &maps {
+        load_map(m).with_context(|| "--maps")?;
+    }
+    let out = args.out.clone().unwrap_or(default_out);
+    output::prepare_dir(&out, args.force, &["experiment.toml", "report.md"])?;
+    let settings = Settings {
+        experiment: name.to_string(),
+        seeds: args.seeds,
+        seed: args.seed,
+        maps,
     };
+    output::write_file(&out, "config.toml", base.to_toml().as_bytes())?;
+    output::write_file(
+        &out,
+        "experiment.toml",
+        toml::to_string(&settings).unwrap_or_default().as_bytes(),
+    )?;
+    Ok((base, settings, out))
+}
+
+fn cmd_reproduce(args: ExperimentArgs) -> Result<ExitCode> {
+    let (base, settings, out) = start_or_resume(
+        "reproduce",
+        &args,
+        vec![],
+        PathBuf::from("glance-reproduce"),
+    )?;
     let started = std::time::Instant::now();
     let total = (base.episodes * settings.seeds * 2) as u64;
     let pb = progress_bar(total, args.quiet, "reproducing");
@@ -502,62 +501,13 @@ fn cmd_reproduce(args: ReproduceArgs) -> Result<ExitCode> {
 }
 
 fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
-    use glance::experiment::{self, Ended, Settings};
-    if args.jobs == Some(0) {
-        bail!("--jobs 0: give at least one worker thread");
-    }
-    let (base, settings, out) = match &args.resume {
-        Some(dir) => {
-            let base = Config::from_file(&dir.join("config.toml"))?;
-            let path = dir.join("experiment.toml");
-            let text = glance::io::read_text(&path).with_context(|| {
-                format!(
-                    "{}: cannot read; is {} an experiment folder?",
-                    path.display(),
-                    dir.display()
-                )
-            })?;
-            let settings: Settings = toml::from_str(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
-            if settings.experiment != name {
-                bail!(
-                    "{}: holds a `{}` experiment, not `{name}`",
-                    dir.display(),
-                    settings.experiment
-                );
-            }
-            (base, settings, dir.clone())
-        }
-        None => {
-            if args.seeds == 0 {
-                bail!("--seeds 0: the experiment needs at least one seed");
-            }
-            let mut base = build_config_over(&experiment::defaults(name), &args.common, &[])?;
-            base.seed = args.seed;
-            Setup::new(base.clone())?;
-            for m in &maps {
-                load_map(m).with_context(|| "--maps")?;
-            }
-            let out = args
-                .out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("glance-experiments").join(name));
-            output::prepare_dir(&out, args.force, &["experiment.toml", "report.md"])?;
-            let settings = Settings {
-                experiment: name.to_string(),
-                seeds: args.seeds,
-                seed: args.seed,
-                maps,
-            };
-            output::write_file(&out, "config.toml", base.to_toml().as_bytes())?;
-            output::write_file(
-                &out,
-                "experiment.toml",
-                toml::to_string(&settings).unwrap_or_default().as_bytes(),
-            )?;
-            (base, settings, out)
-        }
-    };
+    use glance::experiment::{self, Ended};
+    let (base, settings, out) = start_or_resume(
+        name,
+        &args,
+        maps,
+        PathBuf::from("glance-experiments").join(name),
+    )?;
     let started = std::time::Instant::now();
     let options = experiment::Options {
         base: Config {

@@ -31,16 +31,6 @@ pub struct Options {
     pub resume: bool,
 }
 
-/// The experiment's own settings, kept in `DIR/reproduce.toml` for `--resume`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Settings {
-    /// Seeds per critic.
-    pub seeds: usize,
-    /// The first seed.
-    pub seed: u64,
-}
-
 /// How an experiment (or a set of runs) ended.
 #[derive(Clone, Debug)]
 pub enum Ended<T> {
