@@ -1,0 +1,71 @@
+//! GIST (Siagian & Itti 2007): the rough layout of a scene from the same
+//! feature maps as saliency: the means over a 4 × 4 grid of 34 maps (16
+//! orientation: 4 angles × 4 levels; 12 colour: the red–green and blue–yellow
+//! centre–surround maps; 6 intensity centre–surround maps): 544 numbers.
+
+use crate::image::Map;
+use crate::saliency::{Analysis, PAIRS};
+
+/// Grid cells per side.
+pub const GRID: usize = 4;
+/// Maps read: 16 orientation, 12 colour, 6 intensity.
+pub const MAPS: usize = 34;
+/// Length of the GIST vector.
+pub const LEN: usize = MAPS * GRID * GRID;
+
+/// The names of the 34 maps, in vector order (each gives 16 numbers, row by row).
+pub fn map_names(a: &Analysis) -> Vec<String> {
+    let mut names = Vec::with_capacity(MAPS);
+    for l in a.scales.gist_orientation_levels() {
+        for t in crate::saliency::ORIENTATIONS {
+            names.push(format!("orientation {t}° level {l}"));
+        }
+    }
+    for f in ["red-green", "blue-yellow", "intensity"] {
+        for (ci, c) in a.scales.centres.iter().enumerate() {
+            for s in a.scales.surrounds[ci] {
+                names.push(format!("{f} {c}-{s}"));
+            }
+        }
+    }
+    names
+}
+
+/// The GIST vector of an analysed image.
+pub fn gist(a: &Analysis) -> Vec<f32> {
+    let mut out = Vec::with_capacity(LEN);
+    for level in &a.orientation_maps {
+        for m in level {
+            grid_means(m, &mut out);
+        }
+    }
+    for feature in [1, 2, 0] {
+        for m in &a.feature_maps[feature * PAIRS..(feature + 1) * PAIRS] {
+            grid_means(m, &mut out);
+        }
+    }
+    out
+}
+
+/// Means over a 4 × 4 grid; a cell with no pixel of its own (maps narrower
+/// than 4) takes the pixel under its centre.
+fn grid_means(m: &Map, out: &mut Vec<f32>) {
+    let (w, h) = (m.width, m.height);
+    for gy in 0..GRID {
+        let (y0, y1) = (gy * h / GRID, (gy + 1) * h / GRID);
+        for gx in 0..GRID {
+            let (x0, x1) = (gx * w / GRID, (gx + 1) * w / GRID);
+            if x1 <= x0 || y1 <= y0 {
+                let cx = ((2 * gx + 1) * w / (2 * GRID)).min(w - 1);
+                let cy = ((2 * gy + 1) * h / (2 * GRID)).min(h - 1);
+                out.push(m.at(cx, cy));
+                continue;
+            }
+            let mut s = 0.0f32;
+            for y in y0..y1 {
+                s += m.data[y * w + x0..y * w + x1].iter().sum::<f32>();
+            }
+            out.push(s / ((x1 - x0) * (y1 - y0)) as f32);
+        }
+    }
+}

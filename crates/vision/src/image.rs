@@ -1,0 +1,152 @@
+//! The two buffer types of the visual loop: an RGB image with channels in
+//! [0, 1], and a single-channel map (a pyramid level, a feature map, a
+//! saliency map).
+
+use crate::VisionError;
+
+/// The largest image the model accepts, in pixels (a 64-megapixel photo).
+pub const MAX_PIXELS: usize = 1 << 26;
+
+/// An RGB image, planar, each channel in [0, 1].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub r: Vec<f32>,
+    pub g: Vec<f32>,
+    pub b: Vec<f32>,
+}
+
+impl Image {
+    /// A black image; refuses an empty or oversized one.
+    pub fn new(width: usize, height: usize) -> Result<Image, VisionError> {
+        check_size(width, height)?;
+        let n = width * height;
+        Ok(Image {
+            width,
+            height,
+            r: vec![0.0; n],
+            g: vec![0.0; n],
+            b: vec![0.0; n],
+        })
+    }
+
+    /// From interleaved 8-bit RGB (`width × height × 3` bytes).
+    pub fn from_rgb8(width: usize, height: usize, data: &[u8]) -> Result<Image, VisionError> {
+        let mut img = Image::new(width, height)?;
+        if data.len() != width * height * 3 {
+            return Err(VisionError::BufferSize {
+                expected: width * height * 3,
+                got: data.len(),
+            });
+        }
+        for (i, px) in data.chunks_exact(3).enumerate() {
+            img.r[i] = px[0] as f32 / 255.0;
+            img.g[i] = px[1] as f32 / 255.0;
+            img.b[i] = px[2] as f32 / 255.0;
+        }
+        Ok(img)
+    }
+
+    /// Interleaved 8-bit RGB, each channel clamped to [0, 1] first.
+    pub fn to_rgb8(&self) -> Vec<u8> {
+        let q = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        let mut out = Vec::with_capacity(self.r.len() * 3);
+        for i in 0..self.r.len() {
+            out.extend_from_slice(&[q(self.r[i]), q(self.g[i]), q(self.b[i])]);
+        }
+        out
+    }
+
+    /// Paint one pixel; outside the image nothing happens.
+    #[inline]
+    pub fn put(&mut self, x: i64, y: i64, rgb: [f32; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
+            let i = y as usize * self.width + x as usize;
+            self.r[i] = rgb[0];
+            self.g[i] = rgb[1];
+            self.b[i] = rgb[2];
+        }
+    }
+
+    /// The pixel at (x, y).
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        let i = y * self.width + x;
+        [self.r[i], self.g[i], self.b[i]]
+    }
+
+    /// Fill a rectangle `[x0, x1) × [y0, y1)` (clipped).
+    pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, rgb: [f32; 3]) {
+        for y in y0.max(0)..y1.min(self.height as i64) {
+            for x in x0.max(0)..x1.min(self.width as i64) {
+                self.put(x, y, rgb);
+            }
+        }
+    }
+}
+
+/// Refuse images the model cannot or should not process.
+pub fn check_size(width: usize, height: usize) -> Result<(), VisionError> {
+    if width == 0 || height == 0 {
+        return Err(VisionError::Empty { width, height });
+    }
+    if width.saturating_mul(height) > MAX_PIXELS {
+        return Err(VisionError::TooLarge { width, height });
+    }
+    Ok(())
+}
+
+/// A single-channel map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Map {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+impl Map {
+    /// A map of zeros.
+    pub fn zeros(width: usize, height: usize) -> Map {
+        Map {
+            width,
+            height,
+            data: vec![0.0; width * height],
+        }
+    }
+
+    /// The value at (x, y).
+    #[inline]
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+
+    /// The largest value (0 for an empty map).
+    pub fn max(&self) -> f32 {
+        self.data.iter().copied().fold(0.0, f32::max)
+    }
+
+    /// The index and value of the largest element; ties go to the lowest index.
+    pub fn argmax(&self) -> (usize, f32) {
+        let mut best = (0, f32::NEG_INFINITY);
+        for (i, &v) in self.data.iter().enumerate() {
+            if v > best.1 {
+                best = (i, v);
+            }
+        }
+        best
+    }
+
+    /// The map rescaled to [0, 1] (all zeros when it is flat).
+    pub fn to_unit(&self) -> Map {
+        let lo = self.data.iter().copied().fold(f32::INFINITY, f32::min);
+        let hi = self.data.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut out = self.clone();
+        if hi - lo > 0.0 {
+            out.data.iter_mut().for_each(|v| *v = (*v - lo) / (hi - lo));
+        } else {
+            out.data.iter_mut().for_each(|v| *v = 0.0);
+        }
+        out
+    }
+}

@@ -1,0 +1,197 @@
+//! The saliency model's validation: pop-out and conjunction search (issue 3),
+//! degenerate images, a golden digest, and the top-down bias.
+
+use glance_vision::render::{Content, Lamp, RenderParams, Scene, Tile, render, tile_rect};
+use glance_vision::saliency::{Bias, Normalization, Params, Scales, analyse};
+use glance_vision::search::{SearchKind, display, fixations_to_target, mean_fixations, slope};
+use glance_vision::{Image, VisionError, gist, recognise};
+
+#[test]
+fn colour_and_luminance_targets_pop_out_on_the_first_fixation() {
+    // 8 layouts × 3 set sizes per kind; at most one display of 24 may miss.
+    let params = Params::default();
+    for kind in [SearchKind::Colour, SearchKind::Luminance] {
+        let mut misses = Vec::new();
+        for seed in 0..8 {
+            for n in [5, 15, 30] {
+                let d = display(kind, n, seed).unwrap();
+                if fixations_to_target(&d, &params, 1) != Some(1) {
+                    misses.push((n, seed));
+                }
+            }
+        }
+        assert!(misses.len() <= 1, "{} target missed on (distractors, layout) {misses:?}", kind.name());
+    }
+}
+
+#[test]
+fn an_orientation_target_pops_out_on_most_layouts() {
+    // Weaker than colour in this model (an even-phase oriented pyramid, not
+    // Gabor pairs): the first fixation finds the 45° bar on most layouts, the
+    // second on nearly all, whatever the number of distractors.
+    let params = Params::default();
+    for n in [5, 15, 30] {
+        let (mut first, mut two) = (0, 0);
+        for seed in 0..12 {
+            let d = display(SearchKind::Orientation, n, seed).unwrap();
+            let f = fixations_to_target(&d, &params, 2);
+            first += (f == Some(1)) as u32;
+            two += f.is_some() as u32;
+        }
+        assert!(first >= 8 && two >= 10, "{n} distractors: first {first}/12, within two {two}/12");
+    }
+}
+
+#[test]
+fn a_conjunction_target_needs_more_fixations_as_distractors_grow() {
+    let ns = [4.0, 12.0, 24.0, 40.0];
+    let conj: Vec<f64> = ns
+        .iter()
+        .map(|&n| mean_fixations(SearchKind::Conjunction, n as usize, 20, 7))
+        .collect();
+    let colour: Vec<f64> = ns
+        .iter()
+        .map(|&n| mean_fixations(SearchKind::Colour, n as usize, 20, 7))
+        .collect();
+    let (sc, sf) = (slope(&ns, &conj), slope(&ns, &colour));
+    println!("conjunction {conj:?} slope {sc:.3}; colour {colour:?} slope {sf:.3}");
+    assert!(sc > 0.15, "conjunction slope {sc}: {conj:?}");
+    assert!(sf.abs() < 0.02, "feature slope {sf}: {colour:?}");
+    assert!(conj[3] > conj[0] + 4.0, "{conj:?}");
+}
+
+#[test]
+fn a_uniform_image_gives_a_flat_map_without_nan() {
+    let mut img = Image::new(160, 120).unwrap();
+    img.fill_rect(0, 0, 160, 120, [0.3, 0.6, 0.2]);
+    for how in [Normalization::MaxLocal, Normalization::Iterative { iterations: 5 }] {
+        let params = Params {
+            normalization: how,
+            ..Params::default()
+        };
+        let a = analyse(&img, &params).unwrap();
+        let s = a.saliency(&Bias::default());
+        assert!(s.map.data.iter().all(|v| *v == 0.0), "{how:?}");
+        assert!(gist::gist(&a).iter().all(|v| v.is_finite()));
+        assert!(s.fixations(3).is_empty());
+    }
+}
+
+#[test]
+fn tiny_huge_and_grey_images_give_a_result_or_an_error() {
+    let one = Image::new(1, 1).unwrap();
+    assert!(matches!(
+        analyse(&one, &Params::default()),
+        Err(VisionError::TooSmall { .. })
+    ));
+    assert!(matches!(
+        Image::new(100_000, 100_000),
+        Err(VisionError::TooLarge { .. })
+    ));
+    assert!(matches!(Image::new(0, 5), Err(VisionError::Empty { .. })));
+    // The smallest accepted image works, with its levels adapted and said so.
+    let mut small = Image::new(8, 8).unwrap();
+    small.fill_rect(2, 2, 4, 4, [1.0, 1.0, 1.0]);
+    let a = analyse(&small, &Params::default()).unwrap();
+    assert!(a.scales.note().is_some());
+    assert!(a.saliency(&Bias::default()).map.data.iter().all(|v| v.is_finite()));
+    // Grey: no colour contrast at all, still a map from intensity and orientation.
+    let mut grey = Image::new(64, 64).unwrap();
+    grey.fill_rect(0, 0, 64, 64, [0.4; 3]);
+    grey.fill_rect(40, 10, 48, 18, [0.9; 3]);
+    let a = analyse(&grey, &Params::default()).unwrap();
+    let s = a.saliency(&Bias::default());
+    let f = s.fixations(1)[0];
+    assert!(f.contributions[1] == 0.0, "{f:?}");
+    assert!((f.x - 44.0).abs() < 10.0 && (f.y - 14.0).abs() < 10.0, "{f:?}");
+    assert_eq!(Scales::for_size(640, 480).unwrap().note(), None);
+}
+
+fn fnv(values: impl Iterator<Item = f32>) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+    h
+}
+
+fn fixed_image() -> Image {
+    let scene = Scene {
+        tiles: [
+            Tile { content: Content::Building, style: 11 },
+            Tile { content: Content::Road, style: 12 },
+            Tile { content: Content::LightFront(Lamp::Red), style: 13 },
+            Tile { content: Content::Billboard(Lamp::Green), style: 14 },
+            Tile { content: Content::Road, style: 15 },
+            Tile { content: Content::Car, style: 16 },
+        ],
+    };
+    render(&scene, &RenderParams::default(), 99).unwrap().0
+}
+
+#[test]
+fn golden_digest_of_saliency_and_gist() {
+    // Guards against silent drift of the model's numbers (issue 3). If a change
+    // to the model is intended, print the new digests and update them here.
+    let img = fixed_image();
+    let a = analyse(&img, &Params::default()).unwrap();
+    let s = a.saliency(&Bias::default());
+    let g = gist::gist(&a);
+    let (ds, dg) = (fnv(s.map.data.iter().copied()), fnv(g.iter().copied()));
+    println!("saliency {ds:#018x} gist {dg:#018x}");
+    assert_eq!(g.len(), 544);
+    assert_eq!((ds, dg), (GOLDEN_SALIENCY, GOLDEN_GIST));
+}
+
+const GOLDEN_SALIENCY: u64 = 1178155344018248902;
+const GOLDEN_GIST: u64 = 746817496285319680;
+
+#[test]
+fn rendering_is_determined_by_its_seed() {
+    let a = fixed_image();
+    let b = fixed_image();
+    assert_eq!(a, b);
+    let scene = glance_vision::render::random_scene(5, 0.5, 0.5);
+    let p = RenderParams::default();
+    let (x, tx) = render(&scene, &p, 1).unwrap();
+    let (y, ty) = render(&scene, &p, 2).unwrap();
+    assert_eq!(tx, ty);
+    assert_ne!(x, y, "another frame seed gives other noise");
+}
+
+#[test]
+fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard() {
+    let p = RenderParams::default();
+    let ap = recognise::AttendParams::new(p.tile);
+    let mut billboard_wins = 0;
+    for seed in 0..40u64 {
+        // A dim green light on FR; red billboards on FF and L, a car on R.
+        let scene = Scene {
+            tiles: [
+                Tile { content: Content::Building, style: seed * 7 + 1 },
+                Tile { content: Content::Billboard(Lamp::Red), style: seed * 7 + 2 },
+                Tile { content: Content::LightFront(Lamp::Green), style: seed * 7 + 3 },
+                Tile { content: Content::Billboard(Lamp::Green), style: seed * 7 + 4 },
+                Tile { content: Content::Road, style: seed * 7 + 5 },
+                Tile { content: Content::Car, style: seed * 7 + 6 },
+            ],
+        };
+        let (img, _) = render(&scene, &p, seed).unwrap();
+        let a = analyse(&img, &Params::default()).unwrap();
+        let (bu_tile, _) = recognise::attend_bottom_up(&a, &ap);
+        if bu_tile == 2 {
+            continue;
+        }
+        billboard_wins += 1;
+        let (td_tile, aoi) = recognise::attend_top_down(&a, 2, &ap);
+        assert_eq!(td_tile, 2, "seed {seed}: bottom-up winner on tile {bu_tile}");
+        assert!(!aoi.intersect(&tile_rect(2, p.tile)).is_empty());
+        // The AOI holds the lit disc: the recogniser's green statistic is there.
+        let f = recognise::aoi_features(&img, aoi);
+        assert!(f[2] > 0.01, "seed {seed}: {f:?}");
+    }
+    // Layouts where a distractor wins bottom-up must exist, or the test means nothing.
+    assert!(billboard_wins >= 10, "a distractor won bottom-up on {billboard_wins} of 40");
+}
