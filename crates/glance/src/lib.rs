@@ -41,3 +41,6 @@ pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod state;
+pub mod vision_cli;
+pub mod visual_report;
+pub mod visual;

@@ -40,6 +40,58 @@ enum Command {
     Maps,
     /// Print the default configuration: every key with its default value.
     Config,
+    /// Itti–Koch–Niebur saliency of any PNG or JPEG: map, overlay, fixations.
+    Saliency(SaliencyArgs),
+    /// The 544-number GIST vector of any PNG or JPEG.
+    Gist(GistArgs),
+    /// Pop-out and conjunction search: fixations to the target against the number of distractors.
+    SearchArray(SearchArgs),
+}
+
+#[derive(Args)]
+struct SaliencyArgs {
+    /// A PNG or JPEG image.
+    image: PathBuf,
+    /// Write the saliency map (image size, grey) here.
+    #[arg(long, value_name = "MAP.png")]
+    out: Option<PathBuf>,
+    /// Write the map over the image with the numbered fixation path here.
+    #[arg(long, value_name = "OUT.png")]
+    overlay: Option<PathBuf>,
+    /// Fixations of the winner-take-all with inhibition of return.
+    #[arg(long, default_value_t = 5, value_name = "K")]
+    fixations: usize,
+    /// The normalisation operator N(·).
+    #[arg(long, default_value = "max-local", value_parser = ["max-local", "iterative"])]
+    normalization: String,
+    /// Print fixations and per-channel contributions as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct GistArgs {
+    /// A PNG or JPEG image.
+    image: PathBuf,
+    /// Print as JSON (map names and values).
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// Print as CSV: map, row, col, value.
+    #[arg(long)]
+    csv: bool,
+}
+
+#[derive(Args)]
+struct SearchArgs {
+    /// Displays per (target kind, set size).
+    #[arg(long, default_value_t = 20)]
+    trials: usize,
+    /// Seed of the display layouts.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also write search.csv and search.md into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -92,6 +144,10 @@ struct TrainArgs {
     /// The seed of every random stream.
     #[arg(long)]
     seed: Option<u64>,
+    /// The world the agent perceives: the paper's symbols, or rendered pixels
+    /// through saliency and recognition (top-down, or bottom-up-only attention).
+    #[arg(long, default_value = "symbolic", value_parser = ["symbolic", "visual", "visual-bottom-up"])]
+    world: String,
     /// Output folder [default: glance-runs/MAP-CRITIC-seedSEED].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -119,6 +175,12 @@ struct ReproduceArgs {
     /// Worker threads [default: all cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// Add the visual section: symbolic vs visual top-down vs bottom-up-only on the map, and search arrays.
+    #[arg(long)]
+    visual: bool,
+    /// Seeds per agent in the visual section.
+    #[arg(long, default_value_t = 10)]
+    visual_seeds: usize,
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
@@ -140,6 +202,9 @@ fn main() -> ExitCode {
             print!("{}", Config::default().to_toml());
             Ok(())
         }
+        Command::Saliency(args) => cmd_saliency(args),
+        Command::Gist(args) => cmd_gist(args),
+        Command::SearchArray(args) => cmd_search(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -210,7 +275,11 @@ fn cmd_train(args: TrainArgs) -> Result<()> {
     });
     output::prepare_dir(&out, args.force, "metrics.csv")?;
     let pb = progress_bar(cfg.episodes as u64, args.quiet, "training");
-    let result = train(&setup, &|| pb.inc(1));
+    let result = if args.world == "symbolic" {
+        train(&setup, &|| pb.inc(1))
+    } else {
+        visual_train(&setup, &args.world, &out, args.quiet, &pb)?
+    };
     pb.finish_and_clear();
     output::write_run(&out, &result)?;
     let matches = readout::check_table2(&result.q);
@@ -268,6 +337,14 @@ fn cmd_reproduce(args: ReproduceArgs) -> Result<()> {
     pb.finish_and_clear();
     repro.write()?;
     print!("{}", report::terminal(&repro));
+    if args.visual {
+        if args.visual_seeds == 0 {
+            bail!("--visual-seeds 0: the visual section needs at least one seed");
+        }
+        let v = glance::visual_report::run(&repro.options, args.visual_seeds, args.quiet)?;
+        v.write(&args.out)?;
+        print!("{}", v.terminal());
+    }
     println!(
         "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
         args.out.display(),
@@ -346,6 +423,174 @@ fn cmd_maps() -> Result<()> {
             map.height(),
             map.description
         );
+    }
+    Ok(())
+}
+
+fn visual_train(
+    setup: &Setup,
+    world: &str,
+    out: &Path,
+    quiet: bool,
+    pb: &ProgressBar,
+) -> Result<glance::run::RunResult> {
+    use glance::visual::{AttentionMode, Classifiers, VisualParams};
+    let vp = VisualParams {
+        mode: if world == "visual" {
+            AttentionMode::TopDown
+        } else {
+            AttentionMode::BottomUp
+        },
+        ..VisualParams::default()
+    };
+    if !quiet {
+        eprintln!(
+            "training higher vision on {} rendered images…",
+            vp.train_images
+        );
+    }
+    let classifiers = std::sync::Arc::new(Classifiers::train(&vp, setup.config.seed)?);
+    let clean = classifiers.accuracy(
+        &vp,
+        &glance_vision::render::RenderParams::clean(vp.render.tile),
+        300,
+        setup.config.seed ^ 0xacc,
+    )?;
+    let noisy = classifiers.accuracy(&vp, &vp.render, 300, setup.config.seed ^ 0xacd)?;
+    let run = glance::visual::train(setup, &vp, &classifiers, &|| pb.inc(1))?;
+    output::prepare_dir(out, true, "metrics.csv")?;
+    output::write_file(
+        out,
+        "vision.md",
+        glance::visual_report::run_note(world, &vp, &clean, &noisy, &run).as_bytes(),
+    )?;
+    if !quiet {
+        println!(
+            "{world}: sign accuracy {:.1}% noise-free, {:.1}% with noise; occupancy digits {:.1}% / {:.1}%; AOI on the light in {} of {} looks with a light in view",
+            100.0 * clean.sign,
+            100.0 * noisy.sign,
+            100.0 * clean.digits,
+            100.0 * noisy.digits,
+            run.stats.aoi_on_light,
+            run.stats.looks_with_light
+        );
+    }
+    Ok(run.run)
+}
+
+fn cmd_saliency(args: SaliencyArgs) -> Result<()> {
+    use glance_vision::saliency::{Bias, Normalization, Params, analyse};
+    let img = glance::vision_cli::load_image(&args.image)?;
+    let params = Params {
+        normalization: if args.normalization == "iterative" {
+            Normalization::Iterative { iterations: 5 }
+        } else {
+            Normalization::MaxLocal
+        },
+        ..Params::default()
+    };
+    let a = analyse(&img, &params).map_err(|e| anyhow::anyhow!("{}: {e}", args.image.display()))?;
+    if let Some(note) = a.scales.note() {
+        eprintln!("note: {}: {note}", args.image.display());
+    }
+    let s = a.saliency(&Bias::default());
+    let fix = s.fixations(args.fixations);
+    if let Some(p) = &args.out {
+        glance::vision_cli::write_map_png(&s.upsampled(), p)?;
+    }
+    if let Some(p) = &args.overlay {
+        glance::vision_cli::write_image_png(&glance::vision_cli::overlay(&img, &s, &fix), p)?;
+    }
+    if args.json {
+        let v = serde_json::json!({
+            "image": args.image.display().to_string(),
+            "width": img.width,
+            "height": img.height,
+            "saliency_level": a.scales.saliency_level,
+            "map_width": s.map.width,
+            "map_height": s.map.height,
+            "note": a.scales.note(),
+            "fixations": fix.iter().enumerate().map(|(k, f)| serde_json::json!({
+                "n": k + 1, "x": f.x, "y": f.y, "value": f.value,
+                "contributions": {"intensity": f.contributions[0], "colour": f.contributions[1], "orientation": f.contributions[2]},
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{}: {}×{}, saliency map {}×{} (level {})",
+            args.image.display(),
+            img.width,
+            img.height,
+            s.map.width,
+            s.map.height,
+            a.scales.saliency_level
+        );
+        for (k, f) in fix.iter().enumerate() {
+            println!(
+                "fixation {}: ({:.0}, {:.0})  saliency {:.4}  intensity {:.0}%  colour {:.0}%  orientation {:.0}%",
+                k + 1,
+                f.x,
+                f.y,
+                f.value,
+                100.0 * f.contributions[0],
+                100.0 * f.contributions[1],
+                100.0 * f.contributions[2]
+            );
+        }
+        if fix.is_empty() {
+            println!("no salient point: the image is flat");
+        }
+    }
+    Ok(())
+}
+
+fn cmd_gist(args: GistArgs) -> Result<()> {
+    use glance_vision::gist::{GRID, gist, map_names};
+    use glance_vision::saliency::{Params, analyse};
+    let img = glance::vision_cli::load_image(&args.image)?;
+    let a = analyse(&img, &Params::default())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.image.display()))?;
+    if let Some(note) = a.scales.note() {
+        eprintln!("note: {}: {note}", args.image.display());
+    }
+    let g = gist(&a);
+    let names = map_names(&a);
+    if args.json {
+        let v = serde_json::json!({
+            "image": args.image.display().to_string(),
+            "grid": GRID,
+            "maps": names,
+            "values": g,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else if args.csv {
+        println!("map,row,col,value");
+        for (i, v) in g.iter().enumerate() {
+            let (m, cell) = (i / (GRID * GRID), i % (GRID * GRID));
+            println!("\"{}\",{},{},{v}", names[m], cell / GRID, cell % GRID);
+        }
+    } else {
+        println!("{}: GIST, {} numbers (34 maps × 4 × 4 grid means)", args.image.display(), g.len());
+        for (m, name) in names.iter().enumerate() {
+            let cells: Vec<String> = g[m * 16..(m + 1) * 16].iter().map(|v| format!("{v:.3}")).collect();
+            println!("{name:<28} {}", cells.join(" "));
+        }
+    }
+    Ok(())
+}
+
+fn cmd_search(args: SearchArgs) -> Result<()> {
+    if args.trials == 0 {
+        bail!("--trials 0: give at least one display per set size");
+    }
+    let r = glance::vision_cli::search_arrays(args.trials, args.seed);
+    print!("{}", r.markdown());
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        output::write_file(dir, "search.csv", r.csv().as_bytes())?;
+        output::write_file(dir, "search.md", r.markdown().as_bytes())?;
+        println!("wrote {}", dir.display());
     }
     Ok(())
 }

@@ -2,11 +2,9 @@
 //! light), and the layout of the scene (the six occupancy digits) from GIST.
 //!
 //! Both are small hand-written classifiers trained on rendered images with
-//! their ground truth: a nearest-centroid recogniser on eight colour and
-//! darkness statistics of the AOI, with one centroid per kind of tile content
-//! (road, building, red light, green light, light from the back, red and green
-//! billboards, car), and one logistic regression per occupancy digit on the
-//! standardised GIST vector.
+//! their ground truth: a k-nearest-neighbour recogniser on eight colour and
+//! darkness statistics of the AOI, and one logistic regression per occupancy
+//! digit on the standardised GIST vector.
 
 use crate::Rect;
 use crate::image::Image;
@@ -78,12 +76,13 @@ pub struct AttendParams {
 
 impl AttendParams {
     /// The defaults for tiles of `tile` pixels: the prior keeps a tenth of the
-    /// salience outside the attended tile, and the AOI is one tile wide.
+    /// salience outside the attended tile, and the AOI is one and a half tiles
+    /// wide (so that, kept inside the winner's tile, it covers most of it).
     pub fn new(tile: usize) -> AttendParams {
         AttendParams {
             tile,
             outside: 0.1,
-            aoi: tile,
+            aoi: tile * 3 / 2,
         }
     }
 }
@@ -113,14 +112,18 @@ pub fn attend_bottom_up(a: &Analysis, p: &AttendParams) -> (usize, Rect) {
     (t, aoi(w, p.aoi, tile_rect(t, p.tile)))
 }
 
-/// Nearest-centroid recogniser of AOI contents.
+/// A k-nearest-neighbour recogniser of AOI contents (k = 7, standardised
+/// statistics, majority vote over the neighbours' signs).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Recogniser {
     mean: [f32; FEATURES],
     inv_sd: [f32; FEATURES],
-    /// Per kind of content ([`Content::KINDS`]): its centroid, if trained on any.
-    centroids: Vec<Option<[f32; FEATURES]>>,
+    /// The standardised training samples and their contents.
+    samples: Vec<([f32; FEATURES], Content)>,
 }
+
+/// Neighbours that vote.
+const K: usize = 7;
 
 impl Recogniser {
     /// Train on (features, content) samples.
@@ -139,46 +142,47 @@ impl Recogniser {
             }
         }
         let inv_sd = var.map(|v| 1.0 / v.sqrt().max(1e-4));
-        let k = Content::KINDS.len();
-        let mut sums = vec![[0.0f32; FEATURES]; k];
-        let mut counts = vec![0usize; k];
-        for (f, c) in samples {
-            let i = c.kind();
-            counts[i] += 1;
-            for j in 0..FEATURES {
-                sums[i][j] += (f[j] - mean[j]) * inv_sd[j];
-            }
-        }
-        let centroids = sums
+        let samples = samples
             .iter()
-            .zip(&counts)
-            .map(|(s, &c)| (c > 0).then(|| s.map(|v| v / c as f32)))
+            .map(|(f, c)| (std::array::from_fn(|j| (f[j] - mean[j]) * inv_sd[j]), *c))
             .collect();
         Recogniser {
             mean,
             inv_sd,
-            centroids,
+            samples,
         }
     }
 
-    /// The nearest kind of content.
-    pub fn kind(&self, f: &[f32; FEATURES]) -> Content {
+    /// What sign the AOI shows: the majority of the k nearest training AOIs
+    /// (ties to the nearest neighbour's sign).
+    pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
         let z: [f32; FEATURES] = std::array::from_fn(|j| (f[j] - self.mean[j]) * self.inv_sd[j]);
-        let mut best = (Content::Building, f32::INFINITY);
-        for (i, c) in self.centroids.iter().enumerate() {
-            if let Some(c) = c {
-                let d: f32 = (0..FEATURES).map(|j| (z[j] - c[j]) * (z[j] - c[j])).sum();
-                if d < best.1 {
-                    best = (Content::KINDS[i], d);
+        let mut best = [(f32::INFINITY, SignClass::None); K];
+        for (x, c) in &self.samples {
+            let mut d = 0.0;
+            for j in 0..FEATURES {
+                d += (z[j] - x[j]) * (z[j] - x[j]);
+            }
+            if d < best[K - 1].0 {
+                let mut i = K - 1;
+                while i > 0 && best[i - 1].0 > d {
+                    best[i] = best[i - 1];
+                    i -= 1;
                 }
+                best[i] = (d, c.sign());
             }
         }
-        best.0
-    }
-
-    /// What sign the AOI shows.
-    pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
-        self.kind(f).sign()
+        let mut votes = [0u32; 3];
+        for (d, c) in best {
+            if d.is_finite() {
+                votes[c as usize] += 1;
+            }
+        }
+        let top = *votes.iter().max().unwrap_or(&0);
+        if votes.iter().filter(|&&v| v == top).count() > 1 {
+            return best[0].1;
+        }
+        SignClass::ALL[votes.iter().position(|&v| v == top).unwrap_or(0)]
     }
 }
 

@@ -86,7 +86,15 @@ impl Scales {
         if n < 4 {
             return Err(VisionError::TooSmall { width, height });
         }
-        let shift = 9usize.saturating_sub(n).min(2);
+        // One level down for sides of 64–255 pixels, two below 64: the
+        // coarsest centres keep at least 4 × 4 pixels per 32-pixel FOV tile.
+        let shift = if n >= 9 {
+            0
+        } else if n >= 7 {
+            1
+        } else {
+            2
+        };
         let c0 = 2 - shift;
         let centres = [c0, c0 + 1, c0 + 2];
         let last = n.min(9) - 1;
@@ -527,32 +535,28 @@ fn rectified(m: &Map, sign: f32) -> Map {
 fn oriented(m: &Map) -> [Map; 4] {
     let (w, h) = (m.width, m.height);
     let mut out: [Map; 4] = std::array::from_fn(|_| Map::zeros(w, h));
-    let at = |x: isize, y: isize| {
-        m.data[y.clamp(0, h as isize - 1) as usize * w + x.clamp(0, w as isize - 1) as usize]
-    };
-    for y in 0..h as isize {
-        for x in 0..w as isize {
-            let c = at(x, y);
-            let ixx = at(x - 1, y) - 2.0 * c + at(x + 1, y);
-            let iyy = at(x, y - 1) - 2.0 * c + at(x, y + 1);
-            let ixy =
-                0.25 * (at(x + 1, y + 1) + at(x - 1, y - 1) - at(x + 1, y - 1) - at(x - 1, y + 1));
-            let i = y as usize * w + x as usize;
+    let d = &m.data;
+    for y in 0..h {
+        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        let (rm, r0, rp) = (&d[ym * w..ym * w + w], &d[y * w..y * w + w], &d[yp * w..yp * w + w]);
+        for x in 0..w {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let c = r0[x];
+            let ixx = r0[xm] - 2.0 * c + r0[xp];
+            let iyy = rm[x] - 2.0 * c + rp[x];
+            let ixy = 0.25 * (rp[xp] + rm[xm] - rm[xp] - rp[xm]);
             let mean = 0.5 * (ixx + iyy);
             // A bar along θ curves most across it, along θ + 90°. With y down,
             // the direction across a 45° bar is (1, 1)/√2.
-            let e = [
-                iyy.abs(),
-                (mean + ixy).abs(),
-                ixx.abs(),
-                (mean - ixy).abs(),
-            ];
+            let e = [iyy.abs(), (mean + ixy).abs(), ixx.abs(), (mean - ixy).abs()];
             // The second derivative is tuned as cos²: a bar 45° off still gives
             // half the response. Subtracting half the two neighbouring angles
             // leaves each channel to bars within about 22° of its own angle.
-            for t in 0..4 {
-                out[t].data[i] = (e[t] - 0.5 * (e[(t + 1) % 4] + e[(t + 3) % 4])).max(0.0);
-            }
+            let i = y * w + x;
+            out[0].data[i] = (e[0] - 0.5 * (e[1] + e[3])).max(0.0);
+            out[1].data[i] = (e[1] - 0.5 * (e[2] + e[0])).max(0.0);
+            out[2].data[i] = (e[2] - 0.5 * (e[3] + e[1])).max(0.0);
+            out[3].data[i] = (e[3] - 0.5 * (e[0] + e[2])).max(0.0);
         }
     }
     out
@@ -607,43 +611,37 @@ pub fn normalize(m: &Map, how: Normalization) -> Map {
 /// A plateau counts once: a pixel is a maximum when it beats its neighbours
 /// already scanned and is not beaten by those still to come.
 fn mean_other_local_maxima(m: &Map, thresh: f32) -> f32 {
-    let (w, h) = (m.width as isize, m.height as isize);
-    let (gi, _) = m.argmax();
+    let (w, h) = (m.width, m.height);
+    let pw = w + 2;
+    // Pad with −∞ so that every pixel has eight neighbours.
+    let mut p = vec![f32::NEG_INFINITY; pw * (h + 2)];
+    for y in 0..h {
+        p[(y + 1) * pw + 1..(y + 1) * pw + 1 + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+    }
+    let gmax = m.max();
     let mut sum = 0.0;
     let mut count = 0usize;
     let mut global_seen = false;
-    for y in 0..h {
-        for x in 0..w {
-            let v = m.data[(y * w + x) as usize];
+    for y in 1..=h {
+        let (up, row, down) = (&p[(y - 1) * pw..y * pw], &p[y * pw..(y + 1) * pw], &p[(y + 1) * pw..(y + 2) * pw]);
+        for x in 1..=w {
+            let v = row[x];
             if v <= thresh {
                 continue;
             }
-            let mut is_max = true;
-            'n: for dy in -1..=1isize {
-                for dx in -1..=1isize {
-                    if dx == 0 && dy == 0 {
-                        continue;
-                    }
-                    let (xx, yy) = (x + dx, y + dy);
-                    if xx < 0 || yy < 0 || xx >= w || yy >= h {
-                        continue;
-                    }
-                    let u = m.data[(yy * w + xx) as usize];
-                    let earlier = dy < 0 || (dy == 0 && dx < 0);
-                    if u > v || (earlier && u >= v) {
-                        is_max = false;
-                        break 'n;
-                    }
-                }
+            // Earlier neighbours must be strictly lower, later ones not higher.
+            if up[x - 1] >= v || up[x] >= v || up[x + 1] >= v || row[x - 1] >= v {
+                continue;
             }
-            if is_max {
-                if !global_seen && (v >= m.data[gi]) {
-                    global_seen = true;
-                    continue;
-                }
-                sum += v;
-                count += 1;
+            if row[x + 1] > v || down[x - 1] > v || down[x] > v || down[x + 1] > v {
+                continue;
             }
+            if !global_seen && v >= gmax {
+                global_seen = true;
+                continue;
+            }
+            sum += v;
+            count += 1;
         }
     }
     if count == 0 { 0.0 } else { sum / count as f32 }

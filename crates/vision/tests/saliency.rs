@@ -145,8 +145,8 @@ fn golden_digest_of_saliency_and_gist() {
     assert_eq!((ds, dg), (GOLDEN_SALIENCY, GOLDEN_GIST));
 }
 
-const GOLDEN_SALIENCY: u64 = 1178155344018248902;
-const GOLDEN_GIST: u64 = 746817496285319680;
+const GOLDEN_SALIENCY: u64 = 6874967687095411823;
+const GOLDEN_GIST: u64 = 5236005203836061089;
 
 #[test]
 fn rendering_is_determined_by_its_seed() {

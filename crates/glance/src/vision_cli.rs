@@ -1,0 +1,195 @@
+//! The image side of the command line: reading a user's image, writing maps
+//! and overlays, and the search-array experiment. Errors name the file.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+use glance_vision::image::MAX_PIXELS;
+use glance_vision::saliency::{Fixation, SaliencyMap};
+use glance_vision::search::{SearchKind, mean_fixations, slope};
+use glance_vision::{Image, Map};
+
+/// Read a PNG or JPEG into the model's image type.
+pub fn load_image(path: &Path) -> Result<Image> {
+    let open = || {
+        image::ImageReader::open(path)
+            .with_context(|| format!("{}: cannot open the image", path.display()))?
+            .with_guessed_format()
+            .with_context(|| format!("{}: cannot read the image", path.display()))
+    };
+    let (w, h) = open()?.into_dimensions().map_err(|e| {
+        anyhow!(
+            "{}: not a readable PNG or JPEG image: {e}",
+            path.display()
+        )
+    })?;
+    let (w, h) = (w as usize, h as usize);
+    if w.saturating_mul(h) > MAX_PIXELS {
+        bail!(
+            "{}: the image is {w}×{h}, more than the {} megapixels the saliency model accepts; scale it down first",
+            path.display(),
+            MAX_PIXELS >> 20
+        );
+    }
+    let decoded = open()?.decode().map_err(|e| {
+        anyhow!(
+            "{}: cannot decode the image (truncated or corrupt?): {e}",
+            path.display()
+        )
+    })?;
+    let rgb = decoded.to_rgb8();
+    Image::from_rgb8(w, h, rgb.as_raw()).map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+/// Write a map in [0, 1] as a grey PNG.
+pub fn write_map_png(map: &Map, path: &Path) -> Result<()> {
+    let bytes: Vec<u8> = map
+        .data
+        .iter()
+        .map(|v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+        .collect();
+    image::save_buffer(
+        path,
+        &bytes,
+        map.width as u32,
+        map.height as u32,
+        image::ColorType::L8,
+    )
+    .with_context(|| format!("{}: cannot write the map", path.display()))
+}
+
+/// Write an RGB image as PNG.
+pub fn write_image_png(img: &Image, path: &Path) -> Result<()> {
+    image::save_buffer(
+        path,
+        &img.to_rgb8(),
+        img.width as u32,
+        img.height as u32,
+        image::ColorType::Rgb8,
+    )
+    .with_context(|| format!("{}: cannot write the image", path.display()))
+}
+
+/// 3 × 5 bitmaps of the digits, one row per 3 bits.
+const DIGITS: [[u8; 5]; 10] = [
+    [7, 5, 5, 5, 7],
+    [2, 6, 2, 2, 7],
+    [7, 1, 7, 4, 7],
+    [7, 1, 7, 1, 7],
+    [5, 5, 7, 1, 1],
+    [7, 4, 7, 1, 7],
+    [7, 4, 7, 5, 7],
+    [7, 1, 1, 1, 1],
+    [7, 5, 7, 5, 7],
+    [7, 5, 7, 1, 7],
+];
+
+fn draw_number(img: &mut Image, n: usize, x: i64, y: i64, px: i64, rgb: [f32; 3]) {
+    let s = n.to_string();
+    for (k, ch) in s.bytes().enumerate() {
+        let d = DIGITS[(ch - b'0') as usize];
+        let ox = x + k as i64 * 4 * px;
+        img.fill_rect(ox - px, y - px, ox + 4 * px, y + 6 * px, [0.0; 3]);
+        for (row, bits) in d.iter().enumerate() {
+            for col in 0..3 {
+                if bits >> (2 - col) & 1 == 1 {
+                    let (x0, y0) = (ox + col as i64 * px, y + row as i64 * px);
+                    img.fill_rect(x0, y0, x0 + px, y0 + px, rgb);
+                }
+            }
+        }
+    }
+}
+
+fn draw_line(img: &mut Image, a: (f32, f32), b: (f32, f32), w: i64, rgb: [f32; 3]) {
+    let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as usize).max(1);
+    for i in 0..=steps {
+        let t = i as f32 / steps as f32;
+        let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+        img.fill_rect(x as i64 - w / 2, y as i64 - w / 2, x as i64 + w - w / 2, y as i64 + w - w / 2, rgb);
+    }
+}
+
+/// The image dimmed, the saliency map laid over it in red–yellow, and the
+/// numbered fixation path.
+pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
+    let up = s.upsampled();
+    let mut out = img.clone();
+    for i in 0..out.r.len() {
+        let v = up.data[i];
+        let grey = 0.5 * (img.r[i] + img.g[i] + img.b[i]) / 3.0;
+        out.r[i] = grey * (1.0 - v) + v;
+        out.g[i] = grey * (1.0 - v) + v * v;
+        out.b[i] = grey * (1.0 - v);
+    }
+    let px = ((img.width.max(img.height) / 250) as i64).max(1);
+    for w in fix.windows(2) {
+        draw_line(&mut out, (w[0].x, w[0].y), (w[1].x, w[1].y), px, [0.2, 0.9, 1.0]);
+    }
+    for (k, f) in fix.iter().enumerate() {
+        glance_vision::render::disc(&mut out, f.x, f.y, 2.5 * px as f32, [0.2, 0.9, 1.0]);
+        draw_number(&mut out, k + 1, f.x as i64 + 3 * px, f.y as i64 - 6 * px, px, [1.0; 3]);
+    }
+    out
+}
+
+/// Mean fixations to the target per kind and set size, with the slopes.
+#[derive(Clone, Debug)]
+pub struct SearchResult {
+    pub ns: Vec<usize>,
+    /// Per kind: mean fixations at each set size.
+    pub rows: Vec<(SearchKind, Vec<f64>, f64)>,
+    pub trials: usize,
+}
+
+/// Run the search-array experiment.
+pub fn search_arrays(trials: usize, seed: u64) -> SearchResult {
+    let ns = vec![4, 8, 16, 24, 32, 40];
+    let xs: Vec<f64> = ns.iter().map(|&n| n as f64).collect();
+    let rows = SearchKind::ALL
+        .iter()
+        .map(|&k| {
+            let ys: Vec<f64> = ns.iter().map(|&n| mean_fixations(k, n, trials, seed)).collect();
+            let sl = slope(&xs, &ys);
+            (k, ys, sl)
+        })
+        .collect();
+    SearchResult { ns, rows, trials }
+}
+
+impl SearchResult {
+    /// A Markdown table.
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "Mean fixations of the unbiased model until it lands on the target ({} displays per cell; a miss counts as N + 1):\n\n| target | ",
+            self.trials
+        );
+        for n in &self.ns {
+            s.push_str(&format!("N = {n} | "));
+        }
+        s.push_str("slope (fixations per distractor) |\n|---|");
+        for _ in &self.ns {
+            s.push_str("---|");
+        }
+        s.push_str("---|\n");
+        for (k, ys, sl) in &self.rows {
+            s.push_str(&format!("| {} | ", k.name()));
+            for y in ys {
+                s.push_str(&format!("{y:.2} | "));
+            }
+            s.push_str(&format!("{sl:.3} |\n"));
+        }
+        s
+    }
+
+    /// CSV: kind, n, mean fixations.
+    pub fn csv(&self) -> String {
+        let mut s = String::from("target,distractors,mean_fixations\n");
+        for (k, ys, _) in &self.rows {
+            for (n, y) in self.ns.iter().zip(ys) {
+                s.push_str(&format!("{},{n},{y}\n", k.name()));
+            }
+        }
+        s
+    }
+}

@@ -1,0 +1,105 @@
+//! The image commands (issue 3): `saliency`, `gist`, `search-array` and
+//! `train --world visual`, on good images and on every kind of bad one.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn glance(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_glance"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn write_png(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) {
+    let mut buf = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            buf.extend_from_slice(&f(x, y));
+        }
+    }
+    image::save_buffer(path, &buf, w, h, image::ColorType::Rgb8).unwrap();
+}
+
+#[test]
+fn saliency_writes_map_overlay_and_json_fixations() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("scene.png");
+    // Grey with one red square at (150, 40).
+    write_png(&img, 200, 120, |x, y| {
+        if (145..155).contains(&x) && (35..45).contains(&y) {
+            [230, 30, 30]
+        } else {
+            [120, 120, 120]
+        }
+    });
+    let (map, over) = (dir.path().join("map.png"), dir.path().join("over.png"));
+    let out = glance(&["saliency", s(&img), "--out", s(&map), "--overlay", s(&over), "--fixations", "3", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = &v["fixations"][0];
+    assert!((f["x"].as_f64().unwrap() - 150.0).abs() < 16.0, "{v}");
+    assert!((f["y"].as_f64().unwrap() - 40.0).abs() < 16.0, "{v}");
+    assert!(f["contributions"]["colour"].as_f64().unwrap() > 0.3, "{v}");
+    assert_eq!(image::image_dimensions(&map).unwrap(), (200, 120));
+    assert_eq!(image::image_dimensions(&over).unwrap(), (200, 120));
+}
+
+#[test]
+fn gist_prints_544_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("g.png");
+    write_png(&img, 64, 48, |x, y| [(x * 4) as u8, (y * 5) as u8, 90]);
+    let out = glance(&["gist", s(&img), "--csv"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), 545);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("too small for a 9-level pyramid"));
+}
+
+#[test]
+fn bad_images_are_clear_errors_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.png");
+    let tiny = dir.path().join("tiny.png");
+    write_png(&tiny, 1, 1, |_, _| [10, 20, 30]);
+    let full = dir.path().join("full.png");
+    write_png(&full, 64, 64, |x, y| [(x * 3) as u8, (y * 3) as u8, 0]);
+    let bytes = std::fs::read(&full).unwrap();
+    let truncated = dir.path().join("truncated.png");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let text = dir.path().join("notes.png");
+    std::fs::write(&text, "not an image").unwrap();
+    for (path, what) in [
+        (&missing, "cannot open"),
+        (&tiny, "1×1"),
+        (&truncated, "truncated"),
+        (&text, "not a readable"),
+    ] {
+        for cmd in ["saliency", "gist"] {
+            let out = glance(&[cmd, s(path)]);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{cmd} {path:?}: {err}");
+            assert!(err.contains(s(path)) && err.contains(what), "{cmd} {path:?}: {err}");
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+}
+
+#[test]
+fn train_in_the_visual_world_writes_its_run_and_vision_note() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let out = glance(&[
+        "train", "--world", "visual", "--map", "a", "--episodes", "3", "--steps", "20",
+        "--set", "eval_episodes=1", "--out", s(&out_dir), "-q",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let note = std::fs::read_to_string(out_dir.join("vision.md")).unwrap();
+    assert!(note.contains("Confusion matrix"), "{note}");
+    assert!(out_dir.join("qtable.json").exists());
+}

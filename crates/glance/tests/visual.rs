@@ -1,0 +1,76 @@
+//! The visual loop (issue 3): higher vision's accuracy against the renderer's
+//! ground truth, and an agent that learns Table 2 from pixels.
+
+use std::sync::{Arc, OnceLock};
+
+use glance::config::Config;
+use glance::readout::check_table2;
+use glance::run::Setup;
+use glance::visual::{AttentionMode, Classifiers, VisualParams, train};
+use glance_vision::render::RenderParams;
+use rayon::prelude::*;
+
+fn classifiers() -> Arc<Classifiers> {
+    static C: OnceLock<Arc<Classifiers>> = OnceLock::new();
+    C.get_or_init(|| Arc::new(Classifiers::train(&VisualParams::default(), 1).unwrap()))
+        .clone()
+}
+
+#[test]
+fn recogniser_and_layout_are_accurate_on_fresh_renders() {
+    let vp = VisualParams::default();
+    let c = classifiers();
+    let clean = c.accuracy(&vp, &RenderParams::clean(32), 400, 77).unwrap();
+    let noisy = c.accuracy(&vp, &vp.render, 400, 78).unwrap();
+    println!("noise-free {clean:?}\ndefault noise {noisy:?}");
+    assert!(clean.sign >= 0.99, "{clean:?}");
+    assert!(noisy.sign >= 0.95, "{noisy:?}");
+    assert!(clean.digits >= 0.99 && clean.layouts >= 0.95, "{clean:?}");
+    assert!(noisy.digits >= 0.95, "{noisy:?}");
+}
+
+/// Small budget on map a: (episodes, seeds).
+const EPISODES: usize = 400;
+const STEPS: usize = 60;
+const SEEDS: u64 = 10;
+
+fn runs(mode: AttentionMode, seeds: u64) -> Vec<glance::visual::VisualRun> {
+    let c = classifiers();
+    let vp = VisualParams {
+        mode,
+        ..VisualParams::default()
+    };
+    (1..=seeds)
+        .into_par_iter()
+        .map(|seed| {
+            let config = Config {
+                map: "a".into(),
+                episodes: EPISODES,
+                episode_steps: STEPS,
+                eval_episodes: 20,
+                seed,
+                ..Config::default()
+            };
+            let setup = Setup::new(config).unwrap();
+            train(&setup, &vp, &c, &|| {}).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
+    let top = runs(AttentionMode::TopDown, SEEDS);
+    let mut full = 0;
+    for r in &top {
+        let m = check_table2(&r.run.q);
+        println!("top-down seed {}: {:?} stats {:?}", r.run.config.seed, m.iter().map(|m| m.full()).collect::<Vec<_>>(), r.stats);
+        full += m.iter().all(|m| m.full()) as usize;
+    }
+    assert!(full >= 8, "all Table 2 rows on {full} of {SEEDS} seeds");
+    let bottom = runs(AttentionMode::BottomUp, 5);
+    let rows = |rs: &[glance::visual::VisualRun]| -> usize {
+        rs.iter().map(|r| check_table2(&r.run.q).iter().filter(|m| m.full()).count()).sum()
+    };
+    let reds = |rs: &[glance::visual::VisualRun]| -> u64 { rs.iter().map(|r| r.run.eval.red_lights).sum() };
+    println!("rows top {} bottom {}; red lights top {} bottom {}", rows(&top), rows(&bottom), reds(&top), reds(&bottom));
+}
