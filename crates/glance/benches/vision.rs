@@ -11,7 +11,7 @@ use glance::episode::{Mode, run_episode};
 use glance::run::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
 use glance::visual::{Classifiers, Visual, VisualParams};
 use glance_learn::Learner;
-use glance_vision::render::{Content, Lamp, Scene, Tile, random_scene, render_into, RenderParams};
+use glance_vision::render::{Content, Lamp, RenderParams, Scene, Tile, random_scene, render_into};
 use glance_vision::saliency::{Bias, Params, analyse};
 use glance_vision::{Image, gist};
 
@@ -23,15 +23,36 @@ fn main() {
 fn photo() -> Image {
     let scene = Scene {
         tiles: [
-            Tile { content: Content::Building, style: 1 },
-            Tile { content: Content::Road, style: 2 },
-            Tile { content: Content::LightFront(Lamp::Red), style: 3 },
-            Tile { content: Content::Billboard(Lamp::Green), style: 4 },
-            Tile { content: Content::Road, style: 5 },
-            Tile { content: Content::Car, style: 6 },
+            Tile {
+                content: Content::Building,
+                style: 1,
+            },
+            Tile {
+                content: Content::Road,
+                style: 2,
+            },
+            Tile {
+                content: Content::LightFront(Lamp::Red),
+                style: 3,
+            },
+            Tile {
+                content: Content::Billboard(Lamp::Green),
+                style: 4,
+            },
+            Tile {
+                content: Content::Road,
+                style: 5,
+            },
+            Tile {
+                content: Content::Car,
+                style: 6,
+            },
         ],
     };
-    let p = RenderParams { tile: 240, ..RenderParams::default() };
+    let p = RenderParams {
+        tile: 240,
+        ..RenderParams::default()
+    };
     let mut big = Image::new(720, 480).unwrap();
     render_into(&scene, &p, 1, &mut big);
     let mut img = Image::new(640, 480).unwrap();
@@ -78,7 +99,11 @@ fn classifiers() -> Arc<Classifiers> {
 /// prior, AOI, recognition, GIST, state, ε-greedy choice, world, critic, Q update.
 #[divan::bench(sample_count = 10)]
 fn visual_loop_step_96x64(bencher: divan::Bencher) {
-    let setup = Setup::new(Config { eval_episodes: 0, ..Config::default() }).unwrap();
+    let setup = Setup::new(Config {
+        eval_episodes: 0,
+        ..Config::default()
+    })
+    .unwrap();
     let c = classifiers();
     let episodes = 20;
     bencher
@@ -86,7 +111,12 @@ fn visual_loop_step_96x64(bencher: divan::Bencher) {
         .bench_local(|| {
             let vp = VisualParams::default();
             let perception = Visual::new(vp, c.clone(), 1).unwrap();
-            let mut env = glance::episode::Env::new(&setup.world, perception, &setup.critic, stream(1, STREAM_WORLD));
+            let mut env = glance::episode::Env::new(
+                &setup.world,
+                perception,
+                &setup.critic,
+                stream(1, STREAM_WORLD),
+            );
             let mut learner = setup.learner();
             let mut rng = stream(1, STREAM_AGENT);
             for ep in 0..episodes {

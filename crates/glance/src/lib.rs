@@ -42,5 +42,5 @@ pub mod reproduce;
 pub mod run;
 pub mod state;
 pub mod vision_cli;
-pub mod visual_report;
 pub mod visual;
+pub mod visual_report;

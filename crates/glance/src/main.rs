@@ -571,9 +571,16 @@ fn cmd_gist(args: GistArgs) -> Result<()> {
             println!("\"{}\",{},{},{v}", names[m], cell / GRID, cell % GRID);
         }
     } else {
-        println!("{}: GIST, {} numbers (34 maps × 4 × 4 grid means)", args.image.display(), g.len());
+        println!(
+            "{}: GIST, {} numbers (34 maps × 4 × 4 grid means)",
+            args.image.display(),
+            g.len()
+        );
         for (m, name) in names.iter().enumerate() {
-            let cells: Vec<String> = g[m * 16..(m + 1) * 16].iter().map(|v| format!("{v:.3}")).collect();
+            let cells: Vec<String> = g[m * 16..(m + 1) * 16]
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect();
             println!("{name:<28} {}", cells.join(" "));
         }
     }
@@ -587,7 +594,8 @@ fn cmd_search(args: SearchArgs) -> Result<()> {
     let r = glance::vision_cli::search_arrays(args.trials, args.seed);
     print!("{}", r.markdown());
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
         output::write_file(dir, "search.csv", r.csv().as_bytes())?;
         output::write_file(dir, "search.md", r.markdown().as_bytes())?;
         println!("wrote {}", dir.display());

@@ -17,12 +17,9 @@ pub fn load_image(path: &Path) -> Result<Image> {
             .with_guessed_format()
             .with_context(|| format!("{}: cannot read the image", path.display()))
     };
-    let (w, h) = open()?.into_dimensions().map_err(|e| {
-        anyhow!(
-            "{}: not a readable PNG or JPEG image: {e}",
-            path.display()
-        )
-    })?;
+    let (w, h) = open()?
+        .into_dimensions()
+        .map_err(|e| anyhow!("{}: not a readable PNG or JPEG image: {e}", path.display()))?;
     let (w, h) = (w as usize, h as usize);
     if w.saturating_mul(h) > MAX_PIXELS {
         bail!(
@@ -106,7 +103,13 @@ fn draw_line(img: &mut Image, a: (f32, f32), b: (f32, f32), w: i64, rgb: [f32; 3
     for i in 0..=steps {
         let t = i as f32 / steps as f32;
         let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
-        img.fill_rect(x as i64 - w / 2, y as i64 - w / 2, x as i64 + w - w / 2, y as i64 + w - w / 2, rgb);
+        img.fill_rect(
+            x as i64 - w / 2,
+            y as i64 - w / 2,
+            x as i64 + w - w / 2,
+            y as i64 + w - w / 2,
+            rgb,
+        );
     }
 }
 
@@ -124,11 +127,24 @@ pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
     }
     let px = ((img.width.max(img.height) / 250) as i64).max(1);
     for w in fix.windows(2) {
-        draw_line(&mut out, (w[0].x, w[0].y), (w[1].x, w[1].y), px, [0.2, 0.9, 1.0]);
+        draw_line(
+            &mut out,
+            (w[0].x, w[0].y),
+            (w[1].x, w[1].y),
+            px,
+            [0.2, 0.9, 1.0],
+        );
     }
     for (k, f) in fix.iter().enumerate() {
         glance_vision::render::disc(&mut out, f.x, f.y, 2.5 * px as f32, [0.2, 0.9, 1.0]);
-        draw_number(&mut out, k + 1, f.x as i64 + 3 * px, f.y as i64 - 6 * px, px, [1.0; 3]);
+        draw_number(
+            &mut out,
+            k + 1,
+            f.x as i64 + 3 * px,
+            f.y as i64 - 6 * px,
+            px,
+            [1.0; 3],
+        );
     }
     out
 }
@@ -149,7 +165,10 @@ pub fn search_arrays(trials: usize, seed: u64) -> SearchResult {
     let rows = SearchKind::ALL
         .iter()
         .map(|&k| {
-            let ys: Vec<f64> = ns.iter().map(|&n| mean_fixations(k, n, trials, seed)).collect();
+            let ys: Vec<f64> = ns
+                .iter()
+                .map(|&n| mean_fixations(k, n, trials, seed))
+                .collect();
             let sl = slope(&xs, &ys);
             (k, ys, sl)
         })

@@ -102,13 +102,17 @@ pub struct Classifiers {
     pub layout: Layout,
 }
 
+/// One training or test scene: the scene, its GIST, and per attended tile the
+/// AOI statistics, the content of the tile the AOI fell on, and that tile.
+type Sample = (Scene, Vec<f32>, Vec<([f32; 8], Content, usize)>);
+
 /// Render, analyse and attend one scene on every tile: the samples higher vision learns from.
 fn samples(
     vp: &VisualParams,
     render: &RenderParams,
     seed: u64,
     img: &mut Image,
-) -> Result<(Scene, Vec<f32>, Vec<([f32; 8], Content, usize)>), VisionError> {
+) -> Result<Sample, VisionError> {
     let scene = random_scene(seed, 0.5, vp.distractor_p);
     render_into(&scene, render, mix(&[seed, 1]), img);
     let a = analyse(img, &Params::default())?;
@@ -160,7 +164,8 @@ impl Classifiers {
         };
         let (mut digits, mut layouts, mut signs, mut aois) = (0u64, 0u64, 0u64, 0u64);
         for i in 0..n {
-            let (scene, g, samples) = samples(vp, render, mix(&[seed, i as u64, 0x7e57]), &mut img)?;
+            let (scene, g, samples) =
+                samples(vp, render, mix(&[seed, i as u64, 0x7e57]), &mut img)?;
             let occ = self.layout.occupancy(&g);
             let diff = (occ ^ scene.occupancy()).count_ones();
             digits += 6 - diff as u64;

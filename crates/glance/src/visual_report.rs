@@ -17,7 +17,9 @@ use crate::readout::{TABLE2, check_table2};
 use crate::reproduce::Options;
 use crate::run::{RunResult, Setup, train};
 use crate::vision_cli::{SearchResult, search_arrays};
-use crate::visual::{Accuracy, AttentionMode, AttentionStats, Classifiers, VisualParams, VisualRun};
+use crate::visual::{
+    Accuracy, AttentionMode, AttentionStats, Classifiers, VisualParams, VisualRun,
+};
 
 /// One agent of the comparison over seeds.
 #[derive(Clone, Debug)]
@@ -50,7 +52,11 @@ impl Agent {
 
     /// Mean red lights per seed in evaluation.
     pub fn mean_red_lights(&self) -> f64 {
-        self.runs.iter().map(|r| r.eval.red_lights as f64).sum::<f64>() / self.runs.len().max(1) as f64
+        self.runs
+            .iter()
+            .map(|r| r.eval.red_lights as f64)
+            .sum::<f64>()
+            / self.runs.len().max(1) as f64
     }
 
     /// Mean evaluation reward per step.
@@ -71,7 +77,11 @@ impl Agent {
             .iter()
             .map(|r| {
                 let c: Vec<f64> = r.episodes.iter().map(|m| m.avg_reward()).collect();
-                if ma { plot::moving_average(&c, MA_WINDOW) } else { c }
+                if ma {
+                    plot::moving_average(&c, MA_WINDOW)
+                } else {
+                    c
+                }
             })
             .collect();
         let n = curves.first().map_or(0, Vec::len);
@@ -103,10 +113,18 @@ pub struct VisualSection {
 pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection> {
     let vp = VisualParams::default();
     if !quiet {
-        eprintln!("visual section: training higher vision on {} rendered images…", vp.train_images);
+        eprintln!(
+            "visual section: training higher vision on {} rendered images…",
+            vp.train_images
+        );
     }
     let classifiers = Arc::new(Classifiers::train(&vp, options.base.seed)?);
-    let clean = classifiers.accuracy(&vp, &glance_vision::render::RenderParams::clean(vp.render.tile), 500, 0xc1ea)?;
+    let clean = classifiers.accuracy(
+        &vp,
+        &glance_vision::render::RenderParams::clean(vp.render.tile),
+        500,
+        0xc1ea,
+    )?;
     let noisy = classifiers.accuracy(&vp, &vp.render, 500, 0x0157)?;
     let setups: Vec<Setup> = (0..seeds)
         .map(|i| {
@@ -122,7 +140,8 @@ pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection
         builder = builder.num_threads(j);
     }
     let pool = builder.build().context("cannot start the worker threads")?;
-    let symbolic: Vec<RunResult> = pool.install(|| setups.par_iter().map(|s| train(s, &|| {})).collect());
+    let symbolic: Vec<RunResult> =
+        pool.install(|| setups.par_iter().map(|s| train(s, &|| {})).collect());
     let mut agents = vec![Agent {
         name: "symbolic",
         runs: symbolic,
@@ -191,7 +210,13 @@ pub fn accuracy_md(clean: &Accuracy, noisy: &Accuracy) -> String {
 }
 
 /// `vision.md` of a visual training run.
-pub fn run_note(world: &str, vp: &VisualParams, clean: &Accuracy, noisy: &Accuracy, run: &VisualRun) -> String {
+pub fn run_note(
+    world: &str,
+    vp: &VisualParams,
+    clean: &Accuracy,
+    noisy: &Accuracy,
+    run: &VisualRun,
+) -> String {
     format!(
         "# Visual world: {world}\n\nTile {} px ({}×{} image), noise s.d. {}, brightness ×{}–{}, distractor probability {}, prior weight outside the attended tile {}.\n\n{}\n\
          Learning: {} percepts, {} sign digits and {} layouts read differently from the world; the AOI held the light in {} of {} looks with a readable light in view.\n\
@@ -231,7 +256,12 @@ impl VisualSection {
         }
         s.push_str(" red lights per seed (eval) | eval reward per step | AOI on the light |\n|---|---|---|---|---|---|---|---|---|\n");
         for a in &self.agents {
-            s.push_str(&format!("| {} | {} of {} |", a.name, a.all_rows(), a.runs.len()));
+            s.push_str(&format!(
+                "| {} | {} of {} |",
+                a.name,
+                a.all_rows(),
+                a.runs.len()
+            ));
             for r in a.rows() {
                 s.push_str(&format!(" {r} |"));
             }
@@ -239,7 +269,8 @@ impl VisualSection {
                 " {:.1} | {:.3} | {} |\n",
                 a.mean_red_lights(),
                 a.mean_eval_reward(),
-                a.aoi_on_light().map_or("—".into(), |f| format!("{:.1}%", 100.0 * f))
+                a.aoi_on_light()
+                    .map_or("—".into(), |f| format!("{:.1}%", 100.0 * f))
             ));
         }
         s.push_str("\n![curves](visual-curves.png)\n\n");
@@ -251,7 +282,10 @@ impl VisualSection {
 
     /// What the terminal shows.
     pub fn terminal(&self) -> String {
-        let mut s = format!("\nvisual section (map {}, rule critic, {} seeds):\n", self.map, self.seeds);
+        let mut s = format!(
+            "\nvisual section (map {}, rule critic, {} seeds):\n",
+            self.map, self.seeds
+        );
         for a in &self.agents {
             s.push_str(&format!(
                 "  {:<22} all Table 2 rows on {} of {} seeds; rows {:?}; {:.1} red lights per seed; AOI on the light {}\n",
@@ -271,7 +305,10 @@ impl VisualSection {
             100.0 * self.noisy.digits
         ));
         for (k, _, sl) in &self.search.rows {
-            s.push_str(&format!("  search slope, {} target: {sl:.3} fixations per distractor\n", k.name()));
+            s.push_str(&format!(
+                "  search slope, {} target: {sl:.3} fixations per distractor\n",
+                k.name()
+            ));
         }
         s
     }
@@ -302,14 +339,19 @@ impl VisualSection {
         plot::write_curves(
             &out.join("visual-curves.png"),
             &out.join("visual-curves.svg"),
-            &format!("map {} with distractors, rule critic: mean over {} seeds, ±1 s.d.", self.map, self.seeds),
+            &format!(
+                "map {} with distractors, rule critic: mean over {} seeds, ±1 s.d.",
+                self.map, self.seeds
+            ),
             &[
                 panel(false, "Average reward per step in each episode".into()),
                 panel(true, format!("Average over a {MA_WINDOW}-episode window")),
             ],
         )
         .map_err(|e| anyhow::anyhow!("{}: cannot draw the visual curves: {e}", out.display()))?;
-        let mut csv = String::from("agent,seed,eval_avg_reward,eval_red_lights,eval_signal_entries,table2_rows,aoi_on_light,looks_with_light\n");
+        let mut csv = String::from(
+            "agent,seed,eval_avg_reward,eval_red_lights,eval_signal_entries,table2_rows,aoi_on_light,looks_with_light\n",
+        );
         for a in &self.agents {
             for (i, r) in a.runs.iter().enumerate() {
                 let st = a.eval_stats.get(i).copied().unwrap_or_default();

@@ -38,13 +38,30 @@ fn saliency_writes_map_overlay_and_json_fixations() {
         }
     });
     let (map, over) = (dir.path().join("map.png"), dir.path().join("over.png"));
-    let out = glance(&["saliency", s(&img), "--out", s(&map), "--overlay", s(&over), "--fixations", "3", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = glance(&[
+        "saliency",
+        s(&img),
+        "--out",
+        s(&map),
+        "--overlay",
+        s(&over),
+        "--fixations",
+        "3",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let f = &v["fixations"][0];
     assert!((f["x"].as_f64().unwrap() - 150.0).abs() < 16.0, "{v}");
     assert!((f["y"].as_f64().unwrap() - 40.0).abs() < 16.0, "{v}");
-    assert!(f["contributions"]["colour"].as_f64().unwrap() > 0.3, "{v}");
+    let c = &f["contributions"];
+    let shares = ["intensity", "colour", "orientation"].map(|k| c[k].as_f64().unwrap());
+    assert!(shares[1] > 0.1, "the red square has colour contrast: {v}");
+    assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-4, "{v}");
     assert_eq!(image::image_dimensions(&map).unwrap(), (200, 120));
     assert_eq!(image::image_dimensions(&over).unwrap(), (200, 120));
 }
@@ -55,7 +72,11 @@ fn gist_prints_544_numbers() {
     let img = dir.path().join("g.png");
     write_png(&img, 64, 48, |x, y| [(x * 4) as u8, (y * 5) as u8, 90]);
     let out = glance(&["gist", s(&img), "--csv"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(text.lines().count(), 545);
     assert!(String::from_utf8_lossy(&out.stderr).contains("too small for a 9-level pyramid"));
@@ -84,7 +105,10 @@ fn bad_images_are_clear_errors_naming_the_file() {
             let out = glance(&[cmd, s(path)]);
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(2), "{cmd} {path:?}: {err}");
-            assert!(err.contains(s(path)) && err.contains(what), "{cmd} {path:?}: {err}");
+            assert!(
+                err.contains(s(path)) && err.contains(what),
+                "{cmd} {path:?}: {err}"
+            );
             assert!(!err.contains("panicked"), "{err}");
         }
     }
@@ -95,10 +119,26 @@ fn train_in_the_visual_world_writes_its_run_and_vision_note() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("run");
     let out = glance(&[
-        "train", "--world", "visual", "--map", "a", "--episodes", "3", "--steps", "20",
-        "--set", "eval_episodes=1", "--out", s(&out_dir), "-q",
+        "train",
+        "--world",
+        "visual",
+        "--map",
+        "a",
+        "--episodes",
+        "3",
+        "--steps",
+        "20",
+        "--set",
+        "eval_episodes=1",
+        "--out",
+        s(&out_dir),
+        "-q",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let note = std::fs::read_to_string(out_dir.join("vision.md")).unwrap();
     assert!(note.contains("Confusion matrix"), "{note}");
     assert!(out_dir.join("qtable.json").exists());

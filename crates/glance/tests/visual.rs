@@ -63,14 +63,29 @@ fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
     let mut full = 0;
     for r in &top {
         let m = check_table2(&r.run.q);
-        println!("top-down seed {}: {:?} stats {:?}", r.run.config.seed, m.iter().map(|m| m.full()).collect::<Vec<_>>(), r.stats);
+        println!(
+            "top-down seed {}: {:?} stats {:?}",
+            r.run.config.seed,
+            m.iter().map(|m| m.full()).collect::<Vec<_>>(),
+            r.stats
+        );
         full += m.iter().all(|m| m.full()) as usize;
     }
     assert!(full >= 8, "all Table 2 rows on {full} of {SEEDS} seeds");
     let bottom = runs(AttentionMode::BottomUp, 5);
     let rows = |rs: &[glance::visual::VisualRun]| -> usize {
-        rs.iter().map(|r| check_table2(&r.run.q).iter().filter(|m| m.full()).count()).sum()
+        rs.iter()
+            .map(|r| check_table2(&r.run.q).iter().filter(|m| m.full()).count())
+            .sum()
     };
-    let reds = |rs: &[glance::visual::VisualRun]| -> u64 { rs.iter().map(|r| r.run.eval.red_lights).sum() };
-    println!("rows top {} bottom {}; red lights top {} bottom {}", rows(&top), rows(&bottom), reds(&top), reds(&bottom));
+    let reds = |rs: &[glance::visual::VisualRun]| -> u64 {
+        rs.iter().map(|r| r.run.eval.red_lights).sum()
+    };
+    println!(
+        "rows top {} bottom {}; red lights top {} bottom {}",
+        rows(&top),
+        rows(&bottom),
+        reds(&top),
+        reds(&bottom)
+    );
 }

@@ -19,8 +19,9 @@ pub const FEATURES: usize = 8;
 /// whole image (so that a frame's lighting cancels).
 pub fn aoi_features(img: &Image, r: Rect) -> [f32; FEATURES] {
     let n_all = img.r.len() as f32;
-    let global = (img.r.iter().sum::<f32>() + img.g.iter().sum::<f32>() + img.b.iter().sum::<f32>())
-        / (3.0 * n_all);
+    let global =
+        (img.r.iter().sum::<f32>() + img.g.iter().sum::<f32>() + img.b.iter().sum::<f32>())
+            / (3.0 * n_all);
     let g = global.max(1e-3);
     let (mut dark, mut red, mut green) = (0.0f32, 0.0f32, 0.0f32);
     let (mut cr, mut cg, mut cb) = (0.0f32, 0.0f32, 0.0f32);
@@ -222,7 +223,8 @@ impl Layout {
         let l2 = 1e-3;
         let mut grad = vec![vec![0.0f32; d + 1]; 6];
         for _ in 0..iterations {
-            grad.iter_mut().for_each(|g| g.iter_mut().for_each(|v| *v = 0.0));
+            grad.iter_mut()
+                .for_each(|g| g.iter_mut().for_each(|v| *v = 0.0));
             for (zi, (_, bits)) in z.iter().zip(samples) {
                 for b in 0..6 {
                     let w = &weights[b];

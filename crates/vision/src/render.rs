@@ -282,7 +282,13 @@ pub fn render_into(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Im
                 img.fill_rect(cx, cy, cx + cw, cy + ch, colour);
                 let wr = (ch as f32 * 0.35).max(1.0);
                 disc(img, (cx + cw / 4) as f32, (cy + ch) as f32, wr, [0.05; 3]);
-                disc(img, (cx + 3 * cw / 4) as f32, (cy + ch) as f32, wr, [0.05; 3]);
+                disc(
+                    img,
+                    (cx + 3 * cw / 4) as f32,
+                    (cy + ch) as f32,
+                    wr,
+                    [0.05; 3],
+                );
             }
             _ => {}
         }

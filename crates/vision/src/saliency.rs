@@ -128,10 +128,7 @@ impl Scales {
             self.centres[0], self.centres[1], self.centres[2], self.saliency_level
         );
         if self.clamped {
-            s.push_str(&format!(
-                ", surrounds clamped to level {}",
-                self.levels - 1
-            ));
+            s.push_str(&format!(", surrounds clamped to level {}", self.levels - 1));
         }
         Some(s)
     }
@@ -201,8 +198,12 @@ pub struct Analysis {
     pub feature_maps: Vec<Map>,
     /// Oriented responses at the four GIST levels: `[level][orientation]`.
     pub orientation_maps: Vec<[Map; 4]>,
-    /// At the saliency level: Σ N(I), Σ N(RG), Σ N(BY), and per orientation N(Σ N(O_θ)).
-    pub sums: [Map; 7],
+    /// Signed colour centre–surround maps (red–green, then blue–yellow).
+    colour_signed: Vec<Map>,
+    /// At the saliency level: Σ N(I), Σ N(RG), Σ N(BY), and per orientation
+    /// N(Σ N(O_θ)); computed when a saliency map is first asked for, so that
+    /// GIST alone costs no normalisation.
+    sums: std::cell::OnceCell<[Map; 7]>,
 }
 
 /// A saliency map with its conspicuity maps.
@@ -296,38 +297,11 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
         }
     }
     for t in 0..4 {
-        cs(&po.iter().map(|l| &l[t]).collect::<Vec<_>>(), &mut feature_maps);
+        cs(
+            &po.iter().map(|l| &l[t]).collect::<Vec<_>>(),
+            &mut feature_maps,
+        );
     }
-    let sl = scales.saliency_level;
-    let to_saliency = |m: &Map, c: usize| down_to(m, sl - c);
-    let centre_of = |k: usize| scales.centres[(k % PAIRS) / 2];
-    let norm = |m: &Map| normalize(m, params.normalization);
-    let sum_of = |feature: usize| {
-        let mut acc: Option<Map> = None;
-        for k in feature * PAIRS..(feature + 1) * PAIRS {
-            let n = if feature == 1 || feature == 2 {
-                let d = &colour_signed[k - PAIRS];
-                let mut on = norm(&rectified(d, 1.0));
-                add_into(&mut on, &norm(&rectified(d, -1.0)), 1.0);
-                on
-            } else {
-                norm(&feature_maps[k])
-            };
-            let m = to_saliency(&n, centre_of(k));
-            acc = Some(match acc {
-                None => m,
-                Some(mut a) => {
-                    add_into(&mut a, &m, 1.0);
-                    a
-                }
-            });
-        }
-        acc.expect("six maps per feature")
-    };
-    let sums: [Map; 7] = std::array::from_fn(|f| {
-        let s = sum_of(f);
-        if f >= 3 { norm(&s) } else { s }
-    });
     let gist_levels = scales.gist_orientation_levels();
     let orientation_maps = gist_levels
         .iter()
@@ -347,26 +321,65 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
         params: *params,
         feature_maps,
         orientation_maps,
-        sums,
+        colour_signed,
+        sums: std::cell::OnceCell::new(),
     })
 }
 
 impl Analysis {
+    /// The normalised feature maps summed at the saliency level.
+    fn sums(&self) -> &[Map; 7] {
+        self.sums.get_or_init(|| {
+            let sl = self.scales.saliency_level;
+            let to_saliency = |m: &Map, c: usize| down_to(m, sl - c);
+            let centre_of = |k: usize| self.scales.centres[(k % PAIRS) / 2];
+            let norm = |m: &Map| normalize(m, self.params.normalization);
+            let sum_of = |feature: usize| {
+                let mut acc: Option<Map> = None;
+                for k in feature * PAIRS..(feature + 1) * PAIRS {
+                    let n = if feature == 1 || feature == 2 {
+                        let d = &self.colour_signed[k - PAIRS];
+                        let mut on = norm(&rectified(d, 1.0));
+                        add_into(&mut on, &norm(&rectified(d, -1.0)), 1.0);
+                        on
+                    } else {
+                        norm(&self.feature_maps[k])
+                    };
+                    let m = to_saliency(&n, centre_of(k));
+                    acc = Some(match acc {
+                        None => m,
+                        Some(mut a) => {
+                            add_into(&mut a, &m, 1.0);
+                            a
+                        }
+                    });
+                }
+                acc.expect("six maps per feature")
+            };
+            let sums: [Map; 7] = std::array::from_fn(|f| {
+                let s = sum_of(f);
+                if f >= 3 { norm(&s) } else { s }
+            });
+            sums
+        })
+    }
+
     /// The saliency map under the top-down signal `bias` (the unbiased map with
     /// `Bias::default()`).
     pub fn saliency(&self, bias: &Bias) -> SaliencyMap {
         let g = &bias.gains;
         let norm = |m: &Map| normalize(m, self.params.normalization);
-        let mut colour = self.sums[1].clone();
+        let sums = self.sums();
+        let mut colour = sums[1].clone();
         scale(&mut colour, g.colour[0]);
-        add_into(&mut colour, &self.sums[2], g.colour[1]);
-        let mut orient = self.sums[3].clone();
+        add_into(&mut colour, &sums[2], g.colour[1]);
+        let mut orient = sums[3].clone();
         scale(&mut orient, g.orientation[0]);
         for t in 1..4 {
-            add_into(&mut orient, &self.sums[3 + t], g.orientation[t]);
+            add_into(&mut orient, &sums[3 + t], g.orientation[t]);
         }
-        let mut channels = [norm(&self.sums[0]), norm(&colour), norm(&orient)];
-        let (mw, mh) = (self.sums[0].width, self.sums[0].height);
+        let mut channels = [norm(&sums[0]), norm(&colour), norm(&orient)];
+        let (mw, mh) = (sums[0].width, sums[0].height);
         let sx = self.width as f32 / mw as f32;
         let sy = self.height as f32 / mh as f32;
         for (c, gain) in channels.iter_mut().zip(g.channel) {
@@ -538,7 +551,11 @@ fn oriented(m: &Map) -> [Map; 4] {
     let d = &m.data;
     for y in 0..h {
         let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        let (rm, r0, rp) = (&d[ym * w..ym * w + w], &d[y * w..y * w + w], &d[yp * w..yp * w + w]);
+        let (rm, r0, rp) = (
+            &d[ym * w..ym * w + w],
+            &d[y * w..y * w + w],
+            &d[yp * w..yp * w + w],
+        );
         for x in 0..w {
             let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
             let c = r0[x];
@@ -623,7 +640,11 @@ fn mean_other_local_maxima(m: &Map, thresh: f32) -> f32 {
     let mut count = 0usize;
     let mut global_seen = false;
     for y in 1..=h {
-        let (up, row, down) = (&p[(y - 1) * pw..y * pw], &p[y * pw..(y + 1) * pw], &p[(y + 1) * pw..(y + 2) * pw]);
+        let (up, row, down) = (
+            &p[(y - 1) * pw..y * pw],
+            &p[y * pw..(y + 1) * pw],
+            &p[(y + 1) * pw..(y + 2) * pw],
+        );
         for x in 1..=w {
             let v = row[x];
             if v <= thresh {

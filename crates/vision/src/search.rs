@@ -139,9 +139,18 @@ fn bar(img: &mut Image, cx: f32, cy: f32, deg: f32, rgb: [f32; 3]) {
                     }
                 }
             }
-            if cover > 0.0 && x >= 0 && y >= 0 && (x as usize) < img.width && (y as usize) < img.height {
+            if cover > 0.0
+                && x >= 0
+                && y >= 0
+                && (x as usize) < img.width
+                && (y as usize) < img.height
+            {
                 let old = img.get(x as usize, y as usize);
-                img.put(x, y, std::array::from_fn(|c| old[c] * (1.0 - cover) + rgb[c] * cover));
+                img.put(
+                    x,
+                    y,
+                    std::array::from_fn(|c| old[c] * (1.0 - cover) + rgb[c] * cover),
+                );
             }
         }
     }

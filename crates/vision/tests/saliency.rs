@@ -20,7 +20,11 @@ fn colour_and_luminance_targets_pop_out_on_the_first_fixation() {
                 }
             }
         }
-        assert!(misses.len() <= 1, "{} target missed on (distractors, layout) {misses:?}", kind.name());
+        assert!(
+            misses.len() <= 1,
+            "{} target missed on (distractors, layout) {misses:?}",
+            kind.name()
+        );
     }
 }
 
@@ -38,7 +42,10 @@ fn an_orientation_target_pops_out_on_most_layouts() {
             first += (f == Some(1)) as u32;
             two += f.is_some() as u32;
         }
-        assert!(first >= 8 && two >= 10, "{n} distractors: first {first}/12, within two {two}/12");
+        assert!(
+            first >= 8 && two >= 10,
+            "{n} distractors: first {first}/12, within two {two}/12"
+        );
     }
 }
 
@@ -64,7 +71,10 @@ fn a_conjunction_target_needs_more_fixations_as_distractors_grow() {
 fn a_uniform_image_gives_a_flat_map_without_nan() {
     let mut img = Image::new(160, 120).unwrap();
     img.fill_rect(0, 0, 160, 120, [0.3, 0.6, 0.2]);
-    for how in [Normalization::MaxLocal, Normalization::Iterative { iterations: 5 }] {
+    for how in [
+        Normalization::MaxLocal,
+        Normalization::Iterative { iterations: 5 },
+    ] {
         let params = Params {
             normalization: how,
             ..Params::default()
@@ -94,7 +104,13 @@ fn tiny_huge_and_grey_images_give_a_result_or_an_error() {
     small.fill_rect(2, 2, 4, 4, [1.0, 1.0, 1.0]);
     let a = analyse(&small, &Params::default()).unwrap();
     assert!(a.scales.note().is_some());
-    assert!(a.saliency(&Bias::default()).map.data.iter().all(|v| v.is_finite()));
+    assert!(
+        a.saliency(&Bias::default())
+            .map
+            .data
+            .iter()
+            .all(|v| v.is_finite())
+    );
     // Grey: no colour contrast at all, still a map from intensity and orientation.
     let mut grey = Image::new(64, 64).unwrap();
     grey.fill_rect(0, 0, 64, 64, [0.4; 3]);
@@ -103,7 +119,10 @@ fn tiny_huge_and_grey_images_give_a_result_or_an_error() {
     let s = a.saliency(&Bias::default());
     let f = s.fixations(1)[0];
     assert!(f.contributions[1] == 0.0, "{f:?}");
-    assert!((f.x - 44.0).abs() < 10.0 && (f.y - 14.0).abs() < 10.0, "{f:?}");
+    assert!(
+        (f.x - 44.0).abs() < 10.0 && (f.y - 14.0).abs() < 10.0,
+        "{f:?}"
+    );
     assert_eq!(Scales::for_size(640, 480).unwrap().note(), None);
 }
 
@@ -120,12 +139,30 @@ fn fnv(values: impl Iterator<Item = f32>) -> u64 {
 fn fixed_image() -> Image {
     let scene = Scene {
         tiles: [
-            Tile { content: Content::Building, style: 11 },
-            Tile { content: Content::Road, style: 12 },
-            Tile { content: Content::LightFront(Lamp::Red), style: 13 },
-            Tile { content: Content::Billboard(Lamp::Green), style: 14 },
-            Tile { content: Content::Road, style: 15 },
-            Tile { content: Content::Car, style: 16 },
+            Tile {
+                content: Content::Building,
+                style: 11,
+            },
+            Tile {
+                content: Content::Road,
+                style: 12,
+            },
+            Tile {
+                content: Content::LightFront(Lamp::Red),
+                style: 13,
+            },
+            Tile {
+                content: Content::Billboard(Lamp::Green),
+                style: 14,
+            },
+            Tile {
+                content: Content::Road,
+                style: 15,
+            },
+            Tile {
+                content: Content::Car,
+                style: 16,
+            },
         ],
     };
     render(&scene, &RenderParams::default(), 99).unwrap().0
@@ -170,12 +207,30 @@ fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard(
         // A dim green light on FR; red billboards on FF and L, a car on R.
         let scene = Scene {
             tiles: [
-                Tile { content: Content::Building, style: seed * 7 + 1 },
-                Tile { content: Content::Billboard(Lamp::Red), style: seed * 7 + 2 },
-                Tile { content: Content::LightFront(Lamp::Green), style: seed * 7 + 3 },
-                Tile { content: Content::Billboard(Lamp::Green), style: seed * 7 + 4 },
-                Tile { content: Content::Road, style: seed * 7 + 5 },
-                Tile { content: Content::Car, style: seed * 7 + 6 },
+                Tile {
+                    content: Content::Building,
+                    style: seed * 7 + 1,
+                },
+                Tile {
+                    content: Content::Billboard(Lamp::Red),
+                    style: seed * 7 + 2,
+                },
+                Tile {
+                    content: Content::LightFront(Lamp::Green),
+                    style: seed * 7 + 3,
+                },
+                Tile {
+                    content: Content::Billboard(Lamp::Green),
+                    style: seed * 7 + 4,
+                },
+                Tile {
+                    content: Content::Road,
+                    style: seed * 7 + 5,
+                },
+                Tile {
+                    content: Content::Car,
+                    style: seed * 7 + 6,
+                },
             ],
         };
         let (img, _) = render(&scene, &p, seed).unwrap();
@@ -186,12 +241,18 @@ fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard(
         }
         billboard_wins += 1;
         let (td_tile, aoi) = recognise::attend_top_down(&a, 2, &ap);
-        assert_eq!(td_tile, 2, "seed {seed}: bottom-up winner on tile {bu_tile}");
+        assert_eq!(
+            td_tile, 2,
+            "seed {seed}: bottom-up winner on tile {bu_tile}"
+        );
         assert!(!aoi.intersect(&tile_rect(2, p.tile)).is_empty());
         // The AOI holds the lit disc: the recogniser's green statistic is there.
         let f = recognise::aoi_features(&img, aoi);
         assert!(f[2] > 0.01, "seed {seed}: {f:?}");
     }
     // Layouts where a distractor wins bottom-up must exist, or the test means nothing.
-    assert!(billboard_wins >= 10, "a distractor won bottom-up on {billboard_wins} of 40");
+    assert!(
+        billboard_wins >= 10,
+        "a distractor won bottom-up on {billboard_wins} of 40"
+    );
 }
