@@ -78,14 +78,25 @@ fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
             .map(|r| check_table2(&r.run.q).iter().filter(|m| m.full()).count())
             .sum()
     };
-    let reds = |rs: &[glance::visual::VisualRun]| -> u64 {
-        rs.iter().map(|r| r.run.eval.red_lights).sum()
+    let reds = |rs: &[glance::visual::VisualRun]| -> f64 {
+        rs.iter().map(|r| r.run.eval.red_lights as f64).sum::<f64>() / rs.len() as f64
     };
+    let (rt, rb) = (
+        rows(&top) as f64 / top.len() as f64,
+        rows(&bottom) as f64 / bottom.len() as f64,
+    );
     println!(
-        "rows top {} bottom {}; red lights top {} bottom {}",
-        rows(&top),
-        rows(&bottom),
+        "Table 2 rows per seed: top-down {rt:.2}, bottom-up {rb:.2}; red lights per seed in evaluation: top-down {:.2}, bottom-up {:.2}",
         reds(&top),
         reds(&bottom)
+    );
+    // The stated margin: the bottom-up-only agent recovers at least one row
+    // fewer per seed, or runs at least two more red lights per seed (20
+    // greedy episodes), than the top-down agent.
+    assert!(
+        rb <= rt - 1.0 || reds(&bottom) >= reds(&top) + 2.0,
+        "bottom-up rows {rb}, red lights {}; top-down rows {rt}, red lights {}",
+        reds(&bottom),
+        reds(&top)
     );
 }
