@@ -51,3 +51,6 @@ pub mod run;
 pub mod session;
 pub mod state;
 pub mod sweep;
+pub mod vision_cli;
+pub mod visual;
+pub mod visual_report;
