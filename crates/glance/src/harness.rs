@@ -15,12 +15,13 @@ use crate::run::{Rng, Setup, Trainer};
 pub type Target = fn(&[u8]);
 
 /// The readers that take outside data, by the name of their fuzz target.
-pub const TARGETS: [(&str, Target); 5] = [
+pub const TARGETS: [(&str, Target); 6] = [
     ("map", map),
     ("rules", rules),
     ("config", config),
     ("checkpoint", checkpoint),
     ("qtable", qtable),
+    ("image", image),
 ];
 
 /// A map file; a valid one is compiled and driven for a few steps.
@@ -89,5 +90,13 @@ pub fn checkpoint(data: &[u8]) {
 pub fn qtable(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
         let _ = parse_qtable("fuzz.json", text);
+    }
+}
+
+/// An image file for `glance saliency`: decoded (PNG or JPEG, at most 64 k
+/// pixels here so that fuzzing stays fast), then through the saliency model.
+pub fn image(data: &[u8]) {
+    if let Ok(img) = crate::vision_cli::decode_image("fuzz", data, 1 << 16) {
+        let _ = glance_vision::saliency::analyse(&img, &glance_vision::saliency::Params::default());
     }
 }

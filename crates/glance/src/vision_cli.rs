@@ -9,33 +9,44 @@ use glance_vision::saliency::{Fixation, SaliencyMap};
 use glance_vision::search::{SearchKind, mean_fixations, slope};
 use glance_vision::{Image, Map};
 
-/// Read a PNG or JPEG into the model's image type.
+/// The largest image file read, in bytes.
+pub const MAX_IMAGE_BYTES: u64 = 512 << 20;
+
+/// Read a PNG or JPEG file into the model's image type.
 pub fn load_image(path: &Path) -> Result<Image> {
-    let open = || {
-        image::ImageReader::open(path)
-            .with_context(|| format!("{}: cannot open the image", path.display()))?
+    let name = path.display().to_string();
+    let size = std::fs::metadata(path)
+        .with_context(|| format!("{name}: cannot open the image"))?
+        .len();
+    if size > MAX_IMAGE_BYTES {
+        bail!("{name}: the file is {size} bytes, more than the {MAX_IMAGE_BYTES} an image may have");
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("{name}: cannot read the image"))?;
+    decode_image(&name, &bytes, MAX_PIXELS)
+}
+
+/// Decode PNG or JPEG bytes into the model's image type, refusing images of
+/// more than `max_pixels`; `name` names the image in every error.
+pub fn decode_image(name: &str, bytes: &[u8], max_pixels: usize) -> Result<Image> {
+    let reader = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
             .with_guessed_format()
-            .with_context(|| format!("{}: cannot read the image", path.display()))
+            .with_context(|| format!("{name}: cannot read the image"))
     };
-    let (w, h) = open()?
+    let (w, h) = reader()?
         .into_dimensions()
-        .map_err(|e| anyhow!("{}: not a readable PNG or JPEG image: {e}", path.display()))?;
+        .map_err(|e| anyhow!("{name}: not a readable PNG or JPEG image: {e}"))?;
     let (w, h) = (w as usize, h as usize);
-    if w.saturating_mul(h) > MAX_PIXELS {
+    if w.saturating_mul(h) > max_pixels {
         bail!(
-            "{}: the image is {w}×{h}, more than the {} megapixels the saliency model accepts; scale it down first",
-            path.display(),
-            MAX_PIXELS >> 20
+            "{name}: the image is {w}×{h}, more than the {max_pixels} pixels the saliency model accepts; scale it down first"
         );
     }
-    let decoded = open()?.decode().map_err(|e| {
-        anyhow!(
-            "{}: cannot decode the image (truncated or corrupt?): {e}",
-            path.display()
-        )
-    })?;
+    let decoded = reader()?
+        .decode()
+        .map_err(|e| anyhow!("{name}: cannot decode the image (truncated or corrupt?): {e}"))?;
     let rgb = decoded.to_rgb8();
-    Image::from_rgb8(w, h, rgb.as_raw()).map_err(|e| anyhow!("{}: {e}", path.display()))
+    Image::from_rgb8(w, h, rgb.as_raw()).map_err(|e| anyhow!("{name}: {e}"))
 }
 
 /// Write a map in [0, 1] as a grey PNG.
