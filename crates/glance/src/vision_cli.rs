@@ -19,7 +19,9 @@ pub fn load_image(path: &Path) -> Result<Image> {
         .with_context(|| format!("{name}: cannot open the image"))?
         .len();
     if size > MAX_IMAGE_BYTES {
-        bail!("{name}: the file is {size} bytes, more than the {MAX_IMAGE_BYTES} an image may have");
+        bail!(
+            "{name}: the file is {size} bytes, more than the {MAX_IMAGE_BYTES} an image may have"
+        );
     }
     let bytes = std::fs::read(path).with_context(|| format!("{name}: cannot read the image"))?;
     decode_image(&name, &bytes, MAX_PIXELS)

@@ -98,7 +98,7 @@ pub fn check_size(width: usize, height: usize) -> Result<(), VisionError> {
 }
 
 /// A single-channel map.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Map {
     pub width: usize,
     pub height: usize,

@@ -31,6 +31,8 @@
 //! ```
 
 #![allow(clippy::needless_range_loop)]
+// Nothing that comes from a file, a flag or an image may panic the library.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod gist;
 pub mod image;

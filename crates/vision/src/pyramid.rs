@@ -55,7 +55,9 @@ pub fn pyramid(base: Map, levels: usize) -> Vec<Map> {
     let mut out = Vec::with_capacity(levels);
     out.push(base);
     while out.len() < levels {
-        let next = blur_down(out.last().expect("the pyramid has a base"));
+        let Some(next) = out.last().map(blur_down) else {
+            break;
+        };
         out.push(next);
     }
     out

@@ -67,10 +67,8 @@ impl Content {
 
     /// Index in [`Content::KINDS`].
     pub fn kind(self) -> usize {
-        Content::KINDS
-            .iter()
-            .position(|k| *k == self)
-            .expect("every content is a kind")
+        // KINDS lists every variant, so the search always finds it.
+        Content::KINDS.iter().position(|k| *k == self).unwrap_or(0)
     }
 
     /// Whether the tile is occupied (a building of any sort).

@@ -354,7 +354,8 @@ impl Analysis {
                         }
                     });
                 }
-                acc.expect("six maps per feature")
+                // PAIRS ≥ 1 maps per feature, so `acc` is always set.
+                acc.unwrap_or_default()
             };
             let sums: [Map; 7] = std::array::from_fn(|f| {
                 let s = sum_of(f);
