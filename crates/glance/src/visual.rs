@@ -13,7 +13,8 @@ use glance_vision::recognise::{
     AttendParams, Layout, Recogniser, aoi_features, attend_bottom_up, attend_top_down,
 };
 use glance_vision::render::{
-    Content, Lamp, RenderParams, Scene, SignClass, Tile, random_scene, render_into,
+    Content, Lamp, RenderParams, Scene, SignClass, Tile, building_or_distractor, random_scene,
+    render_into,
 };
 use glance_vision::rng::{SplitMix, mix};
 use glance_vision::saliency::{Params, analyse};
@@ -245,15 +246,7 @@ impl Visual {
                 },
                 glance_world::Tile::Building => {
                     let mut r = SplitMix(mix(&[style, 0xd157]));
-                    if r.unit() < self.params.distractor_p {
-                        match r.below(3) {
-                            0 => Content::Billboard(Lamp::Red),
-                            1 => Content::Billboard(Lamp::Green),
-                            _ => Content::Car,
-                        }
-                    } else {
-                        Content::Building
-                    }
+                    building_or_distractor(&mut r, self.params.distractor_p)
                 }
             };
             Tile { content, style }

@@ -356,16 +356,24 @@ pub fn random_scene(seed: u64, light_p: f32, distractor_p: f32) -> Scene {
                 1 => Content::LightFront(Lamp::Green),
                 _ => Content::LightBack,
             }
-        } else if s.unit() < distractor_p {
-            match s.below(3) {
-                0 => Content::Billboard(Lamp::Red),
-                1 => Content::Billboard(Lamp::Green),
-                _ => Content::Car,
-            }
         } else {
-            Content::Building
+            building_or_distractor(&mut s, distractor_p)
         };
         Tile { content, style }
     });
     Scene { tiles }
+}
+
+/// A plain building, or with probability `distractor_p` a red or green
+/// billboard or a bright car, drawn from `r`.
+pub fn building_or_distractor(r: &mut SplitMix, distractor_p: f32) -> Content {
+    if r.unit() < distractor_p {
+        match r.below(3) {
+            0 => Content::Billboard(Lamp::Red),
+            1 => Content::Billboard(Lamp::Green),
+            _ => Content::Car,
+        }
+    } else {
+        Content::Building
+    }
 }
