@@ -128,7 +128,7 @@ impl<'a, P: Perception, R: Rng> Env<'a, P, R> {
     /// 2. **sense, attend, recognise, state**: the new percept, filtered by the
     ///    attention b chosen with m (Table 1 timing), becomes sₜ₊₁;
     /// 3. **reward**: the critic judges (sₜ, aₜ) and what the move did.
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self, action: usize) -> Transition {
         let (motor, attention) = DECODE[action];
         let outcome = self.world.step(&mut self.ws, motor, &mut self.rng);

@@ -309,6 +309,7 @@ impl Agent {
         }
     }
 
+    #[inline(always)]
     fn record(&mut self, s: usize, a: usize, v: f64) {
         if !v.is_finite() && self.divergence.is_none() {
             self.divergence = Some(Divergence {
@@ -321,6 +322,7 @@ impl Agent {
     }
 
     /// Move Q(s, a) toward `target` by α.
+    #[inline(always)]
     fn step_toward(&mut self, s: usize, a: usize, target: f64) {
         let v = (1.0 - self.alpha) * self.q.get(s, a) + self.alpha * target;
         self.record(s, a, v);
@@ -335,8 +337,44 @@ impl Learner for Agent {
         self.next = None;
     }
 
-    #[inline]
+    #[inline(always)]
     fn act<R: Rng>(&mut self, s: usize, rng: &mut R) -> usize {
+        if self.forced.is_none() && self.next.is_none() {
+            return self.policy.select(&self.q, s, self.param, rng);
+        }
+        self.act_other(s, rng)
+    }
+
+    #[inline(always)]
+    fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
+        // The paper's Q-learning is the hot path of every benchmark: keep it small
+        // enough to inline into the episode loop; every other method goes out of line.
+        if self.method == Method::QLearning && self.forced.is_none() {
+            let target = r + self.gamma * self.q.max(s_next);
+            self.step_toward(s, a, target);
+            self.q.visit(s, a);
+            self.updates += 1;
+        } else {
+            self.learn_other(s, a, r, s_next, rng);
+        }
+    }
+
+    fn greedy<R: Rng>(&self, s: usize, rng: &mut R) -> usize {
+        match &self.forced {
+            Some(groups) => self.choose_forced(s, groups, true, rng),
+            None => self.q.greedy(s),
+        }
+    }
+
+    fn q(&self) -> &QTable {
+        &self.q
+    }
+}
+
+impl Agent {
+    /// [`Learner::act`] for baselines and for methods that chose the next action already.
+    #[inline(never)]
+    fn act_other<R: Rng>(&mut self, s: usize, rng: &mut R) -> usize {
         if let Some(groups) = &self.forced {
             return self.choose_forced(s, groups, false, rng);
         }
@@ -346,8 +384,9 @@ impl Learner for Agent {
         }
     }
 
-    #[inline]
-    fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
+    /// [`Learner::learn`] for every method but plain Q-learning.
+    #[inline(never)]
+    fn learn_other<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
         match self.method {
             Method::QLearning => {
                 let next = match &self.forced {
@@ -417,17 +456,6 @@ impl Learner for Agent {
         }
         self.q.visit(s, a);
         self.updates += 1;
-    }
-
-    fn greedy<R: Rng>(&self, s: usize, rng: &mut R) -> usize {
-        match &self.forced {
-            Some(groups) => self.choose_forced(s, groups, true, rng),
-            None => self.q.greedy(s),
-        }
-    }
-
-    fn q(&self) -> &QTable {
-        &self.q
     }
 }
 

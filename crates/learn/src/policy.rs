@@ -57,7 +57,7 @@ impl Policy {
     }
 
     /// Choose an action in state `s` with parameter `param` (ε or τ).
-    #[inline]
+    #[inline(always)]
     pub fn select<R: Rng>(&self, q: &QTable, s: usize, param: f64, rng: &mut R) -> usize {
         match self {
             Policy::EpsilonGreedy(_) => {

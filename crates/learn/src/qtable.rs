@@ -184,7 +184,7 @@ impl QTable {
     }
 
     /// Set Q(s, a), keeping the state's maximum, first greedy action and ties current.
-    #[inline]
+    #[inline(always)]
     pub fn set(&mut self, s: usize, a: usize, v: f64) {
         let i = s * self.n_actions + a;
         let old = self.values[i];

@@ -308,7 +308,7 @@ impl World {
 
     /// Apply one motor action, judging red lights against the current phases,
     /// then flip the phases (SPEC §3 timing). Returns what the move did.
-    #[inline]
+    #[inline(always)]
     pub fn step<R: Rng>(&self, state: &mut WorldState, motor: Motor, rng: &mut R) -> StepOutcome {
         let mut out = StepOutcome::default();
         if motor != Motor::N {
@@ -332,7 +332,7 @@ impl World {
     /// Flip each phase whose waiting time is up: flips are independent per
     /// intersection with probability `p` per step, drawn as geometric waiting
     /// times so that a step with no flip costs no random draw.
-    #[inline]
+    #[inline(always)]
     fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
         let t = state.t;
         for i in 0..state.next_flip.len() {
