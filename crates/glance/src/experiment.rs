@@ -118,6 +118,16 @@ pub struct Learners {
     pub arms: Vec<(String, CriticSummary)>,
 }
 
+/// The attention baselines of the learners experiment: (name, `attention` key).
+pub const BASELINES: [(&str, &str); 3] = [
+    ("random-attention", "random"),
+    ("always-FR", "FR"),
+    ("always-N", "N"),
+];
+
+/// Arms of the learners experiment: every learner and baseline under both critics.
+pub const LEARNERS_ARMS: usize = (LearnerKind::ALL.len() + BASELINES.len()) * 2;
+
 /// Run `glance experiment learners`.
 pub fn learners(
     options: Options,
@@ -130,12 +140,8 @@ pub fn learners(
         let learners =
             LearnerKind::ALL.map(|learner| (learner.name().to_string(), learner, "learned"));
         // Baselines: Q-learning whose attention is not its own.
-        let baselines = [
-            ("random-attention", "random"),
-            ("always-FR", "FR"),
-            ("always-N", "N"),
-        ]
-        .map(|(name, attention)| (name.to_string(), LearnerKind::QLearning, attention));
+        let baselines = BASELINES
+            .map(|(name, attention)| (name.to_string(), LearnerKind::QLearning, attention));
         for (name, learner, attention) in learners.into_iter().chain(baselines) {
             arms.push(Arm {
                 label: format!("{name}-{}", critic.name()),
@@ -149,7 +155,7 @@ pub fn learners(
             names.push(name);
         }
     }
-    let runs = match run_arms(
+    let ended = run_arms(
         &arms,
         options.seeds,
         options.jobs,
@@ -157,19 +163,16 @@ pub fn learners(
         options.resume,
         stop,
         progress,
-    )? {
-        Ended::Done(runs) => runs,
-        Ended::Interrupted { finished, total } => {
-            return Ok(Ended::Interrupted { finished, total });
-        }
-    };
-    let arms = arms
-        .iter()
-        .zip(runs)
-        .zip(names)
-        .map(|((arm, runs), name)| (name, CriticSummary::of(arm.config.critic, runs)))
-        .collect();
-    Ok(Ended::Done(Learners { options, arms }))
+    )?;
+    Ok(ended.map(|runs| {
+        let arms = arms
+            .iter()
+            .zip(runs)
+            .zip(names)
+            .map(|((arm, runs), name)| (name, CriticSummary::of(arm.config.critic, runs)))
+            .collect();
+        Learners { options, arms }
+    }))
 }
 
 impl Learners {

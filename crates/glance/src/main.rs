@@ -610,38 +610,29 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
         resume: args.resume.is_some(),
     };
     let runs_per_seed = if name == "learners" {
-        10
+        experiment::LEARNERS_ARMS
     } else {
         settings.maps.len() + 1
     };
     let total = (options.base.episodes * settings.seeds * runs_per_seed) as u64;
     let pb = progress_bar(total, args.quiet, name);
-    let interrupted = |finished: usize, total: usize| {
-        eprintln!(
-            "interrupted: {finished} of {total} finished, the others hold checkpoints; resume with: glance experiment {name} --resume {}",
-            out.display()
-        );
-        Ok(ExitCode::from(INTERRUPTED))
-    };
-    let table = if name == "learners" {
-        let ended = experiment::learners(options, &STOP, &|n| pb.inc(n));
-        pb.finish_and_clear();
-        match ended? {
-            Ended::Done(r) => {
-                r.write()?;
-                r.terminal()
-            }
-            Ended::Interrupted { finished, total } => return interrupted(finished, total),
-        }
+    // Each experiment writes its files and hands back its table for the terminal.
+    let ended = if name == "learners" {
+        experiment::learners(options, &STOP, &|n| pb.inc(n))?
+            .map(|r| r.write().map(|()| r.terminal()))
     } else {
-        let ended = experiment::transfer(options, settings.maps.clone(), &STOP, &|n| pb.inc(n));
-        pb.finish_and_clear();
-        match ended? {
-            Ended::Done(r) => {
-                r.write()?;
-                r.terminal()
-            }
-            Ended::Interrupted { finished, total } => return interrupted(finished, total),
+        experiment::transfer(options, settings.maps.clone(), &STOP, &|n| pb.inc(n))?
+            .map(|r| r.write().map(|()| r.terminal()))
+    };
+    pb.finish_and_clear();
+    let table = match ended {
+        Ended::Done(table) => table?,
+        Ended::Interrupted { finished, total } => {
+            eprintln!(
+                "interrupted: {finished} of {total} finished, the others hold checkpoints; resume with: glance experiment {name} --resume {}",
+                out.display()
+            );
+            return Ok(ExitCode::from(INTERRUPTED));
         }
     };
     print!("{table}");

@@ -51,11 +51,7 @@ pub fn write_file(dir: &Path, name: &str, contents: &[u8]) -> Result<PathBuf> {
 
 /// `metrics.csv`: one row per episode.
 pub fn metrics_csv(run: &RunResult) -> String {
-    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
-    let ma = plot::moving_average(&avg, MA_WINDOW);
-    let mut out = String::from(
-        "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries",
-    );
+    let mut out = String::from(EPISODE_COLUMNS);
     for i in 0..Attention::COUNT {
         out.push_str(&format!(
             ",att_{}",
@@ -63,24 +59,40 @@ pub fn metrics_csv(run: &RunResult) -> String {
         ));
     }
     out.push('\n');
-    for (i, m) in run.episodes.iter().enumerate() {
-        let _ = write!(
-            out,
-            "{},{},{},{},{},{},{}",
-            i + 1,
-            avg[i],
-            ma[i],
-            m.total_reward,
-            m.off_road,
-            m.red_lights,
-            m.signal_entries
-        );
+    for (row, m) in episode_rows(run).iter().zip(&run.episodes) {
+        out.push_str(row);
         for c in m.attention {
             let _ = write!(out, ",{c}");
         }
         out.push('\n');
     }
     out
+}
+
+/// The columns every per-episode CSV starts with.
+pub const EPISODE_COLUMNS: &str =
+    "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries";
+
+/// One line per episode (no newline) with the fields of [`EPISODE_COLUMNS`].
+pub fn episode_rows(run: &RunResult) -> Vec<String> {
+    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
+    let ma = plot::moving_average(&avg, MA_WINDOW);
+    run.episodes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            format!(
+                "{},{},{},{},{},{},{}",
+                i + 1,
+                avg[i],
+                ma[i],
+                m.total_reward,
+                m.off_road,
+                m.red_lights,
+                m.signal_entries
+            )
+        })
+        .collect()
 }
 
 /// `qtable.json`: every visited state by its seven-digit code, values and visits by action name.

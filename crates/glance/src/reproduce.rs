@@ -376,24 +376,20 @@ pub fn run(
         stop,
         progress,
     )?;
-    let runs = match ended {
-        Ended::Done(runs) => runs,
-        Ended::Interrupted { finished, total } => {
-            return Ok(Ended::Interrupted { finished, total });
-        }
-    };
-    let critics = arms
-        .iter()
-        .zip(runs)
-        .map(|(arm, runs)| CriticSummary::of(arm.config.critic, runs))
-        .collect();
     let (map_name, map_description) = map_text(&options.base);
-    Ok(Ended::Done(Box::new(Reproduction {
-        options,
-        critics,
-        map_name,
-        map_description,
-    })))
+    Ok(ended.map(|runs| {
+        let critics = arms
+            .iter()
+            .zip(runs)
+            .map(|(arm, runs)| CriticSummary::of(arm.config.critic, runs))
+            .collect();
+        Box::new(Reproduction {
+            options,
+            critics,
+            map_name,
+            map_description,
+        })
+    }))
 }
 
 impl Reproduction {

@@ -23,7 +23,6 @@ use serde::Deserialize;
 use crate::config::Config;
 use crate::experiment::{Ended, Estimate, final_reward};
 use crate::output;
-use crate::plot::{self};
 use crate::readout::{TABLE2, check_table2};
 use crate::reproduce::{Arm, run_arms};
 use crate::run::RunResult;
@@ -212,25 +211,12 @@ impl Swept {
         for k in &self.sweep.keys {
             let _ = write!(out, "{k},");
         }
-        out.push_str("seed,episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries\n");
+        let _ = writeln!(out, "seed,{}", output::EPISODE_COLUMNS);
         for ((shown, _), runs) in self.sweep.points.iter().zip(&self.runs) {
             let prefix: String = shown.iter().map(|v| format!("{},", csv_field(v))).collect();
             for run in runs {
-                let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
-                let ma = plot::moving_average(&avg, output::MA_WINDOW);
-                for (i, m) in run.episodes.iter().enumerate() {
-                    let _ = writeln!(
-                        out,
-                        "{prefix}{},{},{},{},{},{},{},{}",
-                        run.config.seed,
-                        i + 1,
-                        avg[i],
-                        ma[i],
-                        m.total_reward,
-                        m.off_road,
-                        m.red_lights,
-                        m.signal_entries
-                    );
+                for row in output::episode_rows(run) {
+                    let _ = writeln!(out, "{prefix}{},{row}", run.config.seed);
                 }
             }
         }
