@@ -1,40 +1,7 @@
 //! Smoke tests of every subcommand, with tiny budgets.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn glance(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_glance"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = glance(args);
-    assert!(
-        out.status.success(),
-        "glance {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = glance(args);
-    assert!(!out.status.success(), "glance {args:?} succeeded");
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(path)
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{fails, ok, repo, s};
 
 #[test]
 fn maps_lists_the_four_builtins() {

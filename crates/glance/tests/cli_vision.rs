@@ -2,18 +2,9 @@
 //! `train --world visual`, on good images and on every kind of bad one.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn glance(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_glance"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{glance, s};
 
 fn write_png(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) {
     let mut buf = Vec::new();

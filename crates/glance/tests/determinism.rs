@@ -8,6 +8,8 @@ use glance::output::{metrics_csv, qtable_json, read_qtable, write_run};
 use glance::reproduce::{self, Options};
 use glance::run::{Setup, train};
 
+mod common;
+
 fn small(seed: u64) -> Config {
     Config {
         episodes: 200,
@@ -17,27 +19,16 @@ fn small(seed: u64) -> Config {
     }
 }
 
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .extension()
-                .is_some_and(|x| x == "csv" || x == "json" || x == "toml" || x == "md")
-            {
-                out.push((
-                    p.strip_prefix(dir).unwrap().display().to_string(),
-                    std::fs::read(&p).unwrap(),
-                ));
-            }
-        }
-    }
-    out.sort();
-    out
+/// The text files below `dir` (the learning outputs), with their bytes.
+fn files(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let text = |p: &Path| {
+        p.extension()
+            .is_some_and(|x| x == "csv" || x == "json" || x == "toml" || x == "md")
+    };
+    common::files(dir)
+        .into_iter()
+        .filter(|(p, _)| text(p))
+        .collect()
 }
 
 #[test]
