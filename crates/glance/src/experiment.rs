@@ -74,7 +74,7 @@ fn t975(df: usize) -> f64 {
 pub use crate::reproduce::Ended;
 
 /// An experiment's own settings, kept in `DIR/experiment.toml` for `--resume`.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     /// `reproduce`, `learners` or `transfer`.
@@ -84,6 +84,26 @@ pub struct Settings {
     /// The chain of maps (transfer).
     #[serde(default)]
     pub maps: Vec<String>,
+    /// Bottleneck: the k of the main arms.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ks: Vec<usize>,
+    /// Bottleneck: the k at which `attention_reward` is swept.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sweep_ks: Vec<usize>,
+    /// Bottleneck: the swept values of `attention_reward`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub attention_rewards: Vec<f64>,
+}
+
+impl Settings {
+    /// The bottleneck experiment's plan.
+    pub fn plan(&self) -> crate::bottleneck::Plan {
+        crate::bottleneck::Plan {
+            ks: self.ks.clone(),
+            sweep_ks: self.sweep_ks.clone(),
+            attention_rewards: self.attention_rewards.clone(),
+        }
+    }
 }
 
 pub use crate::reproduce::Options;
@@ -91,12 +111,17 @@ pub use crate::reproduce::Options;
 /// An experiment's defaults, under any configuration file and flags. Transfer
 /// explores at a constant ε = 0.1 for 500 episodes a map, on both arms: with ε
 /// falling from 1.0 on every map, exploration would drown the carried values.
+/// The bottleneck runs under the traffic critic (Table 2 names seven-digit states).
 pub fn defaults(experiment: &str) -> Config {
     match experiment {
         "transfer" => Config {
             episodes: 500,
             epsilon_schedule: crate::config::ScheduleKind::Constant,
             epsilon_start: 0.1,
+            ..Config::default()
+        },
+        "bottleneck" => Config {
+            critic: CriticKind::Traffic,
             ..Config::default()
         },
         _ => Config::default(),
@@ -125,8 +150,14 @@ pub const BASELINES: [(&str, &str); 3] = [
     ("always-N", "N"),
 ];
 
-/// Arms of the learners experiment: every learner and baseline under both critics.
-pub const LEARNERS_ARMS: usize = (LearnerKind::ALL.len() + BASELINES.len()) * 2;
+/// The oracle baseline of the learners experiment: Q-learning that reads every
+/// sign in view (no bottleneck, see [`crate::bottleneck`]), under the traffic
+/// critic only: the rule critic's Table 2 names seven-digit states.
+pub const ORACLE: &str = "oracle";
+
+/// Arms of the learners experiment: every learner and baseline under both
+/// critics, and the oracle under the traffic critic.
+pub const LEARNERS_ARMS: usize = (LearnerKind::ALL.len() + BASELINES.len()) * 2 + 1;
 
 /// Run `glance experiment learners`.
 pub fn learners(
@@ -164,15 +195,76 @@ pub fn learners(
         stop,
         progress,
     )?;
-    Ok(ended.map(|runs| {
-        let arms = arms
-            .iter()
-            .zip(runs)
-            .zip(names)
-            .map(|((arm, runs), name)| (name, CriticSummary::of(arm.config.critic, runs)))
-            .collect();
-        Learners { options, arms }
+    let oracle = oracle_runs(&options, stop, progress)?;
+    let (runs, oracle) = match (ended, oracle) {
+        (Ended::Done(runs), Ended::Done(oracle)) => (runs, oracle),
+        (a, b) => {
+            let finished = match a {
+                Ended::Done(_) => arms.len() * options.seeds,
+                Ended::Interrupted { finished, .. } => finished,
+            } + match b {
+                Ended::Done(v) => v.len(),
+                Ended::Interrupted { finished, .. } => finished,
+            };
+            return Ok(Ended::Interrupted {
+                finished,
+                total: (arms.len() + 1) * options.seeds,
+            });
+        }
+    };
+    let mut summaries: Vec<(String, CriticSummary)> = arms
+        .iter()
+        .zip(runs)
+        .zip(names)
+        .map(|((arm, runs), name)| (name, CriticSummary::of(arm.config.critic, runs)))
+        .collect();
+    // The oracle's Q-table is over its own states: its runs carry none here (see its folders' policy.csv).
+    let oracle = oracle
+        .into_iter()
+        .map(|r| RunResult {
+            q: glance_learn::QTable::new(0, r.sight.n_actions()),
+            config: r.config,
+            episodes: r.episodes,
+            eval: r.eval,
+        })
+        .collect();
+    summaries.push((
+        ORACLE.to_string(),
+        CriticSummary::of(CriticKind::Traffic, oracle),
+    ));
+    Ok(Ended::Done(Learners {
+        options,
+        arms: summaries,
     }))
+}
+
+/// The oracle arm of the learners experiment: one run per seed in `oracle-traffic/seed-NNN`.
+fn oracle_runs(
+    options: &Options,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<Vec<crate::bottleneck::SightRun>>> {
+    use crate::bottleneck::{Job, Sight, run_jobs};
+    let jobs: Vec<Job> = (0..options.seeds as u64)
+        .map(|i| {
+            let config = Config {
+                critic: CriticKind::Traffic,
+                learner: LearnerKind::QLearning,
+                attention: "learned".into(),
+                seed: options.base.seed.wrapping_add(i),
+                ..options.base.clone()
+            };
+            Job {
+                dir: options
+                    .out
+                    .join(format!("{ORACLE}-traffic"))
+                    .join(format!("seed-{:03}", config.seed)),
+                config,
+                sight: Sight::oracle(),
+            }
+        })
+        .collect();
+    run_jobs(&jobs, options.jobs, options.resume, stop, progress)
 }
 
 impl Learners {
@@ -195,8 +287,13 @@ impl Learners {
                     format!("{:.0}", c.mean_signal_entries),
                 ];
                 for rec in &c.recovery {
-                    row.push(format!("{}/{}", rec.motor, rec.seeds));
-                    row.push(format!("{}/{}", rec.attention, rec.seeds));
+                    // No seed on the paper's states (the oracle): Table 2 does not apply.
+                    if rec.seeds == 0 {
+                        row.extend(["–".to_string(), "–".to_string()]);
+                    } else {
+                        row.push(format!("{}/{}", rec.motor, rec.seeds));
+                        row.push(format!("{}/{}", rec.attention, rec.seeds));
+                    }
                 }
                 row
             })
@@ -250,12 +347,16 @@ impl Learners {
                 c.mean_signal_entries
             );
             for rec in &c.recovery {
-                let _ = write!(
-                    out,
-                    ",{},{}",
-                    rec.fraction(rec.motor),
-                    rec.fraction(rec.attention)
-                );
+                if rec.seeds == 0 {
+                    out.push_str(",,");
+                } else {
+                    let _ = write!(
+                        out,
+                        ",{},{}",
+                        rec.fraction(rec.motor),
+                        rec.fraction(rec.attention)
+                    );
+                }
             }
             out.push('\n');
         }
@@ -293,7 +394,7 @@ impl Learners {
             self.options.base.map, self.options.seeds
         );
         let intro = format!(
-            "Every learner on map `{}` under both critics, {} seeds each (α = {}, γ = {}, λ = {} for Q(λ), {} episodes of {} steps). Rewards are average reward per step: the final one over the last tenth of the episodes, the evaluation one over {} greedy episodes; ± is a 95% confidence interval over seeds (Student's t). Rule columns count the seeds whose greedy policy matches Table 2's motor action and attention.",
+            "Every learner on map `{}` under both critics, {} seeds each (α = {}, γ = {}, λ = {} for Q(λ), {} episodes of {} steps). Rewards are average reward per step: the final one over the last tenth of the episodes, the evaluation one over {} greedy episodes; ± is a 95% confidence interval over seeds (Student's t). Rule columns count the seeds whose greedy policy matches Table 2's motor action and attention. The oracle (Q-learning that reads every sign in view, with no attention to choose or pay for) runs under the traffic critic only, and its rule columns are – : Table 2 names the paper's seven-digit states, which it does not have.",
             self.options.base.map,
             self.options.seeds,
             self.options.base.alpha,
@@ -316,7 +417,7 @@ impl Learners {
 }
 
 /// A series with a ±1 s.d. band.
-fn band_series(label: &str, mean: &[f64], sd: &[f64], i: usize) -> Series {
+pub(crate) fn band_series(label: &str, mean: &[f64], sd: &[f64], i: usize) -> Series {
     Series {
         label: label.to_string(),
         mean: mean.to_vec(),

@@ -33,6 +33,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod aliasing;
+pub mod bottleneck;
 pub mod checkpoint;
 pub mod config;
 pub mod critic;

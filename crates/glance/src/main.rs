@@ -11,6 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use glance::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance::config::{Config, CriticKind};
+use glance::experiment::Settings;
 use glance::run::{Setup, load_map};
 use glance::session::{self, Outcome, SessionOptions};
 use glance::{mapview, output, readout, report, reproduce};
@@ -145,6 +146,36 @@ enum ExperimentCommand {
         /// The chain of maps, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "a,b,c,d")]
         maps: Vec<String>,
+    },
+    /// The bottleneck as a variable: attend at most k locations a step (k = 0…6), the oracle, and a sweep of attention_reward.
+    Bottleneck {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The k of the main arms (at most k locations attended per step), comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0,1,2,3,4,5,6",
+            conflicts_with = "resume"
+        )]
+        ks: Vec<usize>,
+        /// The k at which attention_reward is swept, comma-separated.
+        #[arg(
+            long = "sweep-k",
+            value_delimiter = ',',
+            default_value = "1,2",
+            conflicts_with = "resume"
+        )]
+        sweep_ks: Vec<usize>,
+        /// The swept values of attention_reward (per attended cell), comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            default_value = "0,-0.02,-0.05,-0.1,-0.2",
+            conflicts_with = "resume"
+        )]
+        attention_rewards: Vec<f64>,
     },
 }
 
@@ -287,11 +318,31 @@ fn main() -> ExitCode {
         Command::Train(args) => cmd_train(args),
         Command::Sweep(args) => cmd_sweep(args),
         Command::Experiment(ExperimentCommand::Learners(args)) => {
-            cmd_experiment("learners", args, vec![])
+            cmd_experiment("learners", args, Settings::default())
         }
-        Command::Experiment(ExperimentCommand::Transfer { args, maps }) => {
-            cmd_experiment("transfer", args, maps)
-        }
+        Command::Experiment(ExperimentCommand::Transfer { args, maps }) => cmd_experiment(
+            "transfer",
+            args,
+            Settings {
+                maps,
+                ..Settings::default()
+            },
+        ),
+        Command::Experiment(ExperimentCommand::Bottleneck {
+            args,
+            ks,
+            sweep_ks,
+            attention_rewards,
+        }) => cmd_experiment(
+            "bottleneck",
+            args,
+            Settings {
+                ks,
+                sweep_ks,
+                attention_rewards,
+                ..Settings::default()
+            },
+        ),
         Command::Rules { dir } => cmd_rules(&dir).map(|()| ExitCode::SUCCESS),
         Command::Aliasing { dir, episodes } => {
             cmd_aliasing(&dir, episodes).map(|()| ExitCode::SUCCESS)
@@ -483,15 +534,16 @@ fn cmd_train(args: TrainArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Start an experiment (`reproduce`, `learners`, `transfer`) in a new folder,
-/// recording its settings there, or read them back with `--resume DIR`.
+/// Start an experiment (`reproduce`, `learners`, `transfer`, `bottleneck`) in
+/// a new folder, recording its settings there (`wanted`, with the seeds of
+/// `args`), or read them back with `--resume DIR`.
 fn start_or_resume(
     name: &str,
     args: &ExperimentArgs,
-    maps: Vec<String>,
+    wanted: Settings,
     default_out: PathBuf,
-) -> Result<(Config, glance::experiment::Settings, PathBuf)> {
-    use glance::experiment::{self, Settings};
+) -> Result<(Config, Settings, PathBuf)> {
+    use glance::experiment;
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
@@ -522,8 +574,11 @@ fn start_or_resume(
     let mut base = build_config_over(&experiment::defaults(name), &args.common, &[])?;
     base.seed = args.seed;
     Setup::new(base.clone())?;
-    for m in &maps {
+    for m in &wanted.maps {
         load_map(m).with_context(|| "--maps")?;
+    }
+    if name == "bottleneck" {
+        wanted.plan().check(&base)?;
     }
     let out = args.out.clone().unwrap_or(default_out);
     output::prepare_dir(&out, args.force, &["experiment.toml", "report.md"])?;
@@ -531,7 +586,7 @@ fn start_or_resume(
         experiment: name.to_string(),
         seeds: args.seeds,
         seed: args.seed,
-        maps,
+        ..wanted
     };
     output::write_file(&out, "config.toml", base.to_toml().as_bytes())?;
     output::write_file(
@@ -544,8 +599,12 @@ fn start_or_resume(
 
 fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     let args = &reproduce_args.exp;
-    let (base, settings, out) =
-        start_or_resume("reproduce", args, vec![], PathBuf::from("glance-reproduce"))?;
+    let (base, settings, out) = start_or_resume(
+        "reproduce",
+        args,
+        Settings::default(),
+        PathBuf::from("glance-reproduce"),
+    )?;
     let started = std::time::Instant::now();
     let total = (base.episodes * settings.seeds * 2) as u64;
     let pb = progress_bar(total, args.quiet, "reproducing");
@@ -590,12 +649,12 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
+fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<ExitCode> {
     use glance::experiment::{self, Ended};
     let (base, settings, out) = start_or_resume(
         name,
         &args,
-        maps,
+        wanted,
         PathBuf::from("glance-experiments").join(name),
     )?;
     let started = std::time::Instant::now();
@@ -609,27 +668,41 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
         out: out.clone(),
         resume: args.resume.is_some(),
     };
-    let runs_per_seed = if name == "learners" {
-        experiment::LEARNERS_ARMS
-    } else {
-        settings.maps.len() + 1
+    let runs_per_seed = match name {
+        "learners" => experiment::LEARNERS_ARMS,
+        "bottleneck" => settings.plan().arms(&options.base)?.len(),
+        _ => settings.maps.len() + 1,
     };
     let total = (options.base.episodes * settings.seeds * runs_per_seed) as u64;
     let pb = progress_bar(total, args.quiet, name);
     // Each experiment writes its files and hands back its table for the terminal.
-    let ended = if name == "learners" {
-        experiment::learners(options, &STOP, &|n| pb.inc(n))?
-            .map(|r| r.write().map(|()| r.terminal()))
-    } else {
-        experiment::transfer(options, settings.maps.clone(), &STOP, &|n| pb.inc(n))?
-            .map(|r| r.write().map(|()| r.terminal()))
+    let ended = match name {
+        "learners" => experiment::learners(options, &STOP, &|n| pb.inc(n))?
+            .map(|r| r.write().map(|()| r.terminal())),
+        "bottleneck" => {
+            glance::bottleneck::bottleneck(options, settings.plan(), &STOP, &|n| pb.inc(n))?
+                .map(|r| r.write().map(|()| r.terminal()))
+        }
+        _ => experiment::transfer(options, settings.maps.clone(), &STOP, &|n| pb.inc(n))?
+            .map(|r| r.write().map(|()| r.terminal())),
     };
     pb.finish_and_clear();
+    let (unfinished, files) = if name == "bottleneck" {
+        (
+            "the others start again",
+            "report.md, bottleneck.csv, runs.csv, reward-vs-k.png, speed-vs-k.png, curves.png",
+        )
+    } else {
+        (
+            "the others hold checkpoints",
+            "report.md, index.html, curves.png",
+        )
+    };
     let table = match ended {
         Ended::Done(table) => table?,
         Ended::Interrupted { finished, total } => {
             eprintln!(
-                "interrupted: {finished} of {total} finished, the others hold checkpoints; resume with: glance experiment {name} --resume {}",
+                "interrupted: {finished} of {total} finished, {unfinished}; resume with: glance experiment {name} --resume {}",
                 out.display()
             );
             return Ok(ExitCode::from(INTERRUPTED));
@@ -637,7 +710,7 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
     };
     print!("{table}");
     println!(
-        "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
+        "\nwrote {} ({files}) in {:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );

@@ -51,6 +51,12 @@ pub fn write_file(dir: &Path, name: &str, contents: &[u8]) -> Result<PathBuf> {
 
 /// `metrics.csv`: one row per episode.
 pub fn metrics_csv(run: &RunResult) -> String {
+    episodes_csv(&run.episodes)
+}
+
+/// `metrics.csv` of any run's episodes: [`EPISODE_COLUMNS`], then how often
+/// each location was attended and how often nothing was (`att_N`).
+pub fn episodes_csv(episodes: &[EpisodeMetrics]) -> String {
     let mut out = String::from(EPISODE_COLUMNS);
     for i in 0..Attention::COUNT {
         out.push_str(&format!(
@@ -59,7 +65,7 @@ pub fn metrics_csv(run: &RunResult) -> String {
         ));
     }
     out.push('\n');
-    for (row, m) in episode_rows(run).iter().zip(&run.episodes) {
+    for (row, m) in rows_of(episodes).iter().zip(episodes) {
         out.push_str(row);
         for c in m.attention {
             let _ = write!(out, ",{c}");
@@ -75,9 +81,13 @@ pub const EPISODE_COLUMNS: &str =
 
 /// One line per episode (no newline) with the fields of [`EPISODE_COLUMNS`].
 pub fn episode_rows(run: &RunResult) -> Vec<String> {
-    let avg: Vec<f64> = run.episodes.iter().map(|m| m.avg_reward()).collect();
+    rows_of(&run.episodes)
+}
+
+fn rows_of(episodes: &[EpisodeMetrics]) -> Vec<String> {
+    let avg: Vec<f64> = episodes.iter().map(|m| m.avg_reward()).collect();
     let ma = plot::moving_average(&avg, MA_WINDOW);
-    run.episodes
+    episodes
         .iter()
         .enumerate()
         .map(|(i, m)| {
@@ -255,7 +265,7 @@ pub fn evaluation_csv(eval: &Evaluation) -> String {
 }
 
 /// The data rows of a CSV file of ours, split into fields, after checking its header.
-fn csv_rows(path: &Path, header_start: &str) -> Result<Vec<Vec<String>>> {
+pub fn csv_rows(path: &Path, header_start: &str) -> Result<Vec<Vec<String>>> {
     let text = read_text(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let mut lines = text.lines();
     if !lines.next().is_some_and(|h| h.starts_with(header_start)) {
@@ -269,7 +279,12 @@ fn csv_rows(path: &Path, header_start: &str) -> Result<Vec<Vec<String>>> {
         .collect())
 }
 
-fn field<T: std::str::FromStr>(path: &Path, row: &[String], i: usize, line: usize) -> Result<T> {
+pub fn field<T: std::str::FromStr>(
+    path: &Path,
+    row: &[String],
+    i: usize,
+    line: usize,
+) -> Result<T> {
     row.get(i).and_then(|v| v.parse().ok()).ok_or_else(|| {
         anyhow::anyhow!(
             "{}:{}: field {} is missing or not a number",
@@ -282,6 +297,18 @@ fn field<T: std::str::FromStr>(path: &Path, row: &[String], i: usize, line: usiz
 
 /// Read a finished run folder back, checking that it holds `config`'s run.
 pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
+    let episodes = read_metrics(dir, config)?;
+    let q = read_qtable(&dir.join("qtable.json"))?;
+    Ok(RunResult {
+        config: config.clone(),
+        episodes,
+        q,
+        eval: read_evaluation(dir)?,
+    })
+}
+
+/// The episodes of `dir/metrics.csv`, after checking that `dir/config.toml` is `config`.
+pub fn read_metrics(dir: &Path, config: &Config) -> Result<Vec<EpisodeMetrics>> {
     let written = Config::from_file(&dir.join("config.toml"))?;
     if &written != config {
         bail!(
@@ -314,24 +341,22 @@ pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
             config.episodes
         );
     }
-    let q = read_qtable(&dir.join("qtable.json"))?;
+    Ok(episodes)
+}
+
+/// The greedy evaluation of `dir/evaluation.csv`.
+pub fn read_evaluation(dir: &Path) -> Result<Evaluation> {
     let path = dir.join(EVALUATION_FILE);
     let rows = csv_rows(&path, "episodes,avg_reward")?;
     let row = rows
         .first()
         .ok_or_else(|| anyhow::anyhow!("{}: no data row", path.display()))?;
-    let eval = Evaluation {
+    Ok(Evaluation {
         episodes: field(&path, row, 0, 2)?,
         avg_reward: field(&path, row, 1, 2)?,
         off_road: field(&path, row, 2, 2)?,
         red_lights: field(&path, row, 3, 2)?,
         signal_entries: field(&path, row, 4, 2)?,
-    };
-    Ok(RunResult {
-        config: config.clone(),
-        episodes,
-        q,
-        eval,
     })
 }
 

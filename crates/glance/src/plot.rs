@@ -27,7 +27,7 @@ pub struct Panel {
 }
 
 /// Colours for successive series.
-pub const PALETTE: [RGBColor; 8] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -36,6 +36,8 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 fn register_font() {
@@ -146,6 +148,132 @@ pub fn write_curves(png: &Path, svg: &Path, title: &str, panels: &[Panel]) -> Dr
     {
         let root = SVGBackend::new(svg, size).into_drawing_area();
         draw(&root, title, panels)?;
+    }
+    Ok(())
+}
+
+/// Points with intervals: (x, mean, half-width of the interval).
+#[derive(Clone, Debug)]
+pub struct PointSeries {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+    pub color: RGBColor,
+}
+
+/// A panel of points against a variable (k, a reward), with optional
+/// horizontal reference lines (label, y).
+#[derive(Clone, Debug)]
+pub struct PointPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<PointSeries>,
+    pub references: Vec<(String, f64)>,
+}
+
+fn draw_points<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[PointPanel],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, panel) in areas.iter().zip(panels) {
+        let pts = || panel.series.iter().flat_map(|s| s.points.iter());
+        let finite = |v: &f64| v.is_finite();
+        let xs: Vec<f64> = pts().map(|p| p.0).filter(finite).collect();
+        let (x0, x1) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        let (x0, x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
+        let xpad = ((x1 - x0) * 0.06).max(0.5);
+        let half = |p: &(f64, f64, f64)| if p.2.is_finite() { p.2 } else { 0.0 };
+        let ys: Vec<f64> = pts()
+            .flat_map(|p| [p.1 - half(p), p.1 + half(p)])
+            .chain(panel.references.iter().map(|r| r.1))
+            .filter(finite)
+            .collect();
+        let (y0, y1) = ys
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &y| {
+                (lo.min(y), hi.max(y))
+            });
+        let (y0, y1) = if y0.is_finite() { (y0, y1) } else { (0.0, 1.0) };
+        let ypad = ((y1 - y0) * 0.08).max(1e-3);
+        let integer_x = xs.iter().all(|x| x.fract() == 0.0);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(34)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad)..(y1 + ypad))?;
+        let x_fmt = |x: &f64| {
+            if integer_x {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.2}")
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc(&panel.x_label)
+            .x_label_formatter(&x_fmt)
+            .y_desc(&panel.y_label)
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (label, y) in &panel.references {
+            let grey = BLACK.mix(0.5);
+            chart
+                .draw_series(LineSeries::new(
+                    [(x0 - xpad, *y), (x1 + xpad, *y)],
+                    grey.stroke_width(1),
+                ))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        }
+        for s in &panel.series {
+            let color = s.color;
+            let means = s.points.iter().map(|p| (p.0, p.1));
+            chart
+                .draw_series(LineSeries::new(means, color.stroke_width(2)))?
+                .label(&s.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+            chart.draw_series(s.points.iter().map(|p| {
+                ErrorBar::new_vertical(p.0, p.1 - half(p), p.1, p.1 + half(p), color.filled(), 8)
+            }))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font(("sans-serif", 12))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Draw `panels` of points with intervals stacked, into `png` and `svg`.
+pub fn write_points(png: &Path, svg: &Path, title: &str, panels: &[PointPanel]) -> DrawResult<()> {
+    register_font();
+    let size = (900, 300 * panels.len() as u32 + 40);
+    {
+        let root = BitMapBackend::new(png, size).into_drawing_area();
+        draw_points(&root, title, panels)?;
+    }
+    {
+        let root = SVGBackend::new(svg, size).into_drawing_area();
+        draw_points(&root, title, panels)?;
     }
     Ok(())
 }

@@ -189,11 +189,13 @@ impl CriticSummary {
             .map(|c| plot::moving_average(c, MA_WINDOW))
             .collect();
         let k = runs.len().max(1) as f64;
+        // Table 2 names the paper's states: only runs on them are compared.
+        let paper: Vec<&RunResult> = runs.iter().filter(|r| paper_shaped(&r.q)).collect();
         let mut recovery = [RowRecovery {
-            seeds: runs.len(),
+            seeds: paper.len(),
             ..RowRecovery::default()
         }; 4];
-        for run in &runs {
+        for run in paper {
             for (rec, m) in recovery.iter_mut().zip(check_table2(&run.q)) {
                 rec.motor += m.motor as usize;
                 rec.attention += m.attention as usize;
@@ -242,7 +244,7 @@ impl CriticSummary {
         for s in 0..state::N_STATES {
             let mut counts = [0usize; glance_world::Action::COUNT];
             let mut visiting = 0;
-            for run in &self.runs {
+            for run in self.runs.iter().filter(|r| paper_shaped(&r.q)) {
                 if run.q.state_visits(s) > 0 {
                     visiting += 1;
                     counts[run.q.greedy(s)] += 1;
@@ -262,6 +264,11 @@ impl CriticSummary {
         out.sort_by_key(|(s, ..)| state::format(*s));
         out
     }
+}
+
+/// A Q-table over the paper's 192 states × 28 actions, the only one Table 2 can be read from.
+pub fn paper_shaped(q: &glance_learn::QTable) -> bool {
+    q.n_states() == state::N_STATES && q.n_actions() == glance_world::Action::COUNT
 }
 
 /// The whole experiment.

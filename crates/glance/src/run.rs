@@ -114,15 +114,7 @@ impl Setup {
 
     /// A fresh learner for this configuration.
     pub fn learner(&self) -> Agent {
-        let mut agent = Agent::with_initial(
-            self.config.method(),
-            Symbolic.n_states(),
-            Action::COUNT,
-            self.config.alpha,
-            self.config.gamma,
-            self.config.exploration(),
-            self.config.q_init,
-        );
+        let mut agent = self.agent(Symbolic.n_states(), Action::COUNT);
         if let Some(q) = &self.initial {
             agent.seed_values(q);
         }
@@ -131,6 +123,20 @@ impl Setup {
             Some(groups) => agent.clone().with_forced(groups).unwrap_or(agent),
             None => agent,
         }
+    }
+
+    /// A fresh agent of this configuration's method, rates, exploration and
+    /// `q_init` over `n_states × n_actions` (no baseline, no carried values).
+    pub fn agent(&self, n_states: usize, n_actions: usize) -> Agent {
+        Agent::with_initial(
+            self.config.method(),
+            n_states,
+            n_actions,
+            self.config.alpha,
+            self.config.gamma,
+            self.config.exploration(),
+            self.config.q_init,
+        )
     }
 }
 

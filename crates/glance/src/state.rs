@@ -24,6 +24,25 @@ impl SignDigit {
         }
     }
 
+    /// The sign digit a printed digit stands for (`9`, `2` or `3`).
+    pub fn parse(digit: u8) -> Option<SignDigit> {
+        match digit {
+            b'9' => Some(SignDigit::None),
+            b'2' => Some(SignDigit::Red),
+            b'3' => Some(SignDigit::Green),
+            _ => None,
+        }
+    }
+
+    /// The sign digit of its packed value (0, 1 or 2; anything else reads as nothing).
+    pub fn from_packed(v: usize) -> SignDigit {
+        match v {
+            1 => SignDigit::Red,
+            2 => SignDigit::Green,
+            _ => SignDigit::None,
+        }
+    }
+
     /// The digit of a sign value, or `None` when no sign was read.
     pub fn of(value: Option<SignValue>) -> SignDigit {
         match value {
@@ -42,16 +61,39 @@ pub fn encode(occupancy: u8, sign: SignDigit) -> usize {
 
 /// The seven-digit form, e.g. `1010002`.
 pub fn format(state: usize) -> String {
-    let occ = state & 63;
-    let mut s: String = (0..6)
-        .map(|i| if occ >> (5 - i) & 1 == 1 { '1' } else { '0' })
-        .collect();
-    s.push(match state >> 6 {
-        1 => '2',
-        2 => '3',
-        _ => '9',
-    });
+    let mut s = occupancy_digits(state as u8 & 63);
+    s.push(SignDigit::from_packed(state >> 6).digit());
     s
+}
+
+/// The six occupancy digits `FL FF FR L F R` of occupancy bits (`FL` most significant).
+pub fn occupancy_digits(occupancy: u8) -> String {
+    (0..6)
+        .map(|i| {
+            if occupancy >> (5 - i) & 1 == 1 {
+                '1'
+            } else {
+                '0'
+            }
+        })
+        .collect()
+}
+
+/// Occupancy bits from six `0`/`1` digits.
+pub fn parse_occupancy(digits: &[u8]) -> Option<u8> {
+    if digits.len() != 6 {
+        return None;
+    }
+    let mut occ = 0u8;
+    for &d in digits {
+        occ = occ << 1
+            | match d {
+                b'0' => 0,
+                b'1' => 1,
+                _ => return None,
+            };
+    }
+    Some(occ)
 }
 
 /// Parse the seven-digit form: six `0`/`1` digits and a sign digit `9`, `2` or `3`.
@@ -60,22 +102,7 @@ pub fn parse(code: &str) -> Option<usize> {
     if b.len() != 7 {
         return None;
     }
-    let mut occ = 0u8;
-    for &d in &b[..6] {
-        occ = occ << 1
-            | match d {
-                b'0' => 0,
-                b'1' => 1,
-                _ => return None,
-            };
-    }
-    let sign = match b[6] {
-        b'9' => SignDigit::None,
-        b'2' => SignDigit::Red,
-        b'3' => SignDigit::Green,
-        _ => return None,
-    };
-    Some(encode(occ, sign))
+    Some(encode(parse_occupancy(&b[..6])?, SignDigit::parse(b[6])?))
 }
 
 #[cfg(test)]
