@@ -151,7 +151,7 @@ pub const BASELINES: [(&str, &str); 3] = [
 ];
 
 /// The oracle baseline of the learners experiment: Q-learning that reads every
-/// sign in view (no bottleneck, see [`crate::bottleneck`]), under the traffic
+/// sign in view (no bottleneck, see [`crate::sight`]), under the traffic
 /// critic only: the rule critic's Table 2 names seven-digit states.
 pub const ORACLE: &str = "oracle";
 
@@ -243,8 +243,8 @@ fn oracle_runs(
     options: &Options,
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<Ended<Vec<crate::bottleneck::SightRun>>> {
-    use crate::bottleneck::{Job, Sight, run_jobs};
+) -> Result<Ended<Vec<crate::sight::SightRun>>> {
+    use crate::sight::{Job, Sight, run_jobs};
     let jobs: Vec<Job> = (0..options.seeds as u64)
         .map(|i| {
             let config = Config {

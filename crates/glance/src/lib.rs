@@ -18,6 +18,7 @@
 //! - [`critic`]: the rule critic (Table 2) and the traffic critic;
 //! - [`episode::run_episode`]: one episode of the loop, stage by stage;
 //! - [`run`], [`reproduce`]: training runs and the paper's experiment;
+//! - [`sight`], [`bottleneck`]: attending up to k cells (or every sign), and the experiment over k;
 //! - [`output`], [`plot`], [`readout`], [`report`]: files, curves, rule tables, reports.
 //!
 //! ```
@@ -50,6 +51,7 @@ pub mod report;
 pub mod reproduce;
 pub mod run;
 pub mod session;
+pub mod sight;
 pub mod state;
 pub mod sweep;
 pub mod vision_cli;

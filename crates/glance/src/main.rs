@@ -176,6 +176,9 @@ enum ExperimentCommand {
             conflicts_with = "resume"
         )]
         attention_rewards: Vec<f64>,
+        /// Run the main arms and the oracle only, without the attention_reward sweep.
+        #[arg(long, conflicts_with_all = ["sweep_ks", "attention_rewards", "resume"])]
+        no_sweep: bool,
     },
 }
 
@@ -333,13 +336,14 @@ fn main() -> ExitCode {
             ks,
             sweep_ks,
             attention_rewards,
+            no_sweep,
         }) => cmd_experiment(
             "bottleneck",
             args,
             Settings {
                 ks,
-                sweep_ks,
-                attention_rewards,
+                sweep_ks: if no_sweep { vec![] } else { sweep_ks },
+                attention_rewards: if no_sweep { vec![] } else { attention_rewards },
                 ..Settings::default()
             },
         ),

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// One curve: a mean and, optionally, a band around it.
@@ -54,10 +55,36 @@ fn register_font() {
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-fn draw<DB: DrawingBackend>(
+/// A panel that draws itself into its area of a stacked figure.
+pub trait Figure {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    at: SeriesLabelPosition,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 12))
+        .draw()?;
+    Ok(())
+}
+
+fn draw_stack<DB: DrawingBackend, F: Figure>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-    panels: &[Panel],
+    panels: &[F],
 ) -> DrawResult<()>
 where
     DB::ErrorType: 'static,
@@ -66,6 +93,33 @@ where
     let root = root.titled(title, ("sans-serif", 22))?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
+        panel.draw(area)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Draw `panels` stacked under `title`, into `png` and `svg`.
+pub fn write_stack<F: Figure>(png: &Path, svg: &Path, title: &str, panels: &[F]) -> DrawResult<()> {
+    register_font();
+    let size = (900, 300 * panels.len() as u32 + 40);
+    {
+        let root = BitMapBackend::new(png, size).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    {
+        let root = SVGBackend::new(svg, size).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    Ok(())
+}
+
+impl Figure for Panel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let panel = self;
         let n = panel
             .series
             .iter()
@@ -125,31 +179,13 @@ where
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .label_font(("sans-serif", 12))
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
     }
-    root.present()?;
-    Ok(())
 }
 
-/// Draw `panels` stacked, into `png` and `svg`.
+/// Draw `panels` of curves stacked, into `png` and `svg`.
 pub fn write_curves(png: &Path, svg: &Path, title: &str, panels: &[Panel]) -> DrawResult<()> {
-    register_font();
-    let size = (900, 300 * panels.len() as u32 + 40);
-    {
-        let root = BitMapBackend::new(png, size).into_drawing_area();
-        draw(&root, title, panels)?;
-    }
-    {
-        let root = SVGBackend::new(svg, size).into_drawing_area();
-        draw(&root, title, panels)?;
-    }
-    Ok(())
+    write_stack(png, svg, title, panels)
 }
 
 /// Points with intervals: (x, mean, half-width of the interval).
@@ -171,18 +207,12 @@ pub struct PointPanel {
     pub references: Vec<(String, f64)>,
 }
 
-fn draw_points<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
-    panels: &[PointPanel],
-) -> DrawResult<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE)?;
-    let root = root.titled(title, ("sans-serif", 22))?;
-    let areas = root.split_evenly((panels.len(), 1));
-    for (area, panel) in areas.iter().zip(panels) {
+impl Figure for PointPanel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let panel = self;
         let pts = || panel.series.iter().flat_map(|s| s.points.iter());
         let finite = |v: &f64| v.is_finite();
         let xs: Vec<f64> = pts().map(|p| p.0).filter(finite).collect();
@@ -192,7 +222,12 @@ where
                 (lo.min(x), hi.max(x))
             });
         let (x0, x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
-        let xpad = ((x1 - x0) * 0.06).max(0.5);
+        let integer_x = xs.iter().all(|x| x.fract() == 0.0);
+        let xpad = if integer_x {
+            0.5
+        } else {
+            ((x1 - x0) * 0.06).max(1e-3)
+        };
         let half = |p: &(f64, f64, f64)| if p.2.is_finite() { p.2 } else { 0.0 };
         let ys: Vec<f64> = pts()
             .flat_map(|p| [p.1 - half(p), p.1 + half(p)])
@@ -206,7 +241,6 @@ where
             });
         let (y0, y1) = if y0.is_finite() { (y0, y1) } else { (0.0, 1.0) };
         let ypad = ((y1 - y0) * 0.08).max(1e-3);
-        let integer_x = xs.iter().all(|x| x.fract() == 0.0);
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 16))
             .margin(8)
@@ -251,31 +285,8 @@ where
                 ErrorBar::new_vertical(p.0, p.1 - half(p), p.1, p.1 + half(p), color.filled(), 8)
             }))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .label_font(("sans-serif", 12))
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)
     }
-    root.present()?;
-    Ok(())
-}
-
-/// Draw `panels` of points with intervals stacked, into `png` and `svg`.
-pub fn write_points(png: &Path, svg: &Path, title: &str, panels: &[PointPanel]) -> DrawResult<()> {
-    register_font();
-    let size = (900, 300 * panels.len() as u32 + 40);
-    {
-        let root = BitMapBackend::new(png, size).into_drawing_area();
-        draw_points(&root, title, panels)?;
-    }
-    {
-        let root = SVGBackend::new(svg, size).into_drawing_area();
-        draw_points(&root, title, panels)?;
-    }
-    Ok(())
 }
 
 /// The trailing moving average over `window` (over those available at the start).

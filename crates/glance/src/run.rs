@@ -156,6 +156,25 @@ pub struct Evaluation {
     pub signal_entries: u64,
 }
 
+impl Evaluation {
+    /// The evaluation made of greedy episodes' metrics, in order.
+    pub fn of(metrics: impl IntoIterator<Item = EpisodeMetrics>) -> Evaluation {
+        let mut eval = Evaluation::default();
+        let mut sum = 0.0;
+        for m in metrics {
+            eval.episodes += 1;
+            sum += m.avg_reward();
+            eval.off_road += m.off_road as u64;
+            eval.red_lights += m.red_lights as u64;
+            eval.signal_entries += m.signal_entries as u64;
+        }
+        if eval.episodes > 0 {
+            eval.avg_reward = sum / eval.episodes as f64;
+        }
+        eval
+    }
+}
+
 /// Everything a run produced.
 #[derive(Clone, Debug)]
 pub struct RunResult {
@@ -315,27 +334,14 @@ pub fn evaluate<L: Learner + Clone>(setup: &Setup, learner: &L, n: usize) -> Eva
     let mut env = setup.env(STREAM_EVAL);
     // Greedy evaluation draws nothing for the agent; the generator only fills the slot.
     let mut unused = stream(setup.config.seed, STREAM_EVAL + 1);
-    let mut eval = Evaluation {
-        episodes: n,
-        ..Evaluation::default()
-    };
-    let mut sum = 0.0;
-    for _ in 0..n {
-        let m = run_episode(
+    Evaluation::of((0..n).map(|_| {
+        run_episode(
             &mut env,
             &mut learner,
             Mode::Evaluate,
             setup.config.episode_steps,
             &mut unused,
             None,
-        );
-        sum += m.avg_reward();
-        eval.off_road += m.off_road as u64;
-        eval.red_lights += m.red_lights as u64;
-        eval.signal_entries += m.signal_entries as u64;
-    }
-    if n > 0 {
-        eval.avg_reward = sum / n as f64;
-    }
-    eval
+        )
+    }))
 }

@@ -5,10 +5,11 @@ mod common;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use common::{fails, files, ok, s};
-use glance::bottleneck::{self, Job, Plan, Rewards, Sight, run_jobs};
+use glance::bottleneck::{self, Plan};
 use glance::config::{Config, CriticKind};
 use glance::experiment::{self, Ended, Options};
 use glance::run::{Setup, train};
+use glance::sight::{self, Job, Rewards, Sight, run_jobs};
 use glance::state;
 use glance_world::{Action, Heading, Motor, SignValue, StepOutcome, World, builtin};
 
@@ -21,9 +22,9 @@ fn traffic(episodes: usize) -> Config {
     }
 }
 
-fn trained(config: &Config, sight: &Sight) -> bottleneck::Trained {
+fn trained(config: &Config, sight: &Sight) -> sight::Trained {
     let setup = Setup::new(config.clone()).unwrap();
-    bottleneck::train(&setup, sight, &AtomicBool::new(false), &|_| {})
+    sight::train(&setup, sight, &AtomicBool::new(false), &|_| {})
         .unwrap()
         .unwrap()
 }
@@ -217,7 +218,7 @@ fn attending_six_cells_visits_more_states_than_attending_one() {
 
 #[test]
 fn the_oracle_earns_at_least_what_the_attention_agent_earns() {
-    let final_reward = |r: &bottleneck::SightRun| {
+    let final_reward = |r: &sight::SightRun| {
         let avg: Vec<f64> = r.episodes.iter().map(|m| m.avg_reward()).collect();
         experiment::CurveStats::of(&avg).final_reward
     };
