@@ -411,3 +411,16 @@ fn sight_runs_refuse_what_they_cannot_do() {
     assert!(e.contains("at most 64 actions"), "{e}");
     assert!(!dir.path().join("run").exists(), "nothing was written");
 }
+
+#[test]
+fn k0_is_the_always_n_baseline() {
+    let config = traffic(300);
+    let blind = Config {
+        attention: "N".into(),
+        ..config.clone()
+    };
+    let baseline = train(&Setup::new(blind).unwrap(), &|| {}).unwrap();
+    let t = trained(&config, &Sight::bounded(0).unwrap());
+    assert_eq!(t.run.episodes, baseline.episodes);
+    assert_eq!(t.run.eval, baseline.eval);
+}
