@@ -36,7 +36,7 @@ enum Command {
     Train(TrainArgs),
     /// Run the cross product of configuration values × seeds from a sweep file.
     Sweep(SweepArgs),
-    /// Experiments beyond the paper: every learner, knowledge transfer.
+    /// Experiments beyond the paper: every learner, knowledge transfer, the bottleneck.
     #[command(subcommand)]
     Experiment(ExperimentCommand),
     /// Print the greedy rule table of a trained run, Table 2 rows marked.
@@ -201,7 +201,7 @@ struct ExperimentArgs {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
-    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue.
+    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue (bottleneck: start again).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
     resume: Option<PathBuf>,
     /// No progress bar.
