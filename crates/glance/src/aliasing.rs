@@ -6,11 +6,11 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use glance_learn::{Agent, QTable};
+use glance_learn::QTable;
 use glance_world::{Location, World, WorldState};
 
-use crate::episode::{Mode, StepRecord, run_episode};
-use crate::run::{STREAM_EVAL, Setup, stream};
+use crate::replay::greedy_episodes;
+use crate::run::Setup;
 use crate::state::{self, SignDigit};
 
 /// The sign digits of all six locations as the world is: what an agent without
@@ -38,28 +38,16 @@ pub struct Aliased {
 /// Run `episodes` greedy episodes of `q` on the evaluation stream and collect
 /// every state that more than one situation maps to, most frequent first.
 pub fn aliasing(setup: &Setup, q: &QTable, episodes: usize) -> Vec<Aliased> {
-    let mut learner: Agent = setup.learner();
-    learner.seed_values(q);
-    let mut env = setup.env(STREAM_EVAL);
-    let mut rng = stream(setup.config.seed, STREAM_EVAL + 1);
+    let world = &setup.world;
     let mut seen: BTreeMap<usize, BTreeMap<String, u64>> = BTreeMap::new();
-    for _ in 0..episodes {
-        let world = env.world();
-        let mut record = |r: &StepRecord| {
+    for ep in greedy_episodes(setup, q, episodes) {
+        for r in &ep.steps {
             *seen
                 .entry(r.state)
                 .or_default()
                 .entry(situation(world, &r.before))
                 .or_default() += 1;
-        };
-        run_episode(
-            &mut env,
-            &mut learner,
-            Mode::Evaluate,
-            setup.config.episode_steps,
-            &mut rng,
-            Some(&mut record),
-        );
+        }
     }
     let mut out: Vec<Aliased> = seen
         .into_iter()

@@ -14,7 +14,6 @@ use crate::config::{Config, CriticKind, LearnerKind};
 use crate::output::{self, MA_WINDOW};
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::TABLE2;
-use crate::report::escape;
 use crate::reproduce::{Arm, Band, CriticSummary, run_arms};
 use crate::run::{RunResult, Setup};
 use crate::session::{Outcome, SessionOptions, run_in_dir};
@@ -267,7 +266,7 @@ impl Learners {
         text_table(&Learners::head(), &self.rows())
     }
 
-    /// Write `learners.csv`, the curves, `report.md` and `index.html` (run folders are already written).
+    /// Write `learners.csv`, the curves, `report.md` and `report.html` (run folders are already written).
     pub fn write(&self) -> Result<()> {
         let out = &self.options.out;
         output::write_file(out, "learners.csv", self.csv().as_bytes())?;
@@ -310,7 +309,6 @@ impl Learners {
             "glance experiment learners",
             &intro,
             (&Learners::head(), &self.rows()),
-            &self.options.base,
         )
     }
 }
@@ -358,8 +356,8 @@ pub fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
     out
 }
 
-/// `curves.png` and `curves.svg` of `panels`, then `report.md` and a
-/// self-contained `index.html` with the curves inline.
+/// `curves.png` and `curves.svg` of `panels`, then `report.md` and the
+/// self-contained `report.html`.
 fn write_reports(
     out: &Path,
     panels: &[Panel],
@@ -367,7 +365,6 @@ fn write_reports(
     title: &str,
     intro: &str,
     (head, rows): (&[String], &[Vec<String>]),
-    base: &Config,
 ) -> Result<()> {
     plot::write_curves(
         &out.join("curves.png"),
@@ -385,33 +382,7 @@ fn write_reports(
         let _ = writeln!(md, "| {} |", r.join(" | "));
     }
     output::write_file(out, "report.md", md.as_bytes())?;
-    let svg = std::fs::read_to_string(out.join("curves.svg")).unwrap_or_default();
-    let mut html = format!(
-        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0;font-size:90%}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:left}}th{{background:#f3f3f3}}</style></head><body>\n<h1>{t}</h1><p>{}</p>\n<div>{}</div>\n<table><tr>{}</tr>",
-        escape(intro),
-        svg.find("<svg").map_or("", |i| &svg[i..]),
-        head.iter()
-            .map(|h| format!("<th>{}</th>", escape(h)))
-            .collect::<String>(),
-        t = escape(title)
-    );
-    for r in rows {
-        let _ = write!(
-            html,
-            "<tr>{}</tr>",
-            r.iter()
-                .map(|c| format!("<td>{}</td>", escape(c)))
-                .collect::<String>()
-        );
-    }
-    let _ = writeln!(
-        html,
-        "</table><details><summary>Configuration</summary><pre>{}</pre></details></body></html>",
-        escape(&base.to_toml())
-    );
-    output::write_file(out, "index.html", html.as_bytes())
-        .map(|_| ())
-        .with_context(|| format!("{}: cannot write the report", out.display()))
+    crate::html::write(out, None).map(|_| ())
 }
 
 /// What transfer measures on one learning curve (average reward per step per episode).
@@ -653,7 +624,7 @@ impl Transfer {
         out
     }
 
-    /// Write `transfer.csv`, the curves, `report.md` and `index.html`.
+    /// Write `transfer.csv`, the curves, `report.md` and `report.html`.
     pub fn write(&self) -> Result<()> {
         let out = &self.options.out;
         output::write_file(out, "transfer.csv", self.csv().as_bytes())?;
@@ -707,7 +678,6 @@ impl Transfer {
             "glance experiment transfer",
             &intro,
             (&Transfer::head(), &self.rows()),
-            &self.options.base,
         )
     }
 }

@@ -18,7 +18,8 @@
 //! - [`critic`]: the rule critic (Table 2) and the traffic critic;
 //! - [`episode::run_episode`]: one episode of the loop, stage by stage;
 //! - [`run`], [`reproduce`]: training runs and the paper's experiment;
-//! - [`output`], [`plot`], [`readout`], [`report`]: files, curves, rule tables, reports.
+//! - [`output`], [`plot`], [`readout`], [`report`], [`html`], [`replay`]: files, curves,
+//!   rule tables, reports, the HTML report page and replays.
 //!
 //! ```
 //! use glance::{config::Config, run::{Setup, train}};
@@ -39,12 +40,14 @@ pub mod critic;
 pub mod episode;
 pub mod experiment;
 pub mod harness;
+pub mod html;
 pub mod io;
 pub mod mapview;
 pub mod output;
 pub mod perception;
 pub mod plot;
 pub mod readout;
+pub mod replay;
 pub mod report;
 pub mod reproduce;
 pub mod run;

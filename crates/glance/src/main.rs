@@ -51,6 +51,28 @@ enum Command {
         #[arg(long, default_value_t = 100)]
         episodes: usize,
     },
+    /// Write DIR/report.html: one self-contained page for a run, experiment or sweep folder.
+    Report {
+        /// A folder written by glance train, reproduce, experiment or sweep.
+        dir: PathBuf,
+        /// The run (a sub-folder of DIR) whose replay, attention map, rules and aliasing the page shows.
+        #[arg(long, value_name = "SUBFOLDER")]
+        run: Option<PathBuf>,
+    },
+    /// Write a greedy episode of a trained run as an animated GIF (the report's replay).
+    Replay {
+        /// A run folder, or an experiment or sweep folder (its featured run, or --run).
+        dir: PathBuf,
+        /// The GIF to write.
+        #[arg(long, value_name = "FILE.gif")]
+        out: PathBuf,
+        /// The run (a sub-folder of DIR) to replay.
+        #[arg(long, value_name = "SUBFOLDER")]
+        run: Option<PathBuf>,
+        /// Milliseconds each frame shows.
+        #[arg(long, default_value_t = 250, value_name = "MS")]
+        delay: u16,
+    },
     /// Show or check a map.
     #[command(subcommand)]
     Map(MapCommand),
@@ -296,6 +318,15 @@ fn main() -> ExitCode {
         Command::Aliasing { dir, episodes } => {
             cmd_aliasing(&dir, episodes).map(|()| ExitCode::SUCCESS)
         }
+        Command::Report { dir, run } => {
+            cmd_report(&dir, run.as_deref()).map(|()| ExitCode::SUCCESS)
+        }
+        Command::Replay {
+            dir,
+            out,
+            run,
+            delay,
+        } => cmd_replay(&dir, &out, run.as_deref(), delay).map(|()| ExitCode::SUCCESS),
         Command::Map(MapCommand::Show { map, png }) => {
             cmd_map_show(&map, png.as_deref()).map(|()| ExitCode::SUCCESS)
         }
@@ -583,7 +614,7 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
         print!("{}", v.terminal());
     }
     println!(
-        "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
+        "\nwrote {} (report.md, report.html, curves.png) in {:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );
@@ -637,7 +668,7 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
     };
     print!("{table}");
     println!(
-        "\nwrote {} (report.md, index.html, curves.png) in {:.1} s",
+        "\nwrote {} (report.md, report.html, curves.png) in {:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );
@@ -686,7 +717,10 @@ fn cmd_sweep(args: SweepArgs) -> Result<ExitCode> {
         glance::experiment::Ended::Done(swept) => {
             swept.write(&out)?;
             print!("{}", swept.terminal());
-            println!("\nwrote {} (sweep.csv, summary.csv)", out.display());
+            println!(
+                "\nwrote {} (sweep.csv, summary.csv, report.html)",
+                out.display()
+            );
             Ok(ExitCode::SUCCESS)
         }
         glance::experiment::Ended::Interrupted { finished, total } => {
@@ -715,6 +749,34 @@ fn cmd_aliasing(dir: &Path, episodes: usize) -> Result<()> {
         "\n{} aliased states in {episodes} greedy episodes; wrote {}",
         rows.len(),
         dir.join("aliasing.csv").display()
+    );
+    Ok(())
+}
+
+fn cmd_report(dir: &Path, run: Option<&Path>) -> Result<()> {
+    let path = glance::html::write(dir, run)?;
+    println!("wrote {}", path.display());
+    Ok(())
+}
+
+fn cmd_replay(dir: &Path, out: &Path, run: Option<&Path>, delay: u16) -> Result<()> {
+    if out
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("gif"))
+    {
+        bail!("--out {}: give a file name ending in .gif", out.display());
+    }
+    if delay < 10 {
+        bail!("--delay {delay}: GIF frames last at least 10 ms");
+    }
+    let frames = glance::html::replay_frames(dir, run)?;
+    glance::replay::write_gif(out, &frames.world, &frames.frames, delay)?;
+    println!(
+        "wrote {} ({} frames of {}, map {})",
+        out.display(),
+        frames.frames.len(),
+        frames.name,
+        frames.map
     );
     Ok(())
 }

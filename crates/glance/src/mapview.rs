@@ -151,10 +151,10 @@ pub const FRAME_TILE: u32 = 32;
 /// looks the same in the top-down map as in the agent's field of view.
 const STYLE_SEED: u64 = 0x5eed;
 
-const FOV_COLOUR: Rgb<u8> = Rgb([40, 210, 255]);
-const ATTEND_COLOUR: Rgb<u8> = Rgb([255, 214, 0]);
-const AGENT_COLOUR: Rgb<u8> = Rgb([255, 120, 30]);
-const OUTLINE: Rgb<u8> = Rgb([20, 20, 24]);
+pub const FOV_COLOUR: Rgb<u8> = Rgb([40, 210, 255]);
+pub const ATTEND_COLOUR: Rgb<u8> = Rgb([255, 214, 0]);
+pub const AGENT_COLOUR: Rgb<u8> = Rgb([255, 120, 30]);
+pub const OUTLINE: Rgb<u8> = Rgb([20, 20, 24]);
 
 /// The whole map top-down at one moment: the lights in their current phases
 /// (each lit as its governed approach sees it), the agent (cell and heading),
@@ -218,16 +218,9 @@ impl Canvas {
             image::imageops::replace(&mut img, &lit[green as usize], x, y);
         }
         let (pos, heading) = world.pose(ws.pose);
-        let fov = Location::ALL.map(|loc| world.cell_at(ws.pose, loc));
-        let (r0, r1) = (fov.iter().map(|p| p.0).min(), fov.iter().map(|p| p.0).max());
-        let (c0, c1) = (fov.iter().map(|p| p.1).min(), fov.iter().map(|p| p.1).max());
-        if let (Some(r0), Some(r1), Some(c0), Some(c1)) = (r0, r1, c0, c1) {
-            let t = FRAME_TILE as i64;
-            let (x0, y0) = (c0 as i64 * t, r0 as i64 * t);
-            let (x1, y1) = ((c1 as i64 + 1) * t, (r1 as i64 + 1) * t);
-            blend_rect(&mut img, x0, y0, x1, y1, FOV_COLOUR, 0.12);
-            outline_rect(&mut img, x0, y0, x1, y1, 2, FOV_COLOUR);
-        }
+        let (x0, y0, x1, y1) = fov_rect(world, ws.pose);
+        blend_rect(&mut img, x0, y0, x1, y1, FOV_COLOUR, 0.12);
+        outline_rect(&mut img, x0, y0, x1, y1, 2, FOV_COLOUR);
         if let Some(loc) = attended.0 {
             let (x, y) = cell_xy(world.cell_at(ws.pose, loc));
             let t = FRAME_TILE as i64;
@@ -245,10 +238,36 @@ impl Canvas {
         draw_agent(&mut img, pos, heading);
         img
     }
+
+    /// The map without lights lit as they change (each drawn red).
+    pub fn base(&self) -> &RgbImage {
+        &self.base
+    }
+
+    /// Every light's cell with its tile lit red and lit green.
+    pub fn lights(&self) -> &[(glance_world::Pos, [RgbImage; 2])] {
+        &self.lights
+    }
+}
+
+/// The pixels `[x0, x1) × [y0, y1)` of the six field-of-view cells of `pose`.
+pub fn fov_rect(world: &World, pose: glance_world::PoseId) -> (i64, i64, i64, i64) {
+    let fov = Location::ALL.map(|loc| world.cell_at(pose, loc));
+    let rows = fov.iter().map(|p| p.0);
+    let cols = fov.iter().map(|p| p.1);
+    let (r0, r1) = (rows.clone().min().unwrap_or(0), rows.max().unwrap_or(0));
+    let (c0, c1) = (cols.clone().min().unwrap_or(0), cols.max().unwrap_or(0));
+    let t = FRAME_TILE as i64;
+    (
+        c0 as i64 * t,
+        r0 as i64 * t,
+        (c1 as i64 + 1) * t,
+        (r1 as i64 + 1) * t,
+    )
 }
 
 /// The top-left pixel of a map cell.
-fn cell_xy(pos: glance_world::Pos) -> (i64, i64) {
+pub fn cell_xy(pos: glance_world::Pos) -> (i64, i64) {
     (
         pos.1 as i64 * FRAME_TILE as i64,
         pos.0 as i64 * FRAME_TILE as i64,

@@ -38,7 +38,8 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-fn register_font() {
+/// Make the embedded font the one plotters calls "sans-serif" (once).
+pub fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is compiled in; registering it cannot fail for a valid TTF.
@@ -135,10 +136,15 @@ where
     Ok(())
 }
 
+/// The size of a figure of `panels` stacked.
+fn figure_size(panels: &[Panel]) -> (u32, u32) {
+    (900, 300 * panels.len() as u32 + 40)
+}
+
 /// Draw `panels` stacked, into `png` and `svg`.
 pub fn write_curves(png: &Path, svg: &Path, title: &str, panels: &[Panel]) -> DrawResult<()> {
     register_font();
-    let size = (900, 300 * panels.len() as u32 + 40);
+    let size = figure_size(panels);
     {
         let root = BitMapBackend::new(png, size).into_drawing_area();
         draw(&root, title, panels)?;
@@ -148,6 +154,17 @@ pub fn write_curves(png: &Path, svg: &Path, title: &str, panels: &[Panel]) -> Dr
         draw(&root, title, panels)?;
     }
     Ok(())
+}
+
+/// Draw `panels` stacked, as SVG text.
+pub fn svg_string(title: &str, panels: &[Panel]) -> DrawResult<String> {
+    register_font();
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, figure_size(panels)).into_drawing_area();
+        draw(&root, title, panels)?;
+    }
+    Ok(out)
 }
 
 /// The trailing moving average over `window` (over those available at the start).

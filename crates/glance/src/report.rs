@@ -1,5 +1,5 @@
-//! Reports of a reproduction: Markdown (`report.md`), a self-contained HTML
-//! page (`index.html`), and the table printed on the terminal.
+//! Reports of a reproduction: Markdown (`report.md`) and the table printed on
+//! the terminal (the HTML page of every folder is [`crate::html`]).
 
 use std::fmt::Write as _;
 
@@ -194,71 +194,5 @@ pub fn markdown(r: &Reproduction) -> String {
         }
     }
     out.push_str("\nFiles: `table2.csv`, `runs.csv`, `curves.csv`, and one folder per run under `rules/` and `traffic/` (config.toml, metrics.csv, qtable.json, rules.md, curve.png, curve.svg).\n");
-    out
-}
-
-/// `index.html`: the same content, self-contained (the curves inline as SVG).
-pub fn html(r: &Reproduction, svg: &str) -> String {
-    let b = &r.options.base;
-    let mut out = String::from(
-        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>glance reproduce</title>\n<style>body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}th{background:#f3f3f3}.ok{color:#18794e;font-weight:bold}.no{color:#b42318;font-weight:bold}code{background:#f3f3f3;padding:0 3px}</style></head><body>\n",
-    );
-    let _ = write!(
-        out,
-        "<h1>glance reproduce</h1><p>The paper's experiment: map <code>{}</code> ({}: {}), α = {}, γ = {}, ε-greedy, {} episodes of {} steps, {} seeds under each critic.</p>\n<div>{}</div>\n",
-        escape(&b.map),
-        escape(&r.map_name),
-        escape(&r.map_description),
-        b.alpha,
-        b.gamma,
-        b.episodes,
-        b.episode_steps,
-        r.options.seeds,
-        svg.find("<svg").map_or("", |i| &svg[i..])
-    );
-    for c in &r.critics {
-        let class = if c.reproduced() { "ok" } else { "no" };
-        let _ = write!(
-            out,
-            "<h2>{} critic</h2><p class=\"{class}\">{}</p><table><tr>{}</tr>",
-            c.critic.name(),
-            escape(&verdict(c)),
-            HEAD.iter()
-                .map(|h| format!("<th>{h}</th>"))
-                .collect::<String>()
-        );
-        for row in recovery_rows(c) {
-            let _ = write!(
-                out,
-                "<tr>{}</tr>",
-                row.iter()
-                    .map(|x| format!("<td>{}</td>", escape(x)))
-                    .collect::<String>()
-            );
-        }
-        let _ = write!(
-            out,
-            "</table><p>{}</p><p>{}</p><details><summary>Learned rule table (most common greedy action over seeds)</summary><table><tr><th>State</th><th>Action</th><th>Attention</th><th>Seeds agreeing</th><th>Seeds visiting</th></tr>",
-            escape(&evaluation_line(c)),
-            escape(&curve_line(c))
-        );
-        for (s, a, agree, n) in c.consensus_rules() {
-            let _ = write!(
-                out,
-                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{n}</td></tr>",
-                state::format(s),
-                a.motor,
-                a.attention,
-                pct(agree)
-            );
-        }
-        out.push_str("</table></details>\n");
-    }
-    let _ = writeln!(
-        out,
-        "<details><summary>Configuration (every run's, critic and seed aside)</summary><pre>{}</pre></details>",
-        escape(&b.to_toml())
-    );
-    out.push_str("<p>Data: <a href=\"table2.csv\">table2.csv</a>, <a href=\"runs.csv\">runs.csv</a>, <a href=\"curves.csv\">curves.csv</a>.</p></body></html>\n");
     out
 }

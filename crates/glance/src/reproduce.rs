@@ -412,12 +412,7 @@ impl Reproduction {
         )
         .map_err(|e| anyhow::anyhow!("{}: cannot draw the curves: {e}", out.display()))?;
         output::write_file(out, "report.md", crate::report::markdown(self).as_bytes())?;
-        let svg = std::fs::read_to_string(out.join("curves.svg")).unwrap_or_default();
-        output::write_file(
-            out,
-            "index.html",
-            crate::report::html(self, &svg).as_bytes(),
-        )?;
+        crate::html::write(out, None)?;
         Ok(())
     }
 

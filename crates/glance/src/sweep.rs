@@ -316,10 +316,11 @@ impl Swept {
         crate::experiment::text_table(&self.head(), &self.rows())
     }
 
-    /// Write `sweep.csv` and `summary.csv`.
+    /// Write `sweep.csv`, `summary.csv` and `report.html`.
     pub fn write(&self, out: &Path) -> Result<()> {
         output::write_file(out, "sweep.csv", self.tidy_csv().as_bytes())?;
         output::write_file(out, "summary.csv", self.summary_csv().as_bytes())?;
+        crate::html::write(out, None)?;
         Ok(())
     }
 }

@@ -218,7 +218,7 @@ fn reproduce_writes_its_report() {
     assert!(text.contains("traffic critic, map c, 2 seeds"), "{text}");
     for f in [
         "report.md",
-        "index.html",
+        "report.html",
         "table2.csv",
         "runs.csv",
         "curves.csv",
@@ -229,7 +229,7 @@ fn reproduce_writes_its_report() {
     }
     assert!(out.join("rules/seed-001/qtable.json").exists());
     assert!(out.join("traffic/seed-002/metrics.csv").exists());
-    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(
         html.contains("<svg") && html.contains("Table 2"),
         "the page inlines its curves"
@@ -274,7 +274,7 @@ fn experiments_run_and_resume() {
     for f in [
         "learners.csv",
         "report.md",
-        "index.html",
+        "report.html",
         "curves.png",
         "experiment.toml",
     ] {
