@@ -313,6 +313,11 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
         "Summary",
         summary(dir, &kind, &runs, featured.as_ref())?,
     ));
+    sections.push((
+        "curves",
+        "Learning curves",
+        curves_section(dir, &runs, &files)?,
+    ));
     let mut notes = Vec::new();
     let simulated = match &featured {
         Some(f) => match Setup::new(f.config.clone()) {
@@ -321,7 +326,7 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
                 notes.push(format!(
                     "The replay, heat map and aliasing table of {} are left out: {}: {e}",
                     f.name(),
-                    dir.join(&f.rel).join("config.toml").display()
+                    f.rel.join("config.toml").display()
                 ));
                 None
             }
@@ -346,11 +351,9 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
             attention_section(f, &setup.world, &canvas, &episodes)?,
         ));
     }
-    sections.push((
-        "curves",
-        "Learning curves",
-        curves_section(dir, &runs, &files)?,
-    ));
+    if let Some(findings) = findings_section(dir)? {
+        sections.push(("findings", "Findings", findings));
+    }
     if let Some(f) = &featured {
         sections.push(("rules", "Learned rules", rules_section(f)));
     }
@@ -458,78 +461,85 @@ fn summary(
     runs: &[PathBuf],
     featured: Option<&Featured>,
 ) -> Result<String> {
-    let mut out = String::from("<div class=\"cards\">");
+    let mut out = String::new();
     let arms: std::collections::BTreeSet<String> = runs.iter().map(|r| arm_of(r)).collect();
-    match kind {
-        Kind::Run => {}
-        _ => {
-            out.push_str(&card(&runs.len().to_string(), "runs"));
-            out.push_str(&card(&arms.len().to_string(), "arms"));
-        }
-    }
-    if let Some(f) = featured {
-        let c = &f.config;
-        let eval = read_table(&dir.join(&f.rel).join(output::EVALUATION_FILE))?;
-        let get = |col: &str| {
-            eval.column(col)
-                .and_then(|i| eval.rows.first().and_then(|r| r.get(i)).cloned())
-        };
-        if *kind == Kind::Run {
-            out.push_str(&card(&c.map, "map"));
-            out.push_str(&card(c.critic.name(), "critic"));
-            out.push_str(&card(c.learner.name(), "learner"));
-            out.push_str(&card(&c.seed.to_string(), "seed"));
-            out.push_str(&card(&c.episodes.to_string(), "episodes"));
-        }
-        if let Ok(map) = crate::run::load_map(&c.map) {
-            let _ = write!(
-                out,
-                "</div><p>Map <b>{}</b>: {}</p><div class=\"cards\">",
-                escape(&map.name),
-                escape(&map.description)
-            );
-        }
-        let m = check_table2(&f.q);
-        out.push_str(&card(
-            &format!("{} / 4", m.iter().filter(|m| m.full()).count()),
-            "Table 2 rows matched",
-        ));
-        if let Some(v) = get("avg_reward") {
-            out.push_str(&card(&number(&v), "greedy reward per step"));
-        }
-        if let Some(v) = get("red_lights") {
-            out.push_str(&card(&v, "red lights run (evaluation)"));
-        }
-        out.push_str("</div>");
-        if *kind != Kind::Run {
-            let _ = write!(
-                out,
-                "<p>The replay, attention map, rules and aliasing below are those of <b>{}</b> (map <code>{}</code>, {} critic, {}, attention {}, seed {}); <code>glance report DIR --run SUBFOLDER</code> picks another.</p>",
-                escape(&f.name()),
-                escape(&c.map),
-                c.critic.name(),
-                c.learner.name(),
-                escape(&c.attention),
-                c.seed
-            );
-        }
-    } else {
-        out.push_str("</div>");
-    }
-    let md = dir.join("report.md");
-    if md.exists() {
-        let text =
-            crate::io::read_text(&md).with_context(|| format!("{}: cannot read", md.display()))?;
-        let _ = write!(out, "<div class=\"markdown\">{}</div>", markdown(&text));
-    }
-    if !arms.is_empty() && *kind != Kind::Run {
+    if *kind != Kind::Run && !runs.is_empty() {
         let list: Vec<String> = arms
             .iter()
             .map(|a| format!("<code>{}</code>", escape(a)))
             .collect();
-        let _ = write!(out, "<p>Arms: {}.</p>", list.join(", "));
+        let _ = write!(
+            out,
+            "<div class=\"cards\">{}{}</div><p>Arms: {}.</p>",
+            card(&runs.len().to_string(), "runs"),
+            card(&arms.len().to_string(), "arms"),
+            list.join(", ")
+        );
+    }
+    let Some(f) = featured else {
+        return Ok(out);
+    };
+    let c = &f.config;
+    if *kind != Kind::Run {
+        let _ = write!(
+            out,
+            "<h3>Featured: {}</h3><p>The replay, attention maps, rules and aliasing below are those of this run; <code>glance report DIR --run SUBFOLDER</code> picks another.</p>",
+            escape(&f.name())
+        );
+    }
+    let eval = read_table(&dir.join(&f.rel).join(output::EVALUATION_FILE))?;
+    let get = |col: &str| {
+        eval.column(col)
+            .and_then(|i| eval.rows.first().and_then(|r| r.get(i)).cloned())
+    };
+    out.push_str("<div class=\"cards\">");
+    out.push_str(&card(&c.map, "map"));
+    out.push_str(&card(c.critic.name(), "critic"));
+    out.push_str(&card(c.learner.name(), "learner"));
+    if c.attention != "learned" {
+        out.push_str(&card(&c.attention, "attention"));
+    }
+    out.push_str(&card(&c.seed.to_string(), "seed"));
+    out.push_str(&card(&c.episodes.to_string(), "episodes"));
+    let m = check_table2(&f.q);
+    out.push_str(&card(
+        &format!("{} / 4", m.iter().filter(|m| m.full()).count()),
+        "Table 2 rows matched",
+    ));
+    if let Some(v) = get("avg_reward") {
+        out.push_str(&card(&number(&v), "greedy reward per step"));
+    }
+    if let Some(v) = get("red_lights") {
+        out.push_str(&card(&v, "red lights run (evaluation)"));
+    }
+    out.push_str("</div>");
+    if let Ok(map) = crate::run::load_map(&c.map) {
+        let _ = write!(
+            out,
+            "<p>Map <b>{}</b>: {}</p>",
+            escape(&map.name),
+            escape(&map.description)
+        );
     }
     Ok(out)
+}
+
+/// The folder's own `report.md` (its findings), without its title.
+fn findings_section(dir: &Path) -> Result<Option<String>> {
+    let md = dir.join("report.md");
+    if !md.exists() {
+        return Ok(None);
+    }
+    let text =
+        crate::io::read_text(&md).with_context(|| format!("{}: cannot read", md.display()))?;
+    let body = match text.strip_prefix("# ") {
+        Some(rest) => rest.split_once('\n').map_or("", |(_, b)| b),
+        None => &text,
+    };
+    Ok(Some(format!(
+        "<div class=\"markdown\">{}</div>",
+        markdown(body)
+    )))
 }
 
 /// Markdown as HTML, with any HTML in it shown as text and images left out

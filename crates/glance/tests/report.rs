@@ -77,9 +77,9 @@ fn a_run_gets_every_section_and_the_same_page_twice() {
         sections(&html),
         [
             "summary",
+            "curves",
             "replay",
             "attention",
-            "curves",
             "rules",
             "aliasing",
             "tables",
