@@ -87,51 +87,25 @@ pub fn summary(map: &Map) -> String {
     )
 }
 
-/// Pixels per cell in map images.
-pub const CELL_PX: u32 = 20;
-
-/// Draw the map top-down into an image: roads light grey, buildings dark, lights
-/// amber with a dark arrow toward the way of the traffic they govern, starts teal.
-pub fn render_image(map: &Map) -> RgbImage {
-    let (w, h) = (map.width() as u32 * CELL_PX, map.height() as u32 * CELL_PX);
-    let mut img = RgbImage::from_pixel(w, h, Rgb([60, 60, 70]));
-    for pos in map.cells() {
-        let (x0, y0) = (pos.1 as u32 * CELL_PX, pos.0 as u32 * CELL_PX);
-        let tile = map.tile(pos);
-        let base = match tile {
-            Tile::Building => Rgb([70, 74, 88]),
-            Tile::Road if map.starts().contains(&pos) => Rgb([150, 210, 205]),
-            Tile::Road => Rgb([222, 222, 215]),
-            Tile::Light => Rgb([235, 170, 40]),
-        };
-        for dy in 0..CELL_PX {
-            for dx in 0..CELL_PX {
-                let edge = dx == 0 || dy == 0;
-                let px = if edge && tile != Tile::Road {
-                    Rgb([50, 52, 62])
-                } else {
-                    base
-                };
-                img.put_pixel(x0 + dx, y0 + dy, px);
-            }
-        }
-        if tile == Tile::Light
-            && let Some(hd) = light_heading(map, pos)
-        {
-            // A triangle pointing along the governed heading.
-            let c = CELL_PX as i32 / 2;
-            for dy in 0..CELL_PX as i32 {
-                for dx in 0..CELL_PX as i32 {
-                    // Coordinates along (u) and across (v) the heading.
-                    let (fy, fx) = hd.forward();
-                    let (ry, rx) = hd.right();
-                    let u = (dy - c) * fy + (dx - c) * fx;
-                    let v = (dy - c) * ry + (dx - c) * rx;
-                    if u.abs() <= 6 && v.abs() <= (6 - u) / 2 {
-                        img.put_pixel(x0 + dx as u32, y0 + dy as u32, Rgb([40, 30, 10]));
-                    }
-                }
-            }
+/// The map top-down for `glance map show --png`: the sensor's tiles, the
+/// lights as the first phase of an episode shows them (N–S green), each with a
+/// small arrow pointing the way of the traffic it governs; no agent.
+pub fn render_map(map: &Map) -> RgbImage {
+    let canvas = Canvas::new(map);
+    let world = World::new(map.clone(), 0.0);
+    let mut img = canvas.base().clone();
+    canvas.draw_lights(&mut img, &world, &world.initial_state());
+    let t = FRAME_TILE as i64;
+    for (pos, _) in canvas.lights() {
+        if let Some(hd) = light_heading(map, *pos) {
+            let (x, y) = cell_xy(*pos);
+            draw_arrow(
+                &mut img,
+                (x + t - 8, y + t - 8),
+                hd,
+                6,
+                Rgb([250, 250, 250]),
+            );
         }
     }
     img
@@ -139,7 +113,7 @@ pub fn render_image(map: &Map) -> RgbImage {
 
 /// Write the map image as a PNG.
 pub fn write_png(map: &Map, path: &Path) -> Result<()> {
-    render_image(map)
+    render_map(map)
         .save(path)
         .with_context(|| format!("{}: cannot write the PNG", path.display()))
 }
@@ -212,11 +186,7 @@ impl Canvas {
     /// and the `attended` cell.
     pub fn frame(&self, world: &World, ws: &WorldState, attended: Attention) -> RgbImage {
         let mut img = self.base.clone();
-        for (pos, lit) in &self.lights {
-            let green = world.light_value_at(ws, *pos) == Some(SignValue::Green);
-            let (x, y) = cell_xy(*pos);
-            image::imageops::replace(&mut img, &lit[green as usize], x, y);
-        }
+        self.draw_lights(&mut img, world, ws);
         let (pos, heading) = world.pose(ws.pose);
         let (x0, y0, x1, y1) = fov_rect(world, ws.pose);
         blend_rect(&mut img, x0, y0, x1, y1, FOV_COLOUR, 0.12);
@@ -237,6 +207,15 @@ impl Canvas {
         }
         draw_agent(&mut img, pos, heading);
         img
+    }
+
+    /// Draw every light lit as `ws` has it.
+    fn draw_lights(&self, img: &mut RgbImage, world: &World, ws: &WorldState) {
+        for (pos, lit) in &self.lights {
+            let green = world.light_value_at(ws, *pos) == Some(SignValue::Green);
+            let (x, y) = cell_xy(*pos);
+            image::imageops::replace(img, &lit[green as usize], x, y);
+        }
     }
 
     /// The map without lights lit as they change (each drawn red).
@@ -338,21 +317,35 @@ fn road_markings(img: &mut RgbImage, map: &Map, pos: glance_world::Pos) {
 fn draw_agent(img: &mut RgbImage, pos: glance_world::Pos, heading: Heading) {
     let t = FRAME_TILE as i64;
     let (x0, y0) = cell_xy(pos);
-    let c = t / 2;
+    draw_arrow(
+        img,
+        (x0 + t / 2, y0 + t / 2),
+        heading,
+        t * 2 / 5,
+        AGENT_COLOUR,
+    );
+}
+
+/// An outlined arrow-head centred on `(cx, cy)`: its tip `reach` pixels ahead
+/// along `heading`, its base `reach` behind and 0.8 `reach` to either side.
+fn draw_arrow(
+    img: &mut RgbImage,
+    (cx, cy): (i64, i64),
+    heading: Heading,
+    reach: i64,
+    fill: Rgb<u8>,
+) {
     let (fy, fx) = heading.forward();
     let (ry, rx) = heading.right();
-    for dy in 0..t {
-        for dx in 0..t {
+    for dy in -reach..=reach {
+        for dx in -reach..=reach {
             // Along (u, forward positive) and across (v) the heading.
-            let u = (dy - c) * fy as i64 + (dx - c) * fx as i64;
-            let v = (dy - c) * ry as i64 + (dx - c) * rx as i64;
-            let reach = t * 2 / 5;
-            // A triangle: tip at u = reach, base at u = -reach, half-width reach·0.8.
+            let u = dy * fy as i64 + dx * fx as i64;
+            let v = dy * ry as i64 + dx * rx as i64;
             let half = (reach - u) * 2 / 5;
             if u.abs() <= reach && v.abs() <= half {
                 let edge = u.abs() >= reach - 1 || v.abs() >= half - 1;
-                let px = if edge { OUTLINE } else { AGENT_COLOUR };
-                put(img, x0 + dx, y0 + dy, px);
+                put(img, cx + dx, cy + dy, if edge { OUTLINE } else { fill });
             }
         }
     }

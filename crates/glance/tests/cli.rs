@@ -25,7 +25,8 @@ fn map_show_draws_text_and_png() {
         "{out}"
     );
     let img = image::open(&png).unwrap();
-    assert_eq!((img.width(), img.height()), (17 * 20, 11 * 20));
+    let t = glance::mapview::FRAME_TILE;
+    assert_eq!((img.width(), img.height()), (17 * t, 11 * t));
 }
 
 #[test]
