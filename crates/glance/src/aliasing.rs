@@ -79,7 +79,8 @@ pub fn aliasing(setup: &Setup, q: &QTable, episodes: usize) -> Vec<Aliased> {
     out
 }
 
-fn names(locs: &[Location]) -> String {
+/// Location names separated by spaces, or `none`.
+pub fn names(locs: &[Location]) -> String {
     if locs.is_empty() {
         "none".into()
     } else {

@@ -940,18 +940,13 @@ fn aliasing_section(f: &Featured, setup: &Setup) -> String {
             .iter()
             .map(|(s, n)| format!("<code>{}</code>: {n}", escape(s)))
             .collect();
-        let apart: Vec<&str> = r.tells_apart.iter().map(|l| l.name()).collect();
         let _ = write!(
             out,
             "<tr><td><code>{}</code></td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>",
             state::format(r.state),
             r.occurrences,
             sits.join(", "),
-            if apart.is_empty() {
-                "none".to_string()
-            } else {
-                apart.join(" ")
-            }
+            aliasing::names(&r.tells_apart)
         );
     }
     out.push_str("</table>");
