@@ -333,6 +333,14 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
         },
         None => None,
     };
+    if let Some((f, _)) = &simulated
+        && dir.join(&f.rel).join("vision.md").exists()
+    {
+        notes.push(format!(
+            "{} learned from rendered pixels; its replay, attention maps and aliasing table re-simulate its greedy policy with the symbolic perception, which sees every sign it attends without error.",
+            f.name()
+        ));
+    }
     if let Some((f, setup)) = &simulated {
         let episodes = replay::greedy_episodes(
             setup,
@@ -1098,5 +1106,56 @@ fn human_size(n: u64) -> String {
         0..1024 => format!("{n} B"),
         1024..1_048_576 => format!("{:.1} KiB", n as f64 / 1024.0),
         _ => format!("{:.1} MiB", n as f64 / 1_048_576.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn html_in_markdown_is_text_and_images_are_left_out() {
+        let html = markdown(
+            "A <b>bold</b> claim.\n\n<script>alert(1)</script>\n\n![curves](curves.png)\n\n| a | b |\n|---|---|\n| 1 | <i>2</i> |\n",
+        );
+        assert!(!html.contains("<b>") && !html.contains("<script") && !html.contains("<i>"));
+        assert!(html.contains("&lt;b&gt;bold&lt;/b&gt;") && html.contains("&lt;script&gt;"));
+        assert!(!html.contains("curves.png") && !html.contains("<img"));
+        assert!(html.contains("<table>"), "tables are rendered: {html}");
+    }
+
+    #[test]
+    fn arms_drop_the_seed_and_numbers_are_rounded() {
+        assert_eq!(arm_of(Path::new("chain/seed-003/2-b")), "chain/2-b");
+        assert_eq!(
+            arm_of(Path::new("q-learning-rules/seed-001")),
+            "q-learning-rules"
+        );
+        assert_eq!(arm_of(Path::new("")), "run");
+        assert_eq!(number("0.123456789"), "0.1235");
+        assert_eq!(number("2.50"), "2.5");
+        assert_eq!(number("17"), "17");
+        assert_eq!(number("rules"), "rules");
+        assert_eq!(number("1e-9"), "0");
+    }
+
+    #[test]
+    fn the_kind_comes_from_the_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        assert_eq!(Kind::of(dir).unwrap(), Kind::Other);
+        std::fs::write(dir.join("sweep.toml"), "[grid]\nalpha = [0.1]\n").unwrap();
+        assert_eq!(Kind::of(dir).unwrap(), Kind::Sweep);
+        std::fs::write(dir.join("experiment.toml"), "experiment = \"bottleneck\"\n").unwrap();
+        assert_eq!(
+            Kind::of(dir).unwrap(),
+            Kind::Experiment("bottleneck".into())
+        );
+        std::fs::write(dir.join("experiment.toml"), "experiment = [").unwrap();
+        let err = Kind::of(dir).unwrap_err().to_string();
+        assert!(
+            err.contains("experiment.toml") && err.contains("not TOML"),
+            "{err}"
+        );
     }
 }

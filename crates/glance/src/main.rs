@@ -611,6 +611,8 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
         let v =
             glance::visual_report::run(&repro.options, reproduce_args.visual_seeds, args.quiet)?;
         v.write(&out)?;
+        // The page again, now with the visual section's files.
+        glance::html::write(&out, None)?;
         print!("{}", v.terminal());
     }
     println!(
