@@ -303,22 +303,32 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
             output::EVALUATION_FILE
         );
     }
+    let mut notes = Vec::new();
+    // A run asked for, or the folder's own, must read; in a folder of many
+    // runs (maybe of a newer build) one that does not is a note.
     let featured = match featured_run(dir, &kind, &runs, chosen)? {
-        Some(rel) => Some(Featured::read(dir, &rel)?),
+        Some(rel) => match Featured::read(dir, &rel) {
+            Ok(f) => Some(f),
+            Err(e) if kind != Kind::Run && chosen.is_none() => {
+                notes.push(format!(
+                    "The replay, attention maps, rules and aliasing of run {} are left out: {e:#}",
+                    rel.display()
+                ));
+                None
+            }
+            Err(e) => return Err(e),
+        },
         None => None,
     };
     let mut sections: Vec<(&str, &str, String)> = Vec::new();
     sections.push((
         "summary",
         "Summary",
-        summary(dir, &kind, &runs, featured.as_ref())?,
+        summary(dir, &kind, &runs, featured.as_ref()),
     ));
-    sections.push((
-        "curves",
-        "Learning curves",
-        curves_section(dir, &runs, &files)?,
-    ));
-    let mut notes = Vec::new();
+    let curves = curves_section(dir, &runs, &files)
+        .unwrap_or_else(|e| format!("<p class=\"note\">{}</p>", escape(&format!("{e:#}"))));
+    sections.push(("curves", "Learning curves", curves));
     let simulated = match &featured {
         Some(f) => match Setup::new(f.config.clone()) {
             Ok(setup) => Some((f, setup)),
@@ -463,12 +473,7 @@ fn card(value: &str, label: &str) -> String {
     )
 }
 
-fn summary(
-    dir: &Path,
-    kind: &Kind,
-    runs: &[PathBuf],
-    featured: Option<&Featured>,
-) -> Result<String> {
+fn summary(dir: &Path, kind: &Kind, runs: &[PathBuf], featured: Option<&Featured>) -> String {
     let mut out = String::new();
     let arms: std::collections::BTreeSet<String> = runs.iter().map(|r| arm_of(r)).collect();
     if *kind != Kind::Run && !runs.is_empty() {
@@ -485,7 +490,7 @@ fn summary(
         );
     }
     let Some(f) = featured else {
-        return Ok(out);
+        return out;
     };
     let c = &f.config;
     if *kind != Kind::Run {
@@ -495,8 +500,9 @@ fn summary(
             escape(&f.name())
         );
     }
-    let eval = read_table(&dir.join(&f.rel).join(output::EVALUATION_FILE))?;
+    let eval = read_table(&dir.join(&f.rel).join(output::EVALUATION_FILE)).ok();
     let get = |col: &str| {
+        let eval = eval.as_ref()?;
         eval.column(col)
             .and_then(|i| eval.rows.first().and_then(|r| r.get(i)).cloned())
     };
@@ -529,7 +535,7 @@ fn summary(
             escape(&map.description)
         );
     }
-    Ok(out)
+    out
 }
 
 /// The folder's own `report.md` (its findings), without its title.
@@ -802,7 +808,11 @@ fn curves_section(dir: &Path, runs: &[PathBuf], files: &[String]) -> Result<Stri
             let cut: Vec<Vec<f64>> = curves.iter().map(|c| c[..n].to_vec()).collect();
             let b = Band::of(&cut);
             Series {
-                label: format!("{arm} ({} seeds)", curves.len()),
+                label: format!(
+                    "{arm} ({} seed{})",
+                    curves.len(),
+                    if curves.len() == 1 { "" } else { "s" }
+                ),
                 band: (curves.len() > 1).then(|| {
                     (
                         b.mean.iter().zip(&b.sd).map(|(m, s)| m - s).collect(),

@@ -235,13 +235,37 @@ fn an_unknown_folder_shows_what_it_can() {
     assert!(!html.contains("<script>bounded"));
     assert!(html.contains("reward-vs-k") && html.contains("data:image/png;base64,"));
     assert!(!sections(&html).contains(&"replay".to_string()));
-    // With a run folder inside, its replay and rules appear too.
+    // Run folders inside: one of a newer format is a note, not a failure.
+    let newer = dir.join("k-0").join("seed-001");
+    train(&newer, &[]);
+    let q = std::fs::read_to_string(newer.join("qtable.json")).unwrap();
+    std::fs::write(
+        newer.join("qtable.json"),
+        q.replacen("\"version\": 1", "\"version\": 2", 1),
+    )
+    .unwrap();
     train(&dir.join("k-1").join("seed-001"), &[]);
     ok(&["report", s(&dir)]);
+    let html = page(&dir);
+    assert!(
+        html.contains("run k-0/seed-001 are left out") && html.contains("version 2"),
+        "the note names the run and the problem"
+    );
+    assert!(
+        html.contains("k-0 (1 seed)") && html.contains("k-1 (1 seed)"),
+        "both curves"
+    );
+    // --run picks the readable one: its replay and rules appear.
+    ok(&["report", s(&dir), "--run", "k-1/seed-001"]);
     let ids = sections(&page(&dir));
     assert!(
         ids.contains(&"replay".into()) && ids.contains(&"rules".into()),
         "{ids:?}"
+    );
+    let err = fails(&["report", s(&dir), "--run", "k-0/seed-001"]);
+    assert!(
+        err.contains("qtable.json") && err.contains("version 2"),
+        "{err}"
     );
 }
 
