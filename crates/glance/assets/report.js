@@ -125,6 +125,8 @@
     }
   });
 
+  // A small map is shown larger (its pixels kept sharp), a large one fits the page.
+  canvas.style.width = Math.max(R.width, Math.min(720, R.width * 2)) + "px";
   draw(0);
   Promise.all([load(R.base), ...R.lights.map((l) => Promise.all([load(l[2]), load(l[3])]))])
     .then(([b, ...ls]) => {
