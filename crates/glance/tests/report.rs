@@ -200,7 +200,7 @@ fn an_unknown_folder_shows_what_it_can() {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("experiment.toml"),
-        "experiment = \"bottleneck\"\nseeds = 2\nk = [0, 1]\n",
+        "experiment = \"bottleneck\"\nseeds = 2\nk = [0, 1]\nnote = \"</pre><script>x()</script>\"\n",
     )
     .unwrap();
     std::fs::write(
@@ -233,6 +233,11 @@ fn an_unknown_folder_shows_what_it_can() {
         "markup in report.md is text"
     );
     assert!(!html.contains("<script>bounded"));
+    assert!(
+        html.contains("&lt;/pre&gt;&lt;script&gt;x()&lt;/script&gt;")
+            && !html.contains("<script>x()"),
+        "configuration text is escaped"
+    );
     assert!(html.contains("reward-vs-k") && html.contains("data:image/png;base64,"));
     assert!(!sections(&html).contains(&"replay".to_string()));
     // Run folders inside: one of a newer format is a note, not a failure.
