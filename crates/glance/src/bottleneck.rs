@@ -525,7 +525,7 @@ impl Bottleneck {
         ]
     }
 
-    /// Write the CSV files, the plots (PNG and SVG) and `report.md` (run folders are already written).
+    /// Write the CSV files, the plots (PNG and SVG), `report.md` and `report.html` (run folders are already written).
     pub fn write(&self) -> Result<()> {
         let out = &self.options.out;
         output::write_file(out, "bottleneck.csv", self.csv().as_bytes())?;
@@ -580,7 +580,7 @@ impl Bottleneck {
             &[panel],
         )?;
         output::write_file(out, "report.md", self.markdown(sweep).as_bytes())?;
-        Ok(())
+        crate::html::write(out, None).map(|_| ())
     }
 
     fn markdown(&self, sweep: bool) -> String {

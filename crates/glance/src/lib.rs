@@ -19,7 +19,8 @@
 //! - [`episode::run_episode`]: one episode of the loop, stage by stage;
 //! - [`run`], [`reproduce`]: training runs and the paper's experiment;
 //! - [`sight`], [`bottleneck`]: attending up to k cells (or every sign), and the experiment over k;
-//! - [`output`], [`plot`], [`readout`], [`report`]: files, curves, rule tables, reports.
+//! - [`output`], [`plot`], [`readout`], [`report`], [`html`], [`replay`]: files, curves,
+//!   rule tables, reports, the HTML report page and replays.
 //!
 //! ```
 //! use glance::{config::Config, run::{Setup, train}};
@@ -41,12 +42,14 @@ pub mod critic;
 pub mod episode;
 pub mod experiment;
 pub mod harness;
+pub mod html;
 pub mod io;
 pub mod mapview;
 pub mod output;
 pub mod perception;
 pub mod plot;
 pub mod readout;
+pub mod replay;
 pub mod report;
 pub mod reproduce;
 pub mod run;

@@ -41,7 +41,8 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-fn register_font() {
+/// Make the embedded font the one plotters calls "sans-serif" (once).
+pub fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is compiled in; registering it cannot fail for a valid TTF.
@@ -99,10 +100,26 @@ where
     Ok(())
 }
 
+/// The size of a figure of `n` panels stacked.
+fn figure_size(n: usize) -> (u32, u32) {
+    (900, 300 * n as u32 + 40)
+}
+
+/// Draw `panels` stacked under `title`, as SVG text.
+pub fn svg_string<F: Figure>(title: &str, panels: &[F]) -> DrawResult<String> {
+    register_font();
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, figure_size(panels.len())).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    Ok(out)
+}
+
 /// Draw `panels` stacked under `title`, into `png` and `svg`.
 pub fn write_stack<F: Figure>(png: &Path, svg: &Path, title: &str, panels: &[F]) -> DrawResult<()> {
     register_font();
-    let size = (900, 300 * panels.len() as u32 + 40);
+    let size = figure_size(panels.len());
     {
         let root = BitMapBackend::new(png, size).into_drawing_area();
         draw_stack(&root, title, panels)?;
