@@ -451,13 +451,6 @@ pub fn check(config: &Config, sight: &Sight) -> Result<(), SightError> {
             config.attention
         )));
     }
-    if config.policy == PolicyKind::Softmax && sight.n_actions() > 64 {
-        return Err(SightError(format!(
-            "{}: policy = \"softmax\" chooses among at most 64 actions and this sight has {}; use policy = \"epsilon-greedy\" or k ≤ 2",
-            sight.name(),
-            sight.n_actions()
-        )));
-    }
     Ok(())
 }
 

@@ -401,14 +401,6 @@ fn sight_runs_refuse_what_they_cannot_do() {
         Sight::bounded(2).unwrap(),
     ));
     assert!(e.contains("attention = \"FR\""), "{e}");
-    let e = run(job(
-        Config {
-            policy: glance::config::PolicyKind::Softmax,
-            ..traffic(5)
-        },
-        Sight::bounded(3).unwrap(),
-    ));
-    assert!(e.contains("at most 64 actions"), "{e}");
     assert!(!dir.path().join("run").exists(), "nothing was written");
 }
 

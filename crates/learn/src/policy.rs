@@ -72,25 +72,21 @@ impl Policy {
     }
 }
 
-/// Sample from softmax(row / τ), shifted by the maximum for stability.
+/// Sample from softmax(row / τ), shifted by the maximum for stability. Two passes
+/// (the total, then the draw) so that rows of any length need no buffer.
 fn softmax<R: Rng>(row: &[f64], tau: f64, rng: &mut R) -> usize {
     let max = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut weights = [0.0f64; 64];
-    let n = row.len().min(64);
-    let mut total = 0.0;
-    for i in 0..n {
-        let w = libm::exp((row[i] - max) / tau);
-        weights[i] = w;
-        total += w;
-    }
+    let weight = |v: f64| libm::exp((v - max) / tau);
+    let total: f64 = row.iter().map(|&v| weight(v)).sum();
     let mut u = rng.random::<f64>() * total;
-    for (i, w) in weights[..n].iter().enumerate() {
-        if u < *w {
+    for (i, &v) in row.iter().enumerate() {
+        let w = weight(v);
+        if u < w {
             return i;
         }
         u -= w;
     }
-    n - 1
+    row.len() - 1
 }
 
 #[cfg(test)]
@@ -136,5 +132,18 @@ mod tests {
         // e / (1 + e) ≈ 0.731
         assert!((high as f64 / 4000.0 - 0.731).abs() < 0.03, "{high}");
         assert!((0..100).all(|_| softmax(&row, 0.01, &mut rng) == 1));
+    }
+
+    #[test]
+    fn softmax_draws_from_every_action_of_a_long_row() {
+        // The bottleneck's k = 6 has 256 actions: the last must be reachable.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let mut row = vec![0.0; 256];
+        row[255] = 5.0;
+        let last = (0..1000)
+            .filter(|_| softmax(&row, 1.0, &mut rng) == 255)
+            .count();
+        // e⁵ / (255 + e⁵) ≈ 0.368
+        assert!((last as f64 / 1000.0 - 0.368).abs() < 0.05, "{last}");
     }
 }
