@@ -26,7 +26,7 @@ use glance_learn::{Agent, Learner, QTable};
 use glance_world::{Attention, Location, Motor, StepOutcome, World, WorldState};
 use rayon::prelude::*;
 
-use crate::config::{Config, CriticKind, PolicyKind};
+use crate::config::{Config, CriticKind};
 use crate::episode::{EpisodeMetrics, Mode};
 use crate::output;
 use crate::readout::{RowMatch, check_table2};
