@@ -490,6 +490,13 @@ fn summary(dir: &Path, kind: &Kind, runs: &[PathBuf], featured: Option<&Featured
         );
     }
     let Some(f) = featured else {
+        if out.is_empty() {
+            let _ = write!(
+                out,
+                "<p>No run folder with a Q-table here (<code>metrics.csv</code>, <code>qtable.json</code>, <code>{}</code>), so no replay, attention map or rule table; the findings, tables and figures below are the folder's own.</p>",
+                output::EVALUATION_FILE
+            );
+        }
         return out;
     };
     let c = &f.config;
