@@ -271,11 +271,18 @@ impl Config {
             Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
             Err(_) => toml::Value::String(value.into()),
         };
+        self.set_value(key, parsed)
+            .map_err(|e| ConfigError(format!("--set {}", e.0)))
+    }
+
+    /// Set one key to a value (from a program rather than the command line);
+    /// the error starts with the key. Values are checked by [`Config::validate`].
+    pub fn set_value(&mut self, key: &str, value: toml::Value) -> Result<(), ConfigError> {
         let mut table = toml::Table::try_from(&*self).map_err(|e| ConfigError(e.to_string()))?;
-        table.insert(key.to_string(), parsed);
-        let updated: Config = table.try_into().map_err(|e: toml::de::Error| {
-            ConfigError(format!("--set {key}: {}", toml_message(&e)))
-        })?;
+        table.insert(key.to_string(), value);
+        let updated: Config = table
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError(format!("{key}: {}", toml_message(&e))))?;
         *self = updated;
         Ok(())
     }

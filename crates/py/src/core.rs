@@ -1,0 +1,364 @@
+//! Training runs, the built-in maps, action and state codes, and drawing an
+//! environment, for Python.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use glance::episode::EpisodeMetrics;
+use glance::output::{EPISODE_COLUMNS, MA_WINDOW};
+use glance::readout::{TABLE2, check_table2, rule_table};
+use glance::run::{RunResult, Setup, Trainer};
+use glance_world::{Action, Attention, Location, Motor, World, WorldState};
+use numpy::ndarray::{Array2, Array3};
+use numpy::{IntoPyArray, PyArray3};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOverflowError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::{detached, setup_error};
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(train, m)?)?;
+    m.add_function(wrap_pyfunction!(maps, m)?)?;
+    m.add_function(wrap_pyfunction!(decode_action, m)?)?;
+    m.add_function(wrap_pyfunction!(encode_action, m)?)?;
+    m.add_function(wrap_pyfunction!(state_code, m)?)?;
+    m.add_function(wrap_pyfunction!(state_index, m)?)?;
+    m.add_function(wrap_pyfunction!(crate::errors::_panic_for_tests, m)?)?;
+    m.add("N_STATES", glance::state::N_STATES)?;
+    m.add("N_ACTIONS", Action::COUNT)?;
+    m.add(
+        "MOTORS",
+        Motor::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),
+    )?;
+    m.add(
+        "ATTENTIONS",
+        (0..Attention::COUNT)
+            .filter_map(Attention::from_index)
+            .map(|a| a.name())
+            .collect::<Vec<_>>(),
+    )?;
+    Ok(())
+}
+
+/// `(motor, attention)` names of action index `i` (motor × 7 + attention).
+#[pyfunction]
+fn decode_action(i: i64) -> PyResult<(&'static str, &'static str)> {
+    usize::try_from(i)
+        .ok()
+        .and_then(Action::from_index)
+        .map(|a| (a.motor.name(), a.attention.name()))
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "action {i} is not an action: actions are 0 to {} (motor × 7 + attention)",
+                Action::COUNT - 1
+            ))
+        })
+}
+
+/// The action index of a motor action (`F`, `TR`, `TL`, `N`) and an attention
+/// (`FL`, `FF`, `FR`, `L`, `F`, `R`, `N`).
+#[pyfunction]
+fn encode_action(motor: &str, attention: &str) -> PyResult<usize> {
+    let m = Motor::parse(motor).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "motor action {motor:?} is not one of F, TR, TL, N"
+        ))
+    })?;
+    let b = Attention::parse(attention).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "attention {attention:?} is not one of FL, FF, FR, L, F, R, N"
+        ))
+    })?;
+    Ok(Action {
+        motor: m,
+        attention: b,
+    }
+    .index())
+}
+
+/// The seven-digit code of a state index, as the paper prints it (`1010002`).
+#[pyfunction]
+fn state_code(i: i64) -> PyResult<String> {
+    match usize::try_from(i) {
+        Ok(s) if s < glance::state::N_STATES => Ok(glance::state::format(s)),
+        _ => Err(PyValueError::new_err(format!(
+            "state {i} is not a state: states are 0 to {}",
+            glance::state::N_STATES - 1
+        ))),
+    }
+}
+
+/// The state index of a seven-digit code.
+#[pyfunction]
+fn state_index(code: &str) -> PyResult<usize> {
+    glance::state::parse(code).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "{code:?} is not a state: six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
+        ))
+    })
+}
+
+/// The built-in maps: name, description, size, light timing, a summary and the drawing.
+#[pyfunction]
+fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    glance_world::builtin_names()
+        .map(|name| {
+            let map = glance::run::load_map(name).map_err(setup_error)?;
+            let d = PyDict::new(py);
+            d.set_item("name", name)?;
+            d.set_item("description", &map.description)?;
+            d.set_item("width", map.width())?;
+            d.set_item("height", map.height())?;
+            d.set_item("light_flip_p", map.light_flip_p)?;
+            d.set_item("summary", glance::mapview::summary(&map))?;
+            d.set_item("text", glance::mapview::render_text(&map, false))?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// Episodes between two looks for Ctrl-C.
+const SIGNAL_EVERY: usize = 64;
+
+/// Learn with the configuration `config` (any keys of the README's table),
+/// then evaluate the greedy policy. Returns a dict: `config` (the resolved
+/// configuration as TOML), `episodes` (columns of per-episode metrics),
+/// `evaluation`, `rules` (the learned rule table as columns), `table2` (which
+/// of Table 2's rows the greedy policy matches, as columns), `q` and `visits`
+/// (states × actions arrays), `states` and `actions` (their names).
+#[pyfunction]
+#[pyo3(signature = (config=None, progress=false))]
+fn train<'py>(
+    py: Python<'py>,
+    config: Option<&Bound<'py, PyDict>>,
+    progress: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let config = crate::config::from_dict(config, None)?;
+    let setup = Setup::new(config).map_err(setup_error)?;
+    let interrupted = AtomicBool::new(false);
+    let run = detached(py, || {
+        let bar = if progress {
+            indicatif::ProgressBar::new(setup.config.episodes as u64)
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        let mut trainer = Trainer::new(&setup);
+        while !trainer.finished() {
+            if trainer.done() % SIGNAL_EVERY == 0
+                && Python::attach(|py| py.check_signals()).is_err()
+            {
+                interrupted.store(true, Ordering::Relaxed);
+                return Ok(None);
+            }
+            trainer
+                .episode()
+                .map_err(|e| PyOverflowError::new_err(e.to_string()))?;
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        Ok(Some(trainer.finish()))
+    })?;
+    match run {
+        Some(run) => run_dict(py, &run),
+        None if interrupted.load(Ordering::Relaxed) => Err(PyKeyboardInterrupt::new_err(
+            "training interrupted; nothing was kept",
+        )),
+        None => Err(PyKeyboardInterrupt::new_err("training interrupted")),
+    }
+}
+
+/// Per-episode columns, named as in `metrics.csv`.
+fn episode_columns<'py>(py: Python<'py>, episodes: &[EpisodeMetrics]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let avg: Vec<f64> = episodes.iter().map(|m| m.avg_reward()).collect();
+    let ma = glance::plot::moving_average(&avg, MA_WINDOW);
+    let count = |f: fn(&EpisodeMetrics) -> u32| episodes.iter().map(f).collect::<Vec<u32>>();
+    for name in EPISODE_COLUMNS.split(',') {
+        match name {
+            "episode" => d.set_item(name, (1..=episodes.len() as u64).collect::<Vec<_>>().into_pyarray(py))?,
+            "avg_reward" => d.set_item(name, avg.clone().into_pyarray(py))?,
+            n if n.starts_with("avg_reward_ma") => d.set_item(name, ma.clone().into_pyarray(py))?,
+            "total_reward" => d.set_item(
+                name,
+                episodes.iter().map(|m| m.total_reward).collect::<Vec<_>>().into_pyarray(py),
+            )?,
+            "off_road" => d.set_item(name, count(|m| m.off_road).into_pyarray(py))?,
+            "red_lights" => d.set_item(name, count(|m| m.red_lights).into_pyarray(py))?,
+            "signal_entries" => d.set_item(name, count(|m| m.signal_entries).into_pyarray(py))?,
+            other => {
+                return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
+                    "internal error: no Python column for metrics column {other}"
+                )));
+            }
+        }
+    }
+    for i in 0..Attention::COUNT {
+        let name = Attention::from_index(i).map_or("?", |a| a.name());
+        d.set_item(
+            format!("att_{name}"),
+            episodes.iter().map(|m| m.attention[i]).collect::<Vec<_>>().into_pyarray(py),
+        )?;
+    }
+    Ok(d)
+}
+
+fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("config", run.config.to_toml())?;
+    d.set_item("episodes", episode_columns(py, &run.episodes)?)?;
+    let e = PyDict::new(py);
+    e.set_item("episodes", run.eval.episodes)?;
+    e.set_item("avg_reward", run.eval.avg_reward)?;
+    e.set_item("off_road", run.eval.off_road)?;
+    e.set_item("red_lights", run.eval.red_lights)?;
+    e.set_item("signal_entries", run.eval.signal_entries)?;
+    d.set_item("evaluation", e)?;
+
+    let lines = rule_table(&run.q);
+    let rules = PyDict::new(py);
+    let codes: Vec<String> = lines.iter().map(|l| glance::state::format(l.state)).collect();
+    let table2_of = |code: &str| {
+        TABLE2
+            .iter()
+            .find(|r| r.state == code)
+            .map_or(String::new(), |r| r.rule.to_string())
+    };
+    rules.set_item("table2_rule", codes.iter().map(|c| table2_of(c)).collect::<Vec<_>>())?;
+    rules.set_item("state", codes)?;
+    rules.set_item("action", lines.iter().map(|l| l.action.to_string()).collect::<Vec<_>>())?;
+    rules.set_item("motor", lines.iter().map(|l| l.action.motor.name()).collect::<Vec<_>>())?;
+    rules.set_item(
+        "attention",
+        lines.iter().map(|l| l.action.attention.name()).collect::<Vec<_>>(),
+    )?;
+    rules.set_item("q", lines.iter().map(|l| l.q).collect::<Vec<_>>().into_pyarray(py))?;
+    rules.set_item("visits", lines.iter().map(|l| l.visits).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("rules", rules)?;
+
+    let matches = check_table2(&run.q);
+    let t2 = PyDict::new(py);
+    t2.set_item("rule", TABLE2.iter().map(|r| r.rule).collect::<Vec<_>>())?;
+    t2.set_item("state", TABLE2.iter().map(|r| r.state).collect::<Vec<_>>())?;
+    t2.set_item(
+        "expected",
+        TABLE2.iter().map(|r| format!("{}+{}", r.motor, r.attention)).collect::<Vec<_>>(),
+    )?;
+    t2.set_item("visited", matches.iter().map(|m| m.visited).collect::<Vec<_>>())?;
+    t2.set_item("motor_matched", matches.iter().map(|m| m.motor).collect::<Vec<_>>())?;
+    t2.set_item("attention_matched", matches.iter().map(|m| m.attention).collect::<Vec<_>>())?;
+    t2.set_item("matched", matches.iter().map(|m| m.full()).collect::<Vec<_>>())?;
+    d.set_item("table2", t2)?;
+
+    let (ns, na) = (run.q.n_states(), run.q.n_actions());
+    let shape = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
+    d.set_item(
+        "q",
+        Array2::from_shape_vec((ns, na), run.q.values().to_vec()).map_err(shape)?.into_pyarray(py),
+    )?;
+    d.set_item(
+        "visits",
+        Array2::from_shape_vec((ns, na), run.q.all_visits().to_vec()).map_err(shape)?.into_pyarray(py),
+    )?;
+    d.set_item("states", (0..ns).map(glance::state::format).collect::<Vec<_>>())?;
+    d.set_item("actions", Action::all().map(|a| a.to_string()).collect::<Vec<_>>())?;
+    Ok(d)
+}
+
+/// The world as text: the map, the agent as an arrow, its field of view on a
+/// blue ground and the attended cell on a yellow one, then `status`.
+pub fn ansi(world: &World, ws: &WorldState, attention: Attention, status: &str) -> String {
+    let text = glance::mapview::render_text(world.map(), false);
+    let (pos, heading) = world.pose(ws.pose);
+    let fov: Vec<(i32, i32)> = Location::ALL.iter().map(|&l| world.cell_at(ws.pose, l)).collect();
+    let attended = attention.0.map(|l| world.cell_at(ws.pose, l));
+    let mut out = String::new();
+    for (r, line) in text.lines().enumerate() {
+        for (c, ch) in line.chars().enumerate() {
+            let cell = (r as i32, c as i32);
+            let (ground, shown) = if cell == pos {
+                ("\x1b[1;31m", heading_arrow(heading))
+            } else if Some(cell) == attended {
+                ("\x1b[30;43m", ch)
+            } else if fov.contains(&cell) {
+                ("\x1b[37;44m", ch)
+            } else {
+                ("", ch)
+            };
+            if ground.is_empty() {
+                out.push(shown);
+            } else {
+                out.push_str(ground);
+                out.push(shown);
+                out.push_str("\x1b[0m");
+            }
+        }
+        out.push('\n');
+    }
+    out.push_str(status);
+    out.push_str(&format!("  heading {}  attended {}\n", heading.name(), attention.name()));
+    out
+}
+
+fn heading_arrow(h: glance_world::Heading) -> char {
+    match h {
+        glance_world::Heading::N => '^',
+        glance_world::Heading::E => '>',
+        glance_world::Heading::S => 'v',
+        glance_world::Heading::W => '<',
+    }
+}
+
+/// The world drawn top-down as an RGB array (height × width × 3).
+pub fn rgb<'py>(
+    py: Python<'py>,
+    world: &World,
+    ws: &WorldState,
+    attention: Attention,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let img = frame(world, ws, attention);
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    Array3::from_shape_vec((h, w, 3), img.into_raw())
+        .map(|a| a.into_pyarray(py))
+        .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The map image with the field of view tinted blue, the attended cell framed
+/// yellow and the agent as a red triangle pointing its heading.
+fn frame(world: &World, ws: &WorldState, attention: Attention) -> image::RgbImage {
+    let mut img = glance::mapview::render_image(world.map());
+    let px = glance::mapview::CELL_PX as i32;
+    let (pos, heading) = world.pose(ws.pose);
+    let cell_pixels = |(r, c): (i32, i32)| {
+        (0..px).flat_map(move |dy| (0..px).map(move |dx| (c * px + dx, r * px + dy, dx, dy)))
+    };
+    let inside = |x: i32, y: i32, img: &image::RgbImage| {
+        x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height()
+    };
+    for &loc in &Location::ALL {
+        for (x, y, _, _) in cell_pixels(world.cell_at(ws.pose, loc)) {
+            if inside(x, y, &img) {
+                let p = img.get_pixel_mut(x as u32, y as u32);
+                p.0 = [p.0[0] / 2 + 20, p.0[1] / 2 + 50, p.0[2] / 2 + 120];
+            }
+        }
+    }
+    if let Some(loc) = attention.0 {
+        for (x, y, dx, dy) in cell_pixels(world.cell_at(ws.pose, loc)) {
+            let edge = dx < 3 || dy < 3 || dx >= px - 3 || dy >= px - 3;
+            if edge && inside(x, y, &img) {
+                img.put_pixel(x as u32, y as u32, image::Rgb([250, 220, 0]));
+            }
+        }
+    }
+    let (fy, fx) = heading.forward();
+    let (ry, rx) = heading.right();
+    let c = px / 2;
+    for (x, y, dx, dy) in cell_pixels(pos) {
+        let u = (dy - c) * fy + (dx - c) * fx;
+        let v = (dy - c) * ry + (dx - c) * rx;
+        if u.abs() <= 7 && v.abs() <= (7 - u) / 2 + 1 && inside(x, y, &img) {
+            img.put_pixel(x as u32, y as u32, image::Rgb([210, 30, 30]));
+        }
+    }
+    img
+}

@@ -1,0 +1,394 @@
+//! N environments of the paper's world, stepped in one call with the GIL
+//! released: the core of `glance/Drive-v0` (N = 1) and of its native vector
+//! environment.
+//!
+//! Observation of one environment: seven integers, the occupancy of
+//! `FL FF FR L F R` (0 road, 1 building) and the sign index (0 nothing
+//! readable, 1 red, 2 green: the paper's digits 9, 2, 3).
+
+use glance::config::Config;
+use glance::episode::Env;
+use glance::perception::Symbolic;
+use glance::run::{Rng, STREAM_WORLD, Setup, stream};
+use glance_world::{Action, Attention, Location};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+
+use crate::errors::{detached, setup_error};
+
+/// Width of one observation.
+pub const OBS_LEN: usize = 7;
+
+/// Below this many environments a batch is stepped on one thread: splitting
+/// it costs more than it saves.
+const PARALLEL_MIN: usize = 4096;
+
+/// What a batch step returns, one entry (or row) per environment.
+struct Batch {
+    obs: Vec<i64>,
+    reward: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    state: Vec<i64>,
+    off_road: Vec<bool>,
+    red_light: Vec<bool>,
+    signal_entry: Vec<bool>,
+}
+
+impl Batch {
+    fn new(n: usize) -> Batch {
+        Batch {
+            obs: vec![0; n * OBS_LEN],
+            reward: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            state: vec![0; n],
+            off_road: vec![false; n],
+            red_light: vec![false; n],
+            signal_entry: vec![false; n],
+        }
+    }
+}
+
+/// One environment and its episode bookkeeping.
+struct Lane<'a> {
+    env: Env<'a, Symbolic, Rng>,
+    /// Steps taken in the current episode.
+    steps: u64,
+    /// The attention chosen at the last step (for drawing).
+    attention: Attention,
+    /// The episode ended at the last step, and the next step resets (when autoresetting).
+    pending_reset: bool,
+}
+
+type Lanes<'a> = Vec<Lane<'a>>;
+
+self_cell::self_cell!(
+    /// The compiled world and critic, and the environments that borrow them.
+    struct Cell {
+        owner: Setup,
+        #[covariant]
+        dependent: Lanes,
+    }
+);
+
+/// The seven observation integers of a state index.
+#[inline]
+pub fn observation(state: usize) -> [i64; OBS_LEN] {
+    let mut out = [0; OBS_LEN];
+    for (i, o) in out[..6].iter_mut().enumerate() {
+        *o = (state >> (5 - i) & 1) as i64;
+    }
+    out[6] = (state >> 6) as i64;
+    out
+}
+
+/// What one step of one environment returned.
+#[derive(Clone, Copy, Default)]
+struct Out {
+    state: usize,
+    reward: f64,
+    truncated: bool,
+    outcome: glance_world::StepOutcome,
+}
+
+impl Lane<'_> {
+    /// Step, or (next-step autoreset) reset an environment whose episode ended
+    /// at the previous step: then the action is ignored and the reward is 0.
+    #[inline]
+    fn step(&mut self, action: usize, episode_steps: u64, autoreset: bool) -> Out {
+        if self.pending_reset {
+            self.pending_reset = false;
+            self.steps = 0;
+            self.attention = Attention::NULL;
+            return Out {
+                state: self.env.reset(),
+                ..Out::default()
+            };
+        }
+        let t = self.env.step(action);
+        self.steps += 1;
+        self.attention =
+            Attention::from_index(action % Attention::COUNT).unwrap_or(Attention::NULL);
+        let truncated = self.steps >= episode_steps;
+        self.pending_reset = autoreset && truncated;
+        Out {
+            state: t.state,
+            reward: t.reward,
+            truncated,
+            outcome: t.outcome,
+        }
+    }
+}
+
+/// N environments of one configuration, each with its own random stream.
+#[pyclass(module = "glance._core")]
+pub struct Drive {
+    cell: Cell,
+    n: usize,
+    autoreset: bool,
+    episode_steps: u64,
+}
+
+impl Drive {
+    /// The resolved configuration.
+    pub fn config(&self) -> &Config {
+        &self.cell.borrow_owner().config
+    }
+
+    fn check_index(&self, i: usize) -> PyResult<()> {
+        if i < self.n {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!(
+                "environment {i} does not exist: there are {}",
+                self.n
+            )))
+        }
+    }
+
+    fn lane(&self, i: usize) -> PyResult<&Lane<'_>> {
+        self.check_index(i)?;
+        Ok(&self.cell.borrow_dependent()[i])
+    }
+}
+
+#[pymethods]
+impl Drive {
+    /// `num_envs` environments of the configuration `config` (environment keys
+    /// only, see `ENV_KEYS`). With `autoreset`, a step after the end of an
+    /// episode resets that environment (Gymnasium's next-step autoreset).
+    #[new]
+    #[pyo3(signature = (config=None, num_envs=1, autoreset=false, what="glance/Drive-v0"))]
+    fn new(
+        config: Option<&Bound<'_, PyDict>>,
+        num_envs: usize,
+        autoreset: bool,
+        what: &str,
+    ) -> PyResult<Drive> {
+        if num_envs == 0 {
+            return Err(PyValueError::new_err(
+                "num_envs = 0: give at least one environment",
+            ));
+        }
+        let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
+        let setup = Setup::new(config).map_err(setup_error)?;
+        let episode_steps = setup.config.episode_steps as u64;
+        let cell = Cell::new(setup, |s| {
+            (0..num_envs)
+                .map(|_| Lane {
+                    env: s.env(STREAM_WORLD),
+                    steps: 0,
+                    attention: Attention::NULL,
+                    pending_reset: false,
+                })
+                .collect()
+        });
+        Ok(Drive {
+            cell,
+            n: num_envs,
+            autoreset,
+            episode_steps,
+        })
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.n
+    }
+
+    /// Steps per episode (the time limit).
+    #[getter]
+    fn episode_steps(&self) -> u64 {
+        self.episode_steps
+    }
+
+    /// The resolved configuration as TOML (as `glance train` writes `config.toml`).
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.config().to_toml()
+    }
+
+    /// Start a new episode in every environment. `seeds`, one per environment,
+    /// restart each environment's random stream as a training run with that
+    /// seed would; without them each stream goes on. Returns the observations
+    /// (N × 7) and the state indices (N).
+    #[pyo3(signature = (seeds=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<u64>>,
+    ) -> PyResult<(Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>)> {
+        let n = self.n;
+        if let Some(s) = &seeds
+            && s.len() != n
+        {
+            return Err(PyValueError::new_err(format!(
+                "{} seeds for {n} environments: give one seed per environment",
+                s.len()
+            )));
+        }
+        let (obs, states) = detached(py, || {
+            let mut obs = vec![0i64; n * OBS_LEN];
+            let mut states = vec![0i64; n];
+            self.cell.with_dependent_mut(|setup, lanes| {
+                for (i, lane) in lanes.iter_mut().enumerate() {
+                    if let Some(seeds) = &seeds {
+                        lane.env = Env::new(
+                            &setup.world,
+                            Symbolic,
+                            &setup.critic,
+                            stream(seeds[i], STREAM_WORLD),
+                        );
+                    }
+                    let s = lane.env.reset();
+                    (lane.steps, lane.attention, lane.pending_reset) = (0, Attention::NULL, false);
+                    states[i] = s as i64;
+                    obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(s));
+                }
+            });
+            Ok((obs, states))
+        })?;
+        let obs = Array2::from_shape_vec((n, OBS_LEN), obs)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok((obs.into_pyarray(py), states.into_pyarray(py)))
+    }
+
+    /// Take one action (index motor × 7 + attention) in every environment.
+    /// Returns `(obs, reward, terminated, truncated, info)`, NumPy arrays with
+    /// one row per environment, and `info` a dict of arrays: `state_index`,
+    /// `off_road`, `red_light`, `signal_entry`, each with its `_key` mask.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let n = self.n;
+        let actions = actions.as_slice()?;
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} actions for {n} environments: give one action per environment",
+                actions.len()
+            )));
+        }
+        if let Some(bad) = actions
+            .iter()
+            .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
+        {
+            return Err(PyValueError::new_err(format!(
+                "action {bad} is not an action: actions are 0 to {} (motor × 7 + attention)",
+                Action::COUNT - 1
+            )));
+        }
+        let actions = actions.to_vec();
+        let batch = detached(py, || Ok(self.step_batch(&actions)))?;
+        let info = PyDict::new(py);
+        let all = PyArray1::from_vec(py, vec![true; n]);
+        info.set_item("state_index", batch.state.into_pyarray(py))?;
+        info.set_item("_state_index", &all)?;
+        for (key, v) in [
+            ("off_road", batch.off_road),
+            ("red_light", batch.red_light),
+            ("signal_entry", batch.signal_entry),
+        ] {
+            info.set_item(key, v.into_pyarray(py))?;
+            info.set_item(format!("_{key}"), &all)?;
+        }
+        let obs = Array2::from_shape_vec((n, OBS_LEN), batch.obs)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        pyo3::types::PyTuple::new(
+            py,
+            [
+                obs.into_pyarray(py).into_any(),
+                batch.reward.into_pyarray(py).into_any(),
+                batch.terminated.into_pyarray(py).into_any(),
+                batch.truncated.into_pyarray(py).into_any(),
+                info.into_any(),
+            ],
+        )
+    }
+
+    /// Environment `i` drawn as text: the map, the agent as an arrow, its field
+    /// of view (blue) and the attended cell (yellow), then one status line.
+    #[pyo3(signature = (i=0))]
+    fn ansi(&self, i: usize) -> PyResult<String> {
+        let lane = self.lane(i)?;
+        Ok(crate::core::ansi(
+            lane.env.world(),
+            lane.env.world_state(),
+            lane.attention,
+            &format!(
+                "step {}/{}  state {}",
+                lane.steps,
+                self.episode_steps,
+                glance::state::format(lane.env.state())
+            ),
+        ))
+    }
+
+    /// Environment `i` drawn top-down as an RGB image (height × width × 3).
+    #[pyo3(signature = (i=0))]
+    fn rgb<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        let lane = self.lane(i)?;
+        crate::core::rgb(py, lane.env.world(), lane.env.world_state(), lane.attention)
+    }
+
+    /// Environment `i`'s pose: (row, column, heading name).
+    #[pyo3(signature = (i=0))]
+    fn pose(&self, i: usize) -> PyResult<(i32, i32, &'static str)> {
+        let env = &self.lane(i)?.env;
+        let ((r, c), h) = env.world().pose(env.world_state().pose);
+        Ok((r, c, h.name()))
+    }
+
+    /// The cells of environment `i`'s field of view, `FL FF FR L F R`, as (row, column).
+    #[pyo3(signature = (i=0))]
+    fn field_of_view(&self, i: usize) -> PyResult<Vec<(i32, i32)>> {
+        let env = &self.lane(i)?.env;
+        Ok(Location::ALL
+            .iter()
+            .map(|&loc| env.world().cell_at(env.world_state().pose, loc))
+            .collect())
+    }
+}
+
+impl Drive {
+    fn step_batch(&mut self, actions: &[i64]) -> Batch {
+        let (episode_steps, autoreset) = (self.episode_steps, self.autoreset);
+        let mut outs = vec![Out::default(); actions.len()];
+        self.cell.with_dependent_mut(|_, lanes| {
+            let step = |((lane, &a), out): ((&mut Lane<'_>, &i64), &mut Out)| {
+                *out = lane.step(a as usize, episode_steps, autoreset);
+            };
+            if actions.len() >= PARALLEL_MIN {
+                lanes
+                    .par_iter_mut()
+                    .zip(actions.par_iter())
+                    .zip(outs.par_iter_mut())
+                    .for_each(step);
+            } else {
+                lanes
+                    .iter_mut()
+                    .zip(actions)
+                    .zip(outs.iter_mut())
+                    .for_each(step);
+            }
+        });
+        let mut b = Batch::new(actions.len());
+        for (i, o) in outs.iter().enumerate() {
+            b.obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(o.state));
+            b.state[i] = o.state as i64;
+            b.reward[i] = o.reward;
+            b.truncated[i] = o.truncated;
+            b.off_road[i] = o.outcome.off_road;
+            b.red_light[i] = o.outcome.red_light;
+            b.signal_entry[i] = o.outcome.signal_entry;
+        }
+        b
+    }
+}
