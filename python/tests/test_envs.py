@@ -1,0 +1,193 @@
+"""The Gymnasium environments: the checker on every environment and preset map,
+determinism, the vector environment against single ones, rendering."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import glance
+
+PRESETS = [m["name"] for m in glance.maps()]
+# A small recogniser training set keeps the visual environment quick to build.
+VISUAL = {"train_images": 60}
+
+
+def test_the_presets_are_the_papers_four_maps():
+    assert PRESETS == ["a", "b", "c", "d"]
+
+
+@pytest.mark.parametrize("map_name", PRESETS)
+@pytest.mark.parametrize("critic", ["rules", "traffic"])
+def test_drive_passes_the_gymnasium_checker(map_name, critic):
+    env = gym.make("glance/Drive-v0", map=map_name, critic=critic)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("map_name", PRESETS)
+def test_drive_visual_passes_the_gymnasium_checker(map_name):
+    env = gym.make("glance/DriveVisual-v0", map=map_name, **VISUAL)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id,kwargs", [("glance/Drive-v0", {}), ("glance/DriveVisual-v0", VISUAL)])
+def test_both_render_modes_pass_the_checker(env_id, kwargs):
+    for mode in ["rgb_array", "ansi"]:
+        check_env(gym.make(env_id, render_mode=mode, **kwargs).unwrapped)
+
+
+def rollout(env, seed, actions):
+    obs, info = env.reset(seed=seed)
+    out = [(obs.tolist() if isinstance(obs, np.ndarray) else obs["periphery"].tolist(), info["state"])]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(int(a))
+        flat = obs.tolist() if isinstance(obs, np.ndarray) else obs["periphery"].tolist()
+        out.append((flat, r, term, trunc, info["state"], env.unwrapped.pose()
+                    if hasattr(env.unwrapped, "pose") else None))
+    return out
+
+
+@pytest.mark.parametrize("env_id,kwargs", [("glance/Drive-v0", {}), ("glance/DriveVisual-v0", VISUAL)])
+def test_same_seed_same_trajectory(env_id, kwargs):
+    actions = np.random.default_rng(7).integers(0, 28, size=50)
+    a = rollout(gym.make(env_id, **kwargs), 11, actions)
+    b = rollout(gym.make(env_id, **kwargs), 11, actions)
+    c = rollout(gym.make(env_id, **kwargs), 12, actions)
+    assert a == b
+    assert a != c
+
+
+def test_a_seeded_reset_restarts_the_stream_and_an_unseeded_one_goes_on():
+    env = gym.make("glance/Drive-v0")
+    actions = np.random.default_rng(3).integers(0, 28, size=30)
+    first = rollout(env, 5, actions)
+    assert rollout(env, 5, actions) == first
+    env.reset(seed=5)
+    starts = set()
+    for _ in range(20):
+        env.reset()
+        starts.add(env.unwrapped.pose())
+    assert len(starts) > 1
+
+
+def test_episodes_truncate_at_episode_steps_and_never_terminate():
+    env = gym.make("glance/Drive-v0", episode_steps=7)
+    env.reset(seed=1)
+    flags = [env.step(6)[2:4] for _ in range(7)]
+    assert flags == [(False, False)] * 6 + [(False, True)]
+
+
+def test_the_observation_is_the_seven_digit_state():
+    env = gym.make("glance/Drive-v0")
+    obs, info = env.reset(seed=2)
+    for a in np.random.default_rng(0).integers(0, 28, size=200):
+        digits = "".join(str(d) for d in obs[:6]) + "923"[obs[6]]
+        assert digits == info["state"]
+        assert glance.state_index(info["state"]) == info["state_index"]
+        obs, _, _, _, info = env.step(int(a))
+
+
+def test_attending_shows_lights_and_not_attending_never_does():
+    env = gym.make("glance/Drive-v0", map="a")
+    rng = np.random.default_rng(0)
+    for attention, expected in [("FR", {"2", "3", "9"}), ("N", {"9"})]:
+        env.reset(seed=1)
+        seen = set()
+        for _ in range(3000):
+            motor = glance.MOTORS[rng.integers(3)]
+            _, _, _, trunc, info = env.step(glance.encode_action(motor, attention))
+            seen.add(info["state"][6])
+            if trunc:
+                env.reset()
+        assert seen == expected
+
+
+@pytest.mark.parametrize("num_envs", [1, 5])
+def test_vector_env_matches_single_envs_with_the_same_seeds_and_actions(num_envs):
+    steps = 9
+    venv = gym.make_vec("glance/Drive-v0", num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        episode_steps=steps, critic="traffic", info_strings=True)
+    assert isinstance(venv, gym.vector.VectorEnv)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    singles = [gym.make("glance/Drive-v0", episode_steps=steps, critic="traffic") for _ in range(num_envs)]
+    vobs, vinfo = venv.reset(seed=100)
+    for i, env in enumerate(singles):
+        obs, info = env.reset(seed=100 + i)
+        assert (vobs[i] == obs).all() and vinfo["state_index"][i] == info["state_index"]
+    rng = np.random.default_rng(1)
+    ended = [False] * num_envs
+    for _ in range(3 * steps + 2):
+        actions = rng.integers(0, 28, size=num_envs)
+        vobs, vr, vterm, vtrunc, vinfo = venv.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:  # next-step autoreset: this step resets
+                obs, info = env.reset()
+                r, term, trunc = 0.0, False, False
+            else:
+                obs, r, term, trunc, info = env.step(int(actions[i]))
+            assert (vobs[i] == obs).all()
+            assert (vr[i], vterm[i], vtrunc[i]) == (r, term, trunc)
+            assert vinfo["state"][i] == info["state"]
+            assert vinfo["state_index"][i] == info["state_index"]
+            assert vinfo["_state_index"][i]
+            ended[i] = trunc
+    assert venv.observation_space.contains(vobs)
+
+
+def test_vector_env_refuses_bad_actions_without_stepping():
+    venv = gym.make_vec("glance/Drive-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    obs, _ = venv.reset(seed=1)
+    with pytest.raises(ValueError, match="action 28 is not an action: actions are 0 to 27"):
+        venv.step(np.array([0, 28, 1]))
+    with pytest.raises(ValueError, match="give 3 integer actions"):
+        venv.step(np.array([0, 1]))
+    with pytest.raises(ValueError, match="2 seeds for 3 environments"):
+        venv.reset(seed=[1, 2])
+
+
+def test_vector_info_has_no_strings_unless_asked():
+    venv = gym.make_vec("glance/Drive-v0", num_envs=4, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    info = venv.step(np.zeros(4, dtype=np.int64))[4]
+    assert "state" not in info
+    assert all(isinstance(v, np.ndarray) and v.shape == (4,) for v in info.values())
+
+
+def test_rgb_array_draws_the_agent_and_its_attention():
+    env = gym.make("glance/Drive-v0", render_mode="rgb_array", map="c")
+    env.reset(seed=3)
+    before = env.render()
+    assert before.dtype == np.uint8 and before.ndim == 3 and before.shape[2] == 3
+    env.step(glance.encode_action("N", "FF"))
+    after = env.render()
+    assert before.shape == after.shape
+    assert (before != after).any()  # the attended cell is framed
+
+
+def test_ansi_marks_the_agent_field_of_view_and_attention():
+    env = gym.make("glance/Drive-v0", render_mode="ansi", map="a")
+    _, info = env.reset(seed=3)
+    env.step(glance.encode_action("N", "FF"))
+    text = env.render()
+    assert "\x1b[30;43m" in text and "\x1b[37;44m" in text
+    assert "attended FF" in text and "step 1/100" in text
+
+
+def test_bad_render_mode_and_options_name_themselves():
+    with pytest.raises(ValueError, match="render_mode 'human' is not one of rgb_array, ansi"):
+        glance.DriveEnv(render_mode="human")
+    with pytest.raises(ValueError, match=r"reset options \['pose'\]"):
+        glance.DriveEnv().reset(options={"pose": 1})
+
+
+def test_visual_observation_is_the_fovea_and_the_gist():
+    env = gym.make("glance/DriveVisual-v0", **VISUAL)
+    obs, info = env.reset(seed=4)
+    assert obs["periphery"].shape == (544,) and obs["periphery"].dtype == np.float32
+    assert not obs["fovea"].any()  # nothing attended yet
+    obs, _, _, _, info = env.step(glance.encode_action("N", "F"))
+    assert obs["fovea"].any()
+    assert info["image"].shape == (64, 96, 3) and info["image"].dtype == np.uint8
+    # The periphery is the GIST of the image (info holds it rounded to uint8).
+    assert np.allclose(obs["periphery"], glance.gist(info["image"]), rtol=0.02, atol=1e-3)
