@@ -115,8 +115,17 @@ struct SearchArgs {
 #[derive(Args)]
 struct SweepArgs {
     /// The sweep file (TOML: seeds, seed, [base] keys, [grid] lists of values).
-    #[arg(required_unless_present = "resume")]
+    #[arg(required_unless_present_any = ["resume", "merge"])]
     file: Option<PathBuf>,
+    /// Run only shard I of N (I from 1): every N-th run, for one task of a job
+    /// array [default --out: glance-sweeps/FILE-STEM-shard-I-of-N]. Merge the
+    /// finished shards with --merge.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    shard: Option<glance::sweep::Shard>,
+    /// Merge the folders of every finished shard of one sweep into --out, and
+    /// write sweep.csv and summary.csv there as the unsharded sweep would.
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "resume", "shard"], requires = "out")]
+    merge: Vec<PathBuf>,
     /// Output folder [default: glance-sweeps/FILE-STEM].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -644,43 +653,83 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, maps: Vec<String>) -> Result
     Ok(ExitCode::SUCCESS)
 }
 
+fn parse_shard(text: &str) -> Result<glance::sweep::Shard, String> {
+    text.parse()
+}
+
 fn cmd_sweep(args: SweepArgs) -> Result<ExitCode> {
     use glance::sweep::{self, Sweep};
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
-    let (path, out) = match (&args.resume, &args.file) {
-        (Some(dir), _) => (dir.join("sweep.toml"), dir.clone()),
-        (None, Some(file)) => {
-            let stem = file
-                .file_stem()
-                .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
-            (
-                file.clone(),
-                args.out
-                    .clone()
-                    .unwrap_or_else(|| PathBuf::from("glance-sweeps").join(stem)),
-            )
+    let mut shard = args.shard;
+    let (plan, out) = if let (false, Some(out)) = (args.merge.is_empty(), &args.out) {
+        let (_, plan) = sweep::merge(&args.merge, out, args.force)?;
+        (plan, out.clone())
+    } else {
+        let (path, out) = match (&args.resume, &args.file) {
+            (Some(dir), _) => {
+                shard = sweep::read_shard(dir)?;
+                (dir.join("sweep.toml"), dir.clone())
+            }
+            (None, Some(file)) => {
+                let stem = file
+                    .file_stem()
+                    .map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+                let stem = match shard {
+                    Some(s) => format!("{stem}-shard-{}-of-{}", s.index, s.count),
+                    None => stem,
+                };
+                (
+                    file.clone(),
+                    args.out
+                        .clone()
+                        .unwrap_or_else(|| PathBuf::from("glance-sweeps").join(stem)),
+                )
+            }
+            (None, None) => bail!("give a sweep file, --resume DIR, or --merge DIR… --out DIR"),
+        };
+        let text = glance::io::read_text(&path)
+            .with_context(|| format!("{}: cannot read the sweep file", path.display()))?;
+        let plan = Sweep::parse(&path.display().to_string(), &text)?;
+        if args.resume.is_none() {
+            output::prepare_dir(&out, args.force, &["sweep.toml", "summary.csv"])?;
+            output::write_file(&out, "sweep.toml", text.as_bytes())?;
+            if let Some(s) = shard {
+                output::write_file(&out, sweep::SHARD_FILE, format!("{s}\n").as_bytes())?;
+            }
         }
-        (None, None) => bail!("give a sweep file, or --resume DIR"),
+        (plan, out)
     };
-    let text = glance::io::read_text(&path)
-        .with_context(|| format!("{}: cannot read the sweep file", path.display()))?;
-    let plan = Sweep::parse(&path.display().to_string(), &text)?;
-    if args.resume.is_none() {
-        output::prepare_dir(&out, args.force, &["sweep.toml", "summary.csv"])?;
-        output::write_file(&out, "sweep.toml", text.as_bytes())?;
+    // Merged shards are read back, as a resumed sweep's finished runs are.
+    let resume = args.resume.is_some() || !args.merge.is_empty();
+    let episodes = |arms: &[glance::reproduce::Arm]| -> u64 {
+        arms.iter().map(|a| a.config.episodes as u64).sum()
+    };
+    if let Some(s) = shard {
+        let pb = progress_bar(episodes(&plan.shard_arms(s)), args.quiet, "sweeping");
+        let ended = sweep::run_shard(&plan, s, args.jobs, &out, resume, &STOP, &|n| pb.inc(n));
+        pb.finish_and_clear();
+        return match ended? {
+            glance::experiment::Ended::Done(runs) => {
+                println!(
+                    "shard {s}: {runs} runs finished in {}; when every shard is done, merge them: glance sweep --merge SHARD-FOLDER… --out DIR",
+                    out.display()
+                );
+                Ok(ExitCode::SUCCESS)
+            }
+            glance::experiment::Ended::Interrupted { finished, total } => {
+                eprintln!(
+                    "interrupted: {finished} of {total} runs of shard {s} finished, the others hold checkpoints; resume with: glance sweep --resume {}",
+                    out.display()
+                );
+                Ok(ExitCode::from(INTERRUPTED))
+            }
+        };
     }
-    let total: u64 = plan
-        .points
-        .iter()
-        .map(|(_, c)| c.episodes as u64)
-        .sum::<u64>()
-        * plan.seeds as u64;
+    let total = episodes(&plan.shard_arms(sweep::Shard { index: 1, count: 1 }));
     let pb = progress_bar(total, args.quiet, "sweeping");
-    let ended = sweep::run(plan, args.jobs, &out, args.resume.is_some(), &STOP, &|n| {
-        pb.inc(n)
-    });
+    let ended = sweep::run(plan, args.jobs, &out, resume, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();
     match ended? {
         glance::experiment::Ended::Done(swept) => {

@@ -3,6 +3,11 @@
 //! run, and a summary per point. A sweep stopped and started again skips the
 //! runs already finished.
 //!
+//! A sweep can be split for a job array: `--shard I/N` runs every N-th run
+//! (the I-th of each N, in point-then-seed order) into its own folder, and
+//! [`merge`] gathers the finished shards' folders into one, from which the
+//! tidy CSV and the summary are written as if the sweep had run in one go.
+//!
 //! ```toml
 //! seeds = 5          # seeds per point (default 10)
 //! seed = 1           # the first seed (default 1)
@@ -14,10 +19,11 @@
 //! ```
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::sync::atomic::AtomicBool;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 
 use crate::config::Config;
@@ -187,21 +193,231 @@ pub fn run(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Ended<Swept>> {
-    let arms: Vec<Arm> = sweep
-        .points
-        .iter()
-        .map(|(shown, config)| Arm {
-            label: sweep.label(shown),
-            config: Config {
-                seed: sweep.seed,
-                ..config.clone()
-            },
-        })
-        .collect();
+    let arms = sweep.run_arms();
     Ok(
-        run_arms(&arms, sweep.seeds, jobs, out, resume, stop, progress)?
-            .map(|runs| Swept { sweep, runs }),
+        run_arms(&arms, 1, jobs, out, resume, stop, progress)?.map(|runs| {
+            let mut runs = runs.into_iter().flatten();
+            let runs = (0..sweep.points.len())
+                .map(|_| runs.by_ref().take(sweep.seeds).collect())
+                .collect();
+            Swept { sweep, runs }
+        }),
     )
+}
+
+/// One part of a sweep split `count` ways: the runs whose position in
+/// point-then-seed order is `index − 1` modulo `count` (`index` from 1, as
+/// job arrays number their tasks).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+/// The file of a shard's folder that says which shard it holds.
+pub const SHARD_FILE: &str = "shard.txt";
+
+impl FromStr for Shard {
+    type Err = String;
+
+    fn from_str(text: &str) -> std::result::Result<Shard, String> {
+        let bad =
+            || format!("{text:?} is not a shard: write I/N, like 2/8 for the second of 8 shards");
+        let (i, n) = text.trim().split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index == 0 || index > count {
+            return Err(format!(
+                "shard {index}/{count}: I must be from 1 to N (and N at least 1)"
+            ));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl Sweep {
+    /// Every run as an arm of one seed, in point-then-seed order: its folder is
+    /// the one [`run`] gives it.
+    fn run_arms(&self) -> Vec<Arm> {
+        self.points
+            .iter()
+            .flat_map(|(shown, config)| {
+                (0..self.seeds).map(move |i| Arm {
+                    label: self.label(shown),
+                    config: Config {
+                        seed: self.seed.wrapping_add(i as u64),
+                        ..config.clone()
+                    },
+                })
+            })
+            .collect()
+    }
+
+    /// The runs of `shard`, each as an arm of one seed.
+    pub fn shard_arms(&self, shard: Shard) -> Vec<Arm> {
+        self.run_arms()
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| k % shard.count == shard.index - 1)
+            .map(|(_, arm)| arm)
+            .collect()
+    }
+}
+
+/// The folder of one run of a sweep in `out`.
+fn run_dir(out: &Path, arm: &Arm) -> PathBuf {
+    out.join(&arm.label)
+        .join(format!("seed-{:03}", arm.config.seed))
+}
+
+/// Run the runs of `shard` in parallel in `out`; the number of runs when done.
+pub fn run_shard(
+    sweep: &Sweep,
+    shard: Shard,
+    jobs: Option<usize>,
+    out: &Path,
+    resume: bool,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<usize>> {
+    let arms = sweep.shard_arms(shard);
+    Ok(run_arms(&arms, 1, jobs, out, resume, stop, progress)?.map(|runs| runs.len()))
+}
+
+/// The shard a folder holds, if it holds one.
+pub fn read_shard(dir: &Path) -> Result<Option<Shard>> {
+    let path = dir.join(SHARD_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        crate::io::read_text(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+    text.parse()
+        .map(Some)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Gather the folders of every finished shard of one sweep into `out`, which
+/// then holds every run, as if the sweep had run there; returns the sweep
+/// file's text and the sweep. Refused, before anything is written, when a
+/// folder is not a shard, the shards are of different sweeps, a shard is
+/// missing or given twice, or a run is unfinished. The shards' folders are
+/// only read.
+pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(String, Sweep)> {
+    let Some(first) = shards.first() else {
+        bail!("--merge needs the folders of the shards");
+    };
+    let mut text: Option<String> = None;
+    let mut found: Vec<Option<&PathBuf>> = Vec::new();
+    for dir in shards {
+        let sweep_file = dir.join("sweep.toml");
+        let t = crate::io::read_text(&sweep_file).with_context(|| {
+            format!(
+                "{}: not a sweep folder (cannot read its sweep.toml)",
+                dir.display()
+            )
+        })?;
+        let shard = read_shard(dir)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: not a shard (no {SHARD_FILE}): it was not run with --shard",
+                dir.display()
+            )
+        })?;
+        match &text {
+            None => {
+                text = Some(t);
+                found = vec![None; shard.count];
+            }
+            Some(t0) if *t0 != t => bail!(
+                "{}: its sweep.toml differs from that of {}: the shards are of different sweeps",
+                dir.display(),
+                first.display()
+            ),
+            Some(_) if found.len() != shard.count => bail!(
+                "{} holds shard {shard}, but {} is one of {} shards",
+                dir.display(),
+                first.display(),
+                found.len()
+            ),
+            Some(_) => {}
+        }
+        if let Some(other) = found[shard.index - 1] {
+            bail!(
+                "shard {shard} is given twice: {} and {}",
+                other.display(),
+                dir.display()
+            );
+        }
+        found[shard.index - 1] = Some(dir);
+    }
+    let count = found.len();
+    if let Some(i) = found.iter().position(Option::is_none) {
+        bail!(
+            "shard {}/{count} is missing: give the folder of every one of the {count} shards",
+            i + 1
+        );
+    }
+    let text = text.unwrap_or_default();
+    let sweep = Sweep::parse(&first.join("sweep.toml").display().to_string(), &text)?;
+    let mut copies = Vec::new();
+    for (i, dir) in found.iter().flatten().enumerate() {
+        if dir.canonicalize().ok() == out.canonicalize().ok() {
+            bail!(
+                "--out {} is one of the shards' folders: merge into a new folder",
+                out.display()
+            );
+        }
+        for arm in sweep.shard_arms(Shard {
+            index: i + 1,
+            count,
+        }) {
+            let from = run_dir(dir, &arm);
+            if !crate::session::is_finished(&from) {
+                bail!(
+                    "{}: this run of shard {}/{count} is not finished; finish the shard with glance sweep --resume {}",
+                    from.display(),
+                    i + 1,
+                    dir.display()
+                );
+            }
+            copies.push((from, run_dir(out, &arm)));
+        }
+    }
+    output::prepare_dir(out, force, &["sweep.toml", "summary.csv"])?;
+    for (from, to) in &copies {
+        copy_dir(from, to)?;
+    }
+    output::write_file(out, "sweep.toml", text.as_bytes())?;
+    Ok((text, sweep))
+}
+
+/// Copy the files of folder `from` (one level: a run folder has no subfolders) into `to`.
+fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to)
+        .with_context(|| format!("{}: cannot create the folder", to.display()))?;
+    for entry in
+        std::fs::read_dir(from).with_context(|| format!("{}: cannot read", from.display()))?
+    {
+        let entry = entry.with_context(|| format!("{}: cannot read", from.display()))?;
+        if entry.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::copy(entry.path(), to.join(entry.file_name())).with_context(|| {
+                format!(
+                    "{}: cannot copy into {}",
+                    entry.path().display(),
+                    to.display()
+                )
+            })?;
+        }
+    }
+    Ok(())
 }
 
 impl Swept {

@@ -1,7 +1,7 @@
 //! Smoke tests of every subcommand, with tiny budgets.
 
 mod common;
-use common::{fails, ok, repo, s};
+use common::{fails, files, ok, repo, s};
 
 #[test]
 fn maps_lists_the_four_builtins() {
@@ -347,4 +347,116 @@ fn sweep_runs_a_grid_and_refuses_a_bad_file() {
     std::fs::write(&file, "[grid]\ngamma = [1.5]\n").unwrap();
     let err = fails(&["sweep", s(&file), "--out", s(&dir.path().join("o2")), "-q"]);
     assert!(err.contains("gamma = 1.5 is outside [0, 1)"), "{err}");
+}
+
+#[test]
+fn sweep_shards_merged_give_the_files_of_the_unsharded_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    std::fs::write(
+        p("grid.toml"),
+        "seeds = 3\n[base]\nepisodes = 15\neval_episodes = 2\n[grid]\nalpha = [0.1, 0.5]\ncritic = [\"rules\", \"traffic\"]\n",
+    )
+    .unwrap();
+    let file = p("grid.toml");
+    ok(&["sweep", s(&file), "--out", s(&p("whole")), "-q"]);
+    // Three shards of 12 runs: every third run each, in point-then-seed order.
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let text = ok(&[
+            "sweep",
+            s(&file),
+            "--shard",
+            &shard,
+            "--out",
+            s(&p(&format!("s{i}"))),
+            "-q",
+        ]);
+        assert!(
+            text.contains(&format!("shard {i}/3: 4 runs finished")),
+            "{text}"
+        );
+    }
+    assert!(p("s1/alpha-0.1_critic-rules/seed-001/qtable.json").exists());
+    assert!(!p("s1/alpha-0.1_critic-rules/seed-002").exists());
+    assert!(p("s2/alpha-0.1_critic-rules/seed-002/qtable.json").exists());
+    let before = files(&p("s2"));
+    let (s1, s2, s3, merged) = (p("s1"), p("s2"), p("s3"), p("merged"));
+    // In any order.
+    ok(&[
+        "sweep",
+        "--merge",
+        s(&s3),
+        s(&s1),
+        s(&s2),
+        "--out",
+        s(&merged),
+        "-q",
+    ]);
+    for f in ["sweep.csv", "summary.csv", "sweep.toml"] {
+        assert_eq!(
+            std::fs::read(p("whole").join(f)).unwrap(),
+            std::fs::read(p("merged").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert_eq!(files(&p("s2")), before, "a shard's folder is only read");
+
+    // What cannot be merged is refused before anything is written.
+    let err = fails(&[
+        "sweep",
+        "--merge",
+        s(&p("s1")),
+        s(&p("s2")),
+        "--out",
+        s(&p("m2")),
+        "-q",
+    ]);
+    assert!(err.contains("shard 3/3 is missing"), "{err}");
+    let err = fails(&[
+        "sweep",
+        "--merge",
+        s(&p("s1")),
+        s(&p("s1")),
+        s(&p("s2")),
+        "--out",
+        s(&p("m2")),
+    ]);
+    assert!(err.contains("shard 1/3 is given twice"), "{err}");
+    let err = fails(&["sweep", "--merge", s(&p("whole")), "--out", s(&p("m2"))]);
+    assert!(err.contains("not a shard (no shard.txt)"), "{err}");
+    std::fs::remove_file(p("s3/alpha-0.5_critic-traffic/seed-003/evaluation.csv")).unwrap();
+    let err = fails(&[
+        "sweep",
+        "--merge",
+        s(&p("s1")),
+        s(&p("s2")),
+        s(&p("s3")),
+        "--out",
+        s(&p("m2")),
+    ]);
+    assert!(
+        err.contains("is not finished; finish the shard with glance sweep --resume"),
+        "{err}"
+    );
+    assert!(!p("m2").exists());
+    // Resuming a shard finishes just its runs; then the merge goes through.
+    let text = ok(&["sweep", "--resume", s(&p("s3")), "-q"]);
+    assert!(text.contains("shard 3/3: 4 runs finished"), "{text}");
+    ok(&[
+        "sweep",
+        "--merge",
+        s(&p("s1")),
+        s(&p("s2")),
+        s(&p("s3")),
+        "--out",
+        s(&p("m2")),
+        "-q",
+    ]);
+    assert_eq!(
+        std::fs::read(p("whole/sweep.csv")).unwrap(),
+        std::fs::read(p("m2/sweep.csv")).unwrap()
+    );
+    let err = fails(&["sweep", s(&file), "--shard", "4/3"]);
+    assert!(err.contains("shard 4/3: I must be from 1 to N"), "{err}");
 }

@@ -77,9 +77,9 @@ pub fn from_dict(
         return Ok(config);
     };
     for (k, v) in dict.iter() {
-        let key: String = k
-            .extract()
-            .map_err(|_| PyTypeError::new_err(format!("configuration keys are strings, not {k}")))?;
+        let key: String = k.extract().map_err(|_| {
+            PyTypeError::new_err(format!("configuration keys are strings, not {k}"))
+        })?;
         if let Some((what, keys)) = only
             && !keys.contains(&key.as_str())
         {
@@ -99,8 +99,6 @@ pub fn from_dict(
                 .map_err(|e| PyValueError::new_err(e.0))?;
         }
     }
-    config
-        .validate()
-        .map_err(|e| PyValueError::new_err(e.0))?;
+    config.validate().map_err(|e| PyValueError::new_err(e.0))?;
     Ok(config)
 }

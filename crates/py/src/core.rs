@@ -60,9 +60,7 @@ fn decode_action(i: i64) -> PyResult<(&'static str, &'static str)> {
 #[pyfunction]
 fn encode_action(motor: &str, attention: &str) -> PyResult<usize> {
     let m = Motor::parse(motor).ok_or_else(|| {
-        PyValueError::new_err(format!(
-            "motor action {motor:?} is not one of F, TR, TL, N"
-        ))
+        PyValueError::new_err(format!("motor action {motor:?} is not one of F, TR, TL, N"))
     })?;
     let b = Attention::parse(attention).ok_or_else(|| {
         PyValueError::new_err(format!(
@@ -168,19 +166,31 @@ fn train<'py>(
 }
 
 /// Per-episode columns, named as in `metrics.csv`.
-fn episode_columns<'py>(py: Python<'py>, episodes: &[EpisodeMetrics]) -> PyResult<Bound<'py, PyDict>> {
+fn episode_columns<'py>(
+    py: Python<'py>,
+    episodes: &[EpisodeMetrics],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let avg: Vec<f64> = episodes.iter().map(|m| m.avg_reward()).collect();
     let ma = glance::plot::moving_average(&avg, MA_WINDOW);
     let count = |f: fn(&EpisodeMetrics) -> u32| episodes.iter().map(f).collect::<Vec<u32>>();
     for name in EPISODE_COLUMNS.split(',') {
         match name {
-            "episode" => d.set_item(name, (1..=episodes.len() as u64).collect::<Vec<_>>().into_pyarray(py))?,
+            "episode" => d.set_item(
+                name,
+                (1..=episodes.len() as u64)
+                    .collect::<Vec<_>>()
+                    .into_pyarray(py),
+            )?,
             "avg_reward" => d.set_item(name, avg.clone().into_pyarray(py))?,
             n if n.starts_with("avg_reward_ma") => d.set_item(name, ma.clone().into_pyarray(py))?,
             "total_reward" => d.set_item(
                 name,
-                episodes.iter().map(|m| m.total_reward).collect::<Vec<_>>().into_pyarray(py),
+                episodes
+                    .iter()
+                    .map(|m| m.total_reward)
+                    .collect::<Vec<_>>()
+                    .into_pyarray(py),
             )?,
             "off_road" => d.set_item(name, count(|m| m.off_road).into_pyarray(py))?,
             "red_lights" => d.set_item(name, count(|m| m.red_lights).into_pyarray(py))?,
@@ -196,7 +206,11 @@ fn episode_columns<'py>(py: Python<'py>, episodes: &[EpisodeMetrics]) -> PyResul
         let name = Attention::from_index(i).map_or("?", |a| a.name());
         d.set_item(
             format!("att_{name}"),
-            episodes.iter().map(|m| m.attention[i]).collect::<Vec<_>>().into_pyarray(py),
+            episodes
+                .iter()
+                .map(|m| m.attention[i])
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
         )?;
     }
     Ok(d)
@@ -216,23 +230,58 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
 
     let lines = rule_table(&run.q);
     let rules = PyDict::new(py);
-    let codes: Vec<String> = lines.iter().map(|l| glance::state::format(l.state)).collect();
+    let codes: Vec<String> = lines
+        .iter()
+        .map(|l| glance::state::format(l.state))
+        .collect();
     let table2_of = |code: &str| {
         TABLE2
             .iter()
             .find(|r| r.state == code)
             .map_or(String::new(), |r| r.rule.to_string())
     };
-    rules.set_item("table2_rule", codes.iter().map(|c| table2_of(c)).collect::<Vec<_>>())?;
+    rules.set_item(
+        "table2_rule",
+        codes.iter().map(|c| table2_of(c)).collect::<Vec<_>>(),
+    )?;
     rules.set_item("state", codes)?;
-    rules.set_item("action", lines.iter().map(|l| l.action.to_string()).collect::<Vec<_>>())?;
-    rules.set_item("motor", lines.iter().map(|l| l.action.motor.name()).collect::<Vec<_>>())?;
+    rules.set_item(
+        "action",
+        lines
+            .iter()
+            .map(|l| l.action.to_string())
+            .collect::<Vec<_>>(),
+    )?;
+    rules.set_item(
+        "motor",
+        lines
+            .iter()
+            .map(|l| l.action.motor.name())
+            .collect::<Vec<_>>(),
+    )?;
     rules.set_item(
         "attention",
-        lines.iter().map(|l| l.action.attention.name()).collect::<Vec<_>>(),
+        lines
+            .iter()
+            .map(|l| l.action.attention.name())
+            .collect::<Vec<_>>(),
     )?;
-    rules.set_item("q", lines.iter().map(|l| l.q).collect::<Vec<_>>().into_pyarray(py))?;
-    rules.set_item("visits", lines.iter().map(|l| l.visits).collect::<Vec<_>>().into_pyarray(py))?;
+    rules.set_item(
+        "q",
+        lines
+            .iter()
+            .map(|l| l.q)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    rules.set_item(
+        "visits",
+        lines
+            .iter()
+            .map(|l| l.visits)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
     d.set_item("rules", rules)?;
 
     let matches = check_table2(&run.q);
@@ -241,26 +290,51 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
     t2.set_item("state", TABLE2.iter().map(|r| r.state).collect::<Vec<_>>())?;
     t2.set_item(
         "expected",
-        TABLE2.iter().map(|r| format!("{}+{}", r.motor, r.attention)).collect::<Vec<_>>(),
+        TABLE2
+            .iter()
+            .map(|r| format!("{}+{}", r.motor, r.attention))
+            .collect::<Vec<_>>(),
     )?;
-    t2.set_item("visited", matches.iter().map(|m| m.visited).collect::<Vec<_>>())?;
-    t2.set_item("motor_matched", matches.iter().map(|m| m.motor).collect::<Vec<_>>())?;
-    t2.set_item("attention_matched", matches.iter().map(|m| m.attention).collect::<Vec<_>>())?;
-    t2.set_item("matched", matches.iter().map(|m| m.full()).collect::<Vec<_>>())?;
+    t2.set_item(
+        "visited",
+        matches.iter().map(|m| m.visited).collect::<Vec<_>>(),
+    )?;
+    t2.set_item(
+        "motor_matched",
+        matches.iter().map(|m| m.motor).collect::<Vec<_>>(),
+    )?;
+    t2.set_item(
+        "attention_matched",
+        matches.iter().map(|m| m.attention).collect::<Vec<_>>(),
+    )?;
+    t2.set_item(
+        "matched",
+        matches.iter().map(|m| m.full()).collect::<Vec<_>>(),
+    )?;
     d.set_item("table2", t2)?;
 
     let (ns, na) = (run.q.n_states(), run.q.n_actions());
     let shape = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
     d.set_item(
         "q",
-        Array2::from_shape_vec((ns, na), run.q.values().to_vec()).map_err(shape)?.into_pyarray(py),
+        Array2::from_shape_vec((ns, na), run.q.values().to_vec())
+            .map_err(shape)?
+            .into_pyarray(py),
     )?;
     d.set_item(
         "visits",
-        Array2::from_shape_vec((ns, na), run.q.all_visits().to_vec()).map_err(shape)?.into_pyarray(py),
+        Array2::from_shape_vec((ns, na), run.q.all_visits().to_vec())
+            .map_err(shape)?
+            .into_pyarray(py),
     )?;
-    d.set_item("states", (0..ns).map(glance::state::format).collect::<Vec<_>>())?;
-    d.set_item("actions", Action::all().map(|a| a.to_string()).collect::<Vec<_>>())?;
+    d.set_item(
+        "states",
+        (0..ns).map(glance::state::format).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "actions",
+        Action::all().map(|a| a.to_string()).collect::<Vec<_>>(),
+    )?;
     Ok(d)
 }
 
@@ -269,7 +343,10 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
 pub fn ansi(world: &World, ws: &WorldState, attention: Attention, status: &str) -> String {
     let text = glance::mapview::render_text(world.map(), false);
     let (pos, heading) = world.pose(ws.pose);
-    let fov: Vec<(i32, i32)> = Location::ALL.iter().map(|&l| world.cell_at(ws.pose, l)).collect();
+    let fov: Vec<(i32, i32)> = Location::ALL
+        .iter()
+        .map(|&l| world.cell_at(ws.pose, l))
+        .collect();
     let attended = attention.0.map(|l| world.cell_at(ws.pose, l));
     let mut out = String::new();
     for (r, line) in text.lines().enumerate() {
@@ -295,7 +372,11 @@ pub fn ansi(world: &World, ws: &WorldState, attention: Attention, status: &str) 
         out.push('\n');
     }
     out.push_str(status);
-    out.push_str(&format!("  heading {}  attended {}\n", heading.name(), attention.name()));
+    out.push_str(&format!(
+        "  heading {}  attended {}\n",
+        heading.name(),
+        attention.name()
+    ));
     out
 }
 

@@ -87,13 +87,28 @@ fn saliency<'py>(
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     d.set_item("map", arr.into_pyarray(py))?;
     let f = PyDict::new(py);
-    f.set_item("x", fix.iter().map(|f| f.x).collect::<Vec<_>>().into_pyarray(py))?;
-    f.set_item("y", fix.iter().map(|f| f.y).collect::<Vec<_>>().into_pyarray(py))?;
-    f.set_item("value", fix.iter().map(|f| f.value).collect::<Vec<_>>().into_pyarray(py))?;
+    f.set_item(
+        "x",
+        fix.iter().map(|f| f.x).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    f.set_item(
+        "y",
+        fix.iter().map(|f| f.y).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    f.set_item(
+        "value",
+        fix.iter()
+            .map(|f| f.value)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
     for (k, name) in ["intensity", "colour", "orientation"].iter().enumerate() {
         f.set_item(
             name,
-            fix.iter().map(|f| f.contributions[k]).collect::<Vec<_>>().into_pyarray(py),
+            fix.iter()
+                .map(|f| f.contributions[k])
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
         )?;
     }
     d.set_item("fixations", f)?;
@@ -105,6 +120,9 @@ fn saliency<'py>(
 /// The GIST vector of `image` (`H × W × 3`, `uint8`): the mean of each of 34
 /// feature maps over a 4 × 4 grid, 544 numbers (`glance gist --csv` names them).
 #[pyfunction(name = "gist")]
-fn gist_vector<'py>(py: Python<'py>, image: PyReadonlyArray3<'py, u8>) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
+fn gist_vector<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArray3<'py, u8>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
     Ok(analysed(py, &image, Params::default(), |a| gist::gist(&a))?.into_pyarray(py))
 }

@@ -9,8 +9,8 @@ use glance::episode::Env;
 use glance::run::{Rng, STREAM_WORLD, Setup, stream};
 use glance::visual::{AttentionMode, Classifiers, Visual, VisualParams};
 use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
-use glance_vision::saliency::{Params, analyse};
 use glance_vision::rng::mix;
+use glance_vision::saliency::{Params, analyse};
 use glance_vision::{Image, Rect, gist};
 use glance_world::{Action, Attention};
 use numpy::ndarray::Array3;
@@ -147,13 +147,19 @@ impl DriveVisual {
             vp.train_images = n;
         }
         let classifiers = detached(py, || {
-            Classifiers::train(&vp, classifier_seed).map_err(|e| PyValueError::new_err(e.to_string()))
+            Classifiers::train(&vp, classifier_seed)
+                .map_err(|e| PyValueError::new_err(e.to_string()))
         })?;
         let classifiers = Arc::new(classifiers);
         let perception = Visual::new(vp, classifiers.clone(), 0)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let cell = Cell::new(setup, |s| {
-            Env::new(&s.world, perception, &s.critic, stream(s.config.seed, STREAM_WORLD))
+            Env::new(
+                &s.world,
+                perception,
+                &s.critic,
+                stream(s.config.seed, STREAM_WORLD),
+            )
         });
         Ok(DriveVisual {
             cell,
