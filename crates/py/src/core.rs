@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use glance::episode::EpisodeMetrics;
+use glance::mapview::Canvas;
 use glance::output::{EPISODE_COLUMNS, MA_WINDOW};
 use glance::readout::{TABLE2, check_table2, rule_table};
 use glance::run::{RunResult, Setup, Trainer};
@@ -389,57 +390,19 @@ fn heading_arrow(h: glance_world::Heading) -> char {
     }
 }
 
-/// The world drawn top-down as an RGB array (height × width × 3).
+/// The world drawn top-down as an RGB array (height × width × 3) by `canvas`
+/// (the map drawn once): the visual sensor's tiles, the lights in their
+/// phases, the agent, its field of view and the attended cell.
 pub fn rgb<'py>(
     py: Python<'py>,
+    canvas: &Canvas,
     world: &World,
     ws: &WorldState,
     attention: Attention,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let img = frame(world, ws, attention);
+    let img = canvas.frame(world, ws, attention);
     let (w, h) = (img.width() as usize, img.height() as usize);
     Array3::from_shape_vec((h, w, 3), img.into_raw())
         .map(|a| a.into_pyarray(py))
         .map_err(|e| PyValueError::new_err(e.to_string()))
-}
-
-/// The map image with the field of view tinted blue, the attended cell framed
-/// yellow and the agent as a red triangle pointing its heading.
-fn frame(world: &World, ws: &WorldState, attention: Attention) -> image::RgbImage {
-    let mut img = glance::mapview::render_image(world.map());
-    let px = glance::mapview::CELL_PX as i32;
-    let (pos, heading) = world.pose(ws.pose);
-    let cell_pixels = |(r, c): (i32, i32)| {
-        (0..px).flat_map(move |dy| (0..px).map(move |dx| (c * px + dx, r * px + dy, dx, dy)))
-    };
-    let inside = |x: i32, y: i32, img: &image::RgbImage| {
-        x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height()
-    };
-    for &loc in &Location::ALL {
-        for (x, y, _, _) in cell_pixels(world.cell_at(ws.pose, loc)) {
-            if inside(x, y, &img) {
-                let p = img.get_pixel_mut(x as u32, y as u32);
-                p.0 = [p.0[0] / 2 + 20, p.0[1] / 2 + 50, p.0[2] / 2 + 120];
-            }
-        }
-    }
-    if let Some(loc) = attention.0 {
-        for (x, y, dx, dy) in cell_pixels(world.cell_at(ws.pose, loc)) {
-            let edge = dx < 3 || dy < 3 || dx >= px - 3 || dy >= px - 3;
-            if edge && inside(x, y, &img) {
-                img.put_pixel(x as u32, y as u32, image::Rgb([250, 220, 0]));
-            }
-        }
-    }
-    let (fy, fx) = heading.forward();
-    let (ry, rx) = heading.right();
-    let c = px / 2;
-    for (x, y, dx, dy) in cell_pixels(pos) {
-        let u = (dy - c) * fy + (dx - c) * fx;
-        let v = (dy - c) * ry + (dx - c) * rx;
-        if u.abs() <= 7 && v.abs() <= (7 - u) / 2 + 1 && inside(x, y, &img) {
-            img.put_pixel(x as u32, y as u32, image::Rgb([210, 30, 30]));
-        }
-    }
-    img
 }

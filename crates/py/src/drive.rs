@@ -125,10 +125,15 @@ impl Lane<'_> {
     }
 }
 
+/// What `reset` returns: observations (N × 7) and state indices (N).
+type Reset<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>);
+
 /// N environments of one configuration, each with its own random stream.
 #[pyclass(module = "glance._core")]
 pub struct Drive {
     cell: Cell,
+    /// The map drawn once, on the first `rgb`.
+    canvas: std::sync::OnceLock<glance::mapview::Canvas>,
     n: usize,
     autoreset: bool,
     episode_steps: u64,
@@ -190,6 +195,7 @@ impl Drive {
         });
         Ok(Drive {
             cell,
+            canvas: std::sync::OnceLock::new(),
             n: num_envs,
             autoreset,
             episode_steps,
@@ -219,11 +225,7 @@ impl Drive {
     /// seed would; without them each stream goes on. Returns the observations
     /// (N × 7) and the state indices (N).
     #[pyo3(signature = (seeds=None))]
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seeds: Option<Vec<u64>>,
-    ) -> PyResult<(Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>)> {
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: Option<Vec<u64>>) -> PyResult<Reset<'py>> {
         let n = self.n;
         if let Some(s) = &seeds
             && s.len() != n
@@ -335,7 +337,11 @@ impl Drive {
     #[pyo3(signature = (i=0))]
     fn rgb<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         let lane = self.lane(i)?;
-        crate::core::rgb(py, lane.env.world(), lane.env.world_state(), lane.attention)
+        let world = lane.env.world();
+        let canvas = self
+            .canvas
+            .get_or_init(|| glance::mapview::Canvas::new(world.map()));
+        crate::core::rgb(py, canvas, world, lane.env.world_state(), lane.attention)
     }
 
     /// Environment `i`'s pose: (row, column, heading name).

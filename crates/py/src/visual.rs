@@ -41,10 +41,21 @@ struct Percept {
     image: Vec<u8>,
 }
 
+/// What `step` returns: observation, reward, truncated, the whole image, info.
+type Step<'py> = (
+    Bound<'py, PyDict>,
+    f64,
+    bool,
+    Bound<'py, PyArray3<u8>>,
+    Bound<'py, PyDict>,
+);
+
 /// One visual environment.
 #[pyclass(module = "glance._core")]
 pub struct DriveVisual {
     cell: Cell,
+    /// The map drawn once, on the first `rgb`.
+    canvas: std::sync::OnceLock<glance::mapview::Canvas>,
     vp: VisualParams,
     classifiers: Arc<Classifiers>,
     attend: AttendParams,
@@ -163,6 +174,7 @@ impl DriveVisual {
         });
         Ok(DriveVisual {
             cell,
+            canvas: std::sync::OnceLock::new(),
             attend: AttendParams {
                 outside: vp.outside,
                 ..AttendParams::new(vp.render.tile)
@@ -226,17 +238,7 @@ impl DriveVisual {
     }
 
     /// Take action `action`. Returns `(obs, reward, truncated, image, info)`.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: i64,
-    ) -> PyResult<(
-        Bound<'py, PyDict>,
-        f64,
-        bool,
-        Bound<'py, PyArray3<u8>>,
-        Bound<'py, PyDict>,
-    )> {
+    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Step<'py>> {
         let a = usize::try_from(action)
             .ok()
             .filter(|&a| a < Action::COUNT)
@@ -266,7 +268,10 @@ impl DriveVisual {
     /// The world drawn top-down as an RGB image (height × width × 3).
     fn rgb<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let env = self.cell.borrow_dependent();
-        crate::core::rgb(py, env.world(), env.world_state(), self.attention)
+        let canvas = self
+            .canvas
+            .get_or_init(|| glance::mapview::Canvas::new(env.world().map()));
+        crate::core::rgb(py, canvas, env.world(), env.world_state(), self.attention)
     }
 
     /// The world as text (see `Drive.ansi`).
