@@ -50,3 +50,15 @@ def test_ray_sweep_on_a_local_ray_matches_direct_runs(tmp_path):
         direct = ray_sweep.trial({"alpha": 0.3, "critic": row["critic"], "seed": row["seed"],
                                   "episodes": 20})
         assert direct == {k: row[k] for k in direct}
+
+
+def test_the_vector_benchmark_runs_every_contender(tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "vector_env", Path(__file__).resolve().parents[1] / "benchmarks" / "vector_env.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = tmp_path / "bench.json"
+    report = bench.main(["--num-envs", "8", "--seconds", "0.05", "--repeats", "1", "--out", str(out)])
+    assert set(report["results"]) == {"glance-native", "glance-sync", "frozenlake-sync"}
+    assert all(r["median_steps_per_s"] > 0 for r in report["results"].values())
+    assert out.exists()

@@ -403,38 +403,21 @@ fn sweep_shards_merged_give_the_files_of_the_unsharded_sweep() {
     assert_eq!(files(&p("s2")), before, "a shard's folder is only read");
 
     // What cannot be merged is refused before anything is written.
-    let err = fails(&[
-        "sweep",
-        "--merge",
-        s(&p("s1")),
-        s(&p("s2")),
-        "--out",
-        s(&p("m2")),
-        "-q",
-    ]);
+    let merge_fails = |shards: &[&str]| {
+        let (dirs, out): (Vec<_>, _) = (shards.iter().map(|d| p(d)).collect(), p("m2"));
+        let mut args = vec!["sweep", "--merge"];
+        args.extend(dirs.iter().map(|d| s(d)));
+        args.extend(["--out", s(&out)]);
+        fails(&args)
+    };
+    let err = merge_fails(&["s1", "s2"]);
     assert!(err.contains("shard 3/3 is missing"), "{err}");
-    let err = fails(&[
-        "sweep",
-        "--merge",
-        s(&p("s1")),
-        s(&p("s1")),
-        s(&p("s2")),
-        "--out",
-        s(&p("m2")),
-    ]);
+    let err = merge_fails(&["s1", "s1", "s2"]);
     assert!(err.contains("shard 1/3 is given twice"), "{err}");
-    let err = fails(&["sweep", "--merge", s(&p("whole")), "--out", s(&p("m2"))]);
+    let err = merge_fails(&["whole"]);
     assert!(err.contains("not a shard (no shard.txt)"), "{err}");
     std::fs::remove_file(p("s3/alpha-0.5_critic-traffic/seed-003/evaluation.csv")).unwrap();
-    let err = fails(&[
-        "sweep",
-        "--merge",
-        s(&p("s1")),
-        s(&p("s2")),
-        s(&p("s3")),
-        "--out",
-        s(&p("m2")),
-    ]);
+    let err = merge_fails(&["s1", "s2", "s3"]);
     assert!(
         err.contains("is not finished; finish the shard with glance sweep --resume"),
         "{err}"

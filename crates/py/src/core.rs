@@ -217,6 +217,11 @@ fn episode_columns<'py>(
     Ok(d)
 }
 
+/// One column: `f` of every item.
+fn col<T, U>(items: &[T], f: impl Fn(&T) -> U) -> Vec<U> {
+    items.iter().map(f).collect()
+}
+
 fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("config", run.config.to_toml())?;
@@ -246,72 +251,25 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
         codes.iter().map(|c| table2_of(c)).collect::<Vec<_>>(),
     )?;
     rules.set_item("state", codes)?;
-    rules.set_item(
-        "action",
-        lines
-            .iter()
-            .map(|l| l.action.to_string())
-            .collect::<Vec<_>>(),
-    )?;
-    rules.set_item(
-        "motor",
-        lines
-            .iter()
-            .map(|l| l.action.motor.name())
-            .collect::<Vec<_>>(),
-    )?;
-    rules.set_item(
-        "attention",
-        lines
-            .iter()
-            .map(|l| l.action.attention.name())
-            .collect::<Vec<_>>(),
-    )?;
-    rules.set_item(
-        "q",
-        lines
-            .iter()
-            .map(|l| l.q)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    rules.set_item(
-        "visits",
-        lines
-            .iter()
-            .map(|l| l.visits)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    rules.set_item("action", col(&lines, |l| l.action.to_string()))?;
+    rules.set_item("motor", col(&lines, |l| l.action.motor.name()))?;
+    rules.set_item("attention", col(&lines, |l| l.action.attention.name()))?;
+    rules.set_item("q", col(&lines, |l| l.q).into_pyarray(py))?;
+    rules.set_item("visits", col(&lines, |l| l.visits).into_pyarray(py))?;
     d.set_item("rules", rules)?;
 
     let matches = check_table2(&run.q);
     let t2 = PyDict::new(py);
-    t2.set_item("rule", TABLE2.iter().map(|r| r.rule).collect::<Vec<_>>())?;
-    t2.set_item("state", TABLE2.iter().map(|r| r.state).collect::<Vec<_>>())?;
+    t2.set_item("rule", col(&TABLE2, |r| r.rule))?;
+    t2.set_item("state", col(&TABLE2, |r| r.state))?;
     t2.set_item(
         "expected",
-        TABLE2
-            .iter()
-            .map(|r| format!("{}+{}", r.motor, r.attention))
-            .collect::<Vec<_>>(),
+        col(&TABLE2, |r| format!("{}+{}", r.motor, r.attention)),
     )?;
-    t2.set_item(
-        "visited",
-        matches.iter().map(|m| m.visited).collect::<Vec<_>>(),
-    )?;
-    t2.set_item(
-        "motor_matched",
-        matches.iter().map(|m| m.motor).collect::<Vec<_>>(),
-    )?;
-    t2.set_item(
-        "attention_matched",
-        matches.iter().map(|m| m.attention).collect::<Vec<_>>(),
-    )?;
-    t2.set_item(
-        "matched",
-        matches.iter().map(|m| m.full()).collect::<Vec<_>>(),
-    )?;
+    t2.set_item("visited", col(&matches, |m| m.visited))?;
+    t2.set_item("motor_matched", col(&matches, |m| m.motor))?;
+    t2.set_item("attention_matched", col(&matches, |m| m.attention))?;
+    t2.set_item("matched", col(&matches, |m| m.full()))?;
     d.set_item("table2", t2)?;
 
     let (ns, na) = (run.q.n_states(), run.q.n_actions());

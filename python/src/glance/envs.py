@@ -70,6 +70,18 @@ def _check_options(options: dict | None) -> None:
         )
 
 
+def _restart_seed(env: gym.Env, seed: int | None, options: dict | None) -> int | None:
+    """Gymnasium's reset bookkeeping for a single environment; the seed to
+    restart the Rust streams with, or None to let them go on. Unseeded, the
+    first reset draws one from Gymnasium's own generator."""
+    gym.Env.reset(env, seed=seed)
+    _check_options(options)
+    if seed is None and not env._seeded:
+        seed = int(env.np_random.integers(2**63))
+    env._seeded = True
+    return seed
+
+
 class DriveEnv(gym.Env):
     """``glance/Drive-v0``: one environment of the paper's world.
 
@@ -89,11 +101,7 @@ class DriveEnv(gym.Env):
         self._seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        _check_options(options)
-        if seed is None and not self._seeded:
-            seed = int(self.np_random.integers(2**63))
-        self._seeded = True
+        seed = _restart_seed(self, seed, options)
         obs, states = self._core.reset(None if seed is None else [seed])
         return obs[0], _state_info(int(states[0]))
 
@@ -257,12 +265,7 @@ class DriveVisualEnv(gym.Env):
         self._seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        _check_options(options)
-        if seed is None and not self._seeded:
-            seed = int(self.np_random.integers(2**63))
-        self._seeded = True
-        obs, image, state = self._core.reset(seed)
+        obs, image, state = self._core.reset(_restart_seed(self, seed, options))
         info = _state_info(state)
         info["image"] = image
         return obs, info
