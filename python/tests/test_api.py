@@ -166,3 +166,23 @@ def test_bad_images_name_the_problem():
         glance.saliency(np.zeros((4, 4, 3), np.uint8))
     with pytest.raises(ValueError, match="normalization 'x'|normalization \"x\""):
         glance.saliency(np.zeros((64, 64, 3), np.uint8), normalization="x")
+
+
+def test_ctrl_c_stops_a_long_training_run():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    child = subprocess.Popen(
+        [sys.executable, "-c",
+         "import glance, sys; print('started', flush=True); glance.train({'episodes': 10**7})"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "started"
+    time.sleep(0.5)
+    child.send_signal(signal.SIGINT)
+    try:
+        _, err = child.communicate(timeout=30)
+    finally:
+        child.kill()
+    assert child.returncode != 0 and "KeyboardInterrupt" in err, err

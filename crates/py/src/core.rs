@@ -1,8 +1,6 @@
 //! Training runs, the built-in maps, action and state codes, and drawing an
 //! environment, for Python.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use glance::episode::EpisodeMetrics;
 use glance::mapview::Canvas;
 use glance::output::{EPISODE_COLUMNS, MA_WINDOW};
@@ -11,7 +9,7 @@ use glance::run::{RunResult, Setup, Trainer};
 use glance_world::{Action, Attention, Location, Motor, World, WorldState};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray3};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyOverflowError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -134,7 +132,6 @@ fn train<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let config = crate::config::from_dict(config, None)?;
     let setup = Setup::new(config).map_err(setup_error)?;
-    let interrupted = AtomicBool::new(false);
     let run = detached(py, || {
         let bar = if progress {
             indicatif::ProgressBar::new(setup.config.episodes as u64)
@@ -143,11 +140,9 @@ fn train<'py>(
         };
         let mut trainer = Trainer::new(&setup);
         while !trainer.finished() {
-            if trainer.done() % SIGNAL_EVERY == 0
-                && Python::attach(|py| py.check_signals()).is_err()
-            {
-                interrupted.store(true, Ordering::Relaxed);
-                return Ok(None);
+            // Ctrl-C arrives as KeyboardInterrupt; nothing of the run is kept.
+            if trainer.done() % SIGNAL_EVERY == 0 {
+                Python::attach(|py| py.check_signals())?;
             }
             trainer
                 .episode()
@@ -155,15 +150,9 @@ fn train<'py>(
             bar.inc(1);
         }
         bar.finish_and_clear();
-        Ok(Some(trainer.finish()))
+        Ok(trainer.finish())
     })?;
-    match run {
-        Some(run) => run_dict(py, &run),
-        None if interrupted.load(Ordering::Relaxed) => Err(PyKeyboardInterrupt::new_err(
-            "training interrupted; nothing was kept",
-        )),
-        None => Err(PyKeyboardInterrupt::new_err("training interrupted")),
-    }
+    run_dict(py, &run)
 }
 
 /// Per-episode columns, named as in `metrics.csv`.
