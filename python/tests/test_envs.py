@@ -192,20 +192,3 @@ def test_visual_observation_is_the_fovea_and_the_gist():
     # The periphery is the GIST of the image (info holds it rounded to uint8).
     assert np.allclose(obs["periphery"], glance.gist(info["image"]), rtol=0.02, atol=1e-3)
 
-
-def test_a_batch_large_enough_to_be_split_across_threads_steps_as_a_small_one():
-    big_n, small_n = 4100, 6  # 4100 is above the size from which batches are split
-    seeds = list(range(big_n))
-    big = glance.DriveVectorEnv(num_envs=big_n, episode_steps=5)
-    small = glance.DriveVectorEnv(num_envs=small_n, episode_steps=5)
-    ob, _ = big.reset(seed=seeds)
-    os_, _ = small.reset(seed=seeds[-small_n:])
-    assert (ob[-small_n:] == os_).all()
-    rng = np.random.default_rng(2)
-    for _ in range(12):
-        actions = rng.integers(0, 28, size=big_n)
-        b = big.step(actions)
-        s = small.step(actions[-small_n:])
-        for x, y in zip(b[:4], s[:4]):
-            assert (x[-small_n:] == y).all()
-        assert (b[4]["state_index"][-small_n:] == s[4]["state_index"]).all()

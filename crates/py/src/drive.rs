@@ -16,16 +16,11 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
 use crate::errors::{detached, setup_error};
 
 /// Width of one observation.
 pub const OBS_LEN: usize = 7;
-
-/// Below this many environments a batch is stepped on one thread: splitting
-/// it costs more than it saves.
-const PARALLEL_MIN: usize = 4096;
 
 /// What a batch step returns, one entry (or row) per environment.
 struct Batch {
@@ -88,7 +83,7 @@ pub fn observation(state: usize) -> [i64; OBS_LEN] {
 }
 
 /// What one step of one environment returned.
-#[derive(Clone, Copy, Default)]
+#[derive(Default)]
 struct Out {
     state: usize,
     reward: f64,
@@ -366,35 +361,21 @@ impl Drive {
 impl Drive {
     fn step_batch(&mut self, actions: &[i64]) -> Batch {
         let (episode_steps, autoreset) = (self.episode_steps, self.autoreset);
-        let mut outs = vec![Out::default(); actions.len()];
+        let mut b = Batch::new(actions.len());
+        // One thread: splitting a batch across the cores with rayon measured no
+        // faster on this 2-core machine (README, Python, Speed).
         self.cell.with_dependent_mut(|_, lanes| {
-            let step = |((lane, &a), out): ((&mut Lane<'_>, &i64), &mut Out)| {
-                *out = lane.step(a as usize, episode_steps, autoreset);
-            };
-            if actions.len() >= PARALLEL_MIN {
-                lanes
-                    .par_iter_mut()
-                    .zip(actions.par_iter())
-                    .zip(outs.par_iter_mut())
-                    .for_each(step);
-            } else {
-                lanes
-                    .iter_mut()
-                    .zip(actions)
-                    .zip(outs.iter_mut())
-                    .for_each(step);
+            for (i, (lane, &a)) in lanes.iter_mut().zip(actions).enumerate() {
+                let o = lane.step(a as usize, episode_steps, autoreset);
+                b.obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(o.state));
+                b.state[i] = o.state as i64;
+                b.reward[i] = o.reward;
+                b.truncated[i] = o.truncated;
+                b.off_road[i] = o.outcome.off_road;
+                b.red_light[i] = o.outcome.red_light;
+                b.signal_entry[i] = o.outcome.signal_entry;
             }
         });
-        let mut b = Batch::new(actions.len());
-        for (i, o) in outs.iter().enumerate() {
-            b.obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(o.state));
-            b.state[i] = o.state as i64;
-            b.reward[i] = o.reward;
-            b.truncated[i] = o.truncated;
-            b.off_road[i] = o.outcome.off_road;
-            b.red_light[i] = o.outcome.red_light;
-            b.signal_entry[i] = o.outcome.signal_entry;
-        }
         b
     }
 }
