@@ -17,7 +17,7 @@ use glance_vision::render::{
     render_into,
 };
 use glance_vision::rng::{SplitMix, mix};
-use glance_vision::saliency::{Params, analyse};
+use glance_vision::saliency::{Analysis, Params, analyse};
 use glance_vision::{Image, VisionError, gist};
 use glance_world::{Attention, Location, SignValue, World, WorldState};
 
@@ -107,21 +107,24 @@ pub struct Classifiers {
 /// AOI statistics, the content of the tile the AOI fell on, and that tile.
 type Sample = (Scene, Vec<f32>, Vec<([f32; 8], Content, usize)>);
 
-/// Render, analyse and attend one scene on every tile: the samples higher vision learns from.
+/// Render, analyse (into `a`, reusing its buffers) and attend one scene on
+/// every tile: the samples higher vision learns from.
 fn samples(
     vp: &VisualParams,
     render: &RenderParams,
     seed: u64,
     img: &mut Image,
+    a: &mut Analysis,
 ) -> Result<Sample, VisionError> {
     let scene = random_scene(seed, 0.5, vp.distractor_p);
     render_into(&scene, render, mix(&[seed, 1]), img);
-    let a = analyse(img, &Params::default())?;
-    let g = gist::gist(&a);
+    a.reanalyse(img)?;
+    let a = &*a;
+    let g = gist::gist(a);
     let ap = vp.attend();
     let mut aois = Vec::with_capacity(6);
     for loc in 0..6 {
-        let (t, r) = attend_top_down(&a, loc, &ap);
+        let (t, r) = attend_top_down(a, loc, &ap);
         aois.push((aoi_features(img, r), scene.tiles[t].content, t));
     }
     Ok((scene, g, aois))
@@ -134,12 +137,14 @@ impl Classifiers {
         vp.render.validate()?;
         let (w, h) = vp.render.size();
         let mut img = Image::new(w, h)?;
+        let mut a = analyse(&img, &Params::default())?;
         let clean = RenderParams::clean(vp.render.tile);
         let mut rec = Vec::new();
         let mut lay = Vec::new();
         for i in 0..vp.train_images {
             let render = if i % 2 == 0 { &clean } else { &vp.render };
-            let (scene, g, aois) = samples(vp, render, mix(&[seed, i as u64, 0x7a]), &mut img)?;
+            let seed = mix(&[seed, i as u64, 0x7a]);
+            let (scene, g, aois) = samples(vp, render, seed, &mut img, &mut a)?;
             lay.push((g, scene.occupancy()));
             rec.extend(aois.into_iter().map(|(f, c, _)| (f, c)));
         }
@@ -159,14 +164,15 @@ impl Classifiers {
     ) -> Result<Accuracy, VisionError> {
         let (w, h) = render.size();
         let mut img = Image::new(w, h)?;
+        let mut a = analyse(&img, &Params::default())?;
         let mut acc = Accuracy {
             images: n,
             ..Accuracy::default()
         };
         let (mut digits, mut layouts, mut signs, mut aois) = (0u64, 0u64, 0u64, 0u64);
         for i in 0..n {
-            let (scene, g, samples) =
-                samples(vp, render, mix(&[seed, i as u64, 0x7e57]), &mut img)?;
+            let seed = mix(&[seed, i as u64, 0x7e57]);
+            let (scene, g, samples) = samples(vp, render, seed, &mut img, &mut a)?;
             let occ = self.layout.occupancy(&g);
             let diff = (occ ^ scene.occupancy()).count_ones();
             digits += 6 - diff as u64;
@@ -206,6 +212,8 @@ pub struct Visual {
     params: VisualParams,
     classifiers: Arc<Classifiers>,
     img: Image,
+    /// The early-vision analysis of the last frame (its buffers reused frame to frame).
+    analysis: Analysis,
     frames: SplitMix,
     style_seed: u64,
     /// What attention did so far.
@@ -221,10 +229,12 @@ impl Visual {
     ) -> Result<Visual, VisionError> {
         params.render.validate()?;
         let (w, h) = params.render.size();
+        let img = Image::new(w, h)?;
         Ok(Visual {
             params,
             classifiers,
-            img: Image::new(w, h)?,
+            analysis: analyse(&img, &Params::default())?,
+            img,
             frames: SplitMix(mix(&[seed, 0xf4a3e])),
             style_seed: 0x5eed,
             stats: AttentionStats::default(),
@@ -270,15 +280,15 @@ impl Perception for Visual {
         let seed = self.frames.next_u64();
         render_into(&scene, &self.params.render, seed, &mut self.img);
         // The image size was checked when the pipeline was built.
-        let a = match analyse(&self.img, &Params::default()) {
-            Ok(a) => a,
-            Err(e) => unreachable!("validated FOV image refused: {e}"),
-        };
-        let occ = self.classifiers.layout.occupancy(&gist::gist(&a));
+        if let Err(e) = self.analysis.reanalyse(&self.img) {
+            unreachable!("validated FOV image refused: {e}");
+        }
+        let a = &self.analysis;
+        let occ = self.classifiers.layout.occupancy(&gist::gist(a));
         let ap = self.params.attend();
         let looked = attention.0.map(|loc| match self.params.mode {
-            AttentionMode::TopDown => attend_top_down(&a, loc as usize, &ap),
-            AttentionMode::BottomUp => attend_bottom_up(&a, &ap),
+            AttentionMode::TopDown => attend_top_down(a, loc as usize, &ap),
+            AttentionMode::BottomUp => attend_bottom_up(a, &ap),
         });
         let sign = match looked {
             None => SignDigit::None,

@@ -78,10 +78,16 @@ impl Image {
 
     /// Fill a rectangle `[x0, x1) × [y0, y1)` (clipped).
     pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, rgb: [f32; 3]) {
-        for y in y0.max(0)..y1.min(self.height as i64) {
-            for x in x0.max(0)..x1.min(self.width as i64) {
-                self.put(x, y, rgb);
-            }
+        let (x0, x1) = (x0.max(0) as usize, x1.clamp(0, self.width as i64) as usize);
+        let (y0, y1) = (y0.max(0) as usize, y1.clamp(0, self.height as i64) as usize);
+        if x1 <= x0 {
+            return;
+        }
+        for y in y0..y1 {
+            let row = y * self.width;
+            self.r[row + x0..row + x1].fill(rgb[0]);
+            self.g[row + x0..row + x1].fill(rgb[1]);
+            self.b[row + x0..row + x1].fill(rgb[2]);
         }
     }
 }
@@ -115,15 +121,23 @@ impl Map {
         }
     }
 
+    /// Give the map a new size, keeping its buffer; the values are left as
+    /// they are (every caller overwrites them).
+    pub fn reshape(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        self.data.resize(width * height, 0.0);
+    }
+
     /// The value at (x, y).
     #[inline]
     pub fn at(&self, x: usize, y: usize) -> f32 {
         self.data[y * self.width + x]
     }
 
-    /// The largest value (0 for an empty map).
+    /// The largest value, and 0 if every value is below 0 or the map is empty.
     pub fn max(&self) -> f32 {
-        self.data.iter().copied().fold(0.0, f32::max)
+        max_of(&self.data).max(0.0)
     }
 
     /// The index and value of the largest element; ties go to the lowest index.
@@ -149,4 +163,21 @@ impl Map {
         }
         out
     }
+}
+
+/// The largest value of a slice (−∞ when empty; NaNs are passed over). Eight
+/// running maxima side by side, so that the compiler can vectorise the scan.
+pub fn max_of(data: &[f32]) -> f32 {
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    let chunks = data.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..8 {
+            lanes[j] = if c[j] > lanes[j] { c[j] } else { lanes[j] };
+        }
+    }
+    for &v in rest {
+        lanes[0] = if v > lanes[0] { v } else { lanes[0] };
+    }
+    lanes.into_iter().fold(f32::NEG_INFINITY, f32::max)
 }

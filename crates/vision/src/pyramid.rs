@@ -1,63 +1,121 @@
 //! Dyadic Gaussian pyramids with the 5-tap binomial kernel [1 4 6 4 1] / 16.
+//!
+//! One step blurs separably (borders replicated) and keeps every second pixel,
+//! computing only the kept rows and columns: the vertical pass runs at the
+//! kept rows only, over whole rows (contiguous, so the compiler vectorises
+//! it), then the horizontal pass at the kept columns of that one row.
 
 use crate::image::Map;
+
+/// The size of the next level: halved, a side of 1 staying 1.
+pub fn half(width: usize, height: usize) -> (usize, usize) {
+    ((width / 2).max(1), (height / 2).max(1))
+}
+
+/// The five source rows of output row `y2` (replicated at the borders).
+#[inline]
+pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
+    let y = if h > 1 { 2 * y2 } else { 0 } as isize;
+    let clamp = |i: isize| i.clamp(0, h as isize - 1) as usize;
+    [
+        clamp(y - 2),
+        clamp(y - 1),
+        clamp(y),
+        clamp(y + 1),
+        clamp(y + 2),
+    ]
+}
+
+/// Blur five rows vertically and decimate the result horizontally into `out`
+/// (`out.len()` = the halved width `w` of the rows). `v` is scratch of at
+/// least 2`w`: the vertical pass runs over whole rows, then its result is
+/// split into even and odd columns, so that the horizontal pass reads
+/// contiguous memory (each of the three loops vectorises).
+#[inline]
+pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
+    let (col, rest) = v[..2 * w].split_at_mut(w);
+    let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
+    for x in 0..w {
+        col[x] = (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    }
+    let (ne, no) = (w.div_ceil(2), w / 2);
+    let (even, odd) = rest.split_at_mut(ne);
+    let odd = &mut odd[..no];
+    for (i, p) in col.chunks_exact(2).enumerate() {
+        even[i] = p[0];
+        odd[i] = p[1];
+    }
+    if ne > no {
+        even[no] = col[w - 1];
+    }
+    decimate(even, odd, out);
+}
+
+/// out[i] = [1 4 6 4 1] / 256 around column 2i (borders replicated), from the
+/// even columns `e` and the odd ones `o`; the vertical pass's 1/16 is folded
+/// in here.
+#[inline]
+fn decimate(e: &[f32], o: &[f32], out: &mut [f32]) {
+    const K: f32 = 1.0 / 256.0;
+    let w = e.len() + o.len();
+    if w == 1 {
+        out[0] = 16.0 * e[0] * K;
+        return;
+    }
+    let at = |x: isize| {
+        let x = x.clamp(0, w as isize - 1) as usize;
+        if x % 2 == 0 { e[x / 2] } else { o[x / 2] }
+    };
+    let edge = |i: usize| {
+        let x = 2 * i as isize;
+        ((at(x - 2) + at(x + 2)) + 4.0 * (at(x - 1) + at(x + 1)) + 6.0 * at(x)) * K
+    };
+    // Interior: columns 2i − 2 ≥ 0 and 2i + 2 ≤ w − 1.
+    let w2 = out.len();
+    let hi = if w >= 3 { ((w - 3) / 2).min(w2 - 1) } else { 0 };
+    out[0] = edge(0);
+    if hi >= 1 {
+        let (e0, e1, e2) = (&e[..hi], &e[1..hi + 1], &e[2..hi + 2]);
+        let (o0, o1) = (&o[..hi], &o[1..hi + 1]);
+        for (k, dst) in out[1..=hi].iter_mut().enumerate() {
+            *dst = ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * K;
+        }
+    }
+    for i in (hi + 1).max(1)..w2 {
+        out[i] = edge(i);
+    }
+}
+
+/// One pyramid step from `src` into `dst` (resized; its buffer is reused).
+/// `scratch` is a row buffer, grown as needed.
+pub fn blur_down_into(src: &Map, dst: &mut Map, scratch: &mut Vec<f32>) {
+    let (w, h) = (src.width, src.height);
+    let (w2, h2) = half(w, h);
+    dst.reshape(w2, h2);
+    scratch.resize(2 * w, 0.0);
+    for y2 in 0..h2 {
+        let rows = tap_rows(y2, h).map(|y| &src.data[y * w..(y + 1) * w]);
+        blur_rows(rows, w, scratch, &mut dst.data[y2 * w2..(y2 + 1) * w2]);
+    }
+}
 
 /// One pyramid step: blur with the separable binomial kernel (borders
 /// replicated) and keep every second pixel. A side of 1 stays 1.
 pub fn blur_down(src: &Map) -> Map {
-    let (w, h) = (src.width, src.height);
-    let (w2, h2) = ((w / 2).max(1), (h / 2).max(1));
-    let step_x = if w > 1 { 2 } else { 1 };
-    let step_y = if h > 1 { 2 } else { 1 };
-    let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
-    // Horizontal pass, only at the kept columns.
-    let mut tmp = vec![0.0f32; w2 * h];
-    for y in 0..h {
-        let row = &src.data[y * w..(y + 1) * w];
-        let out = &mut tmp[y * w2..(y + 1) * w2];
-        for (x2, o) in out.iter_mut().enumerate() {
-            let x = (x2 * step_x) as isize;
-            if x >= 2 && (x as usize) + 2 < w {
-                let x = x as usize;
-                *o = (row[x - 2] + row[x + 2] + 4.0 * (row[x - 1] + row[x + 1]) + 6.0 * row[x])
-                    * (1.0 / 16.0);
-            } else {
-                *o = (row[clamp(x - 2, w)]
-                    + row[clamp(x + 2, w)]
-                    + 4.0 * (row[clamp(x - 1, w)] + row[clamp(x + 1, w)])
-                    + 6.0 * row[clamp(x, w)])
-                    * (1.0 / 16.0);
-            }
-        }
-    }
-    // Vertical pass, only at the kept rows.
-    let mut out = Map::zeros(w2, h2);
-    for y2 in 0..h2 {
-        let y = (y2 * step_y) as isize;
-        let rows = [
-            clamp(y - 2, h),
-            clamp(y - 1, h),
-            clamp(y, h),
-            clamp(y + 1, h),
-            clamp(y + 2, h),
-        ];
-        let o = &mut out.data[y2 * w2..(y2 + 1) * w2];
-        let r: [&[f32]; 5] = rows.map(|ry| &tmp[ry * w2..(ry + 1) * w2]);
-        for x in 0..w2 {
-            o[x] = (r[0][x] + r[4][x] + 4.0 * (r[1][x] + r[3][x]) + 6.0 * r[2][x]) * (1.0 / 16.0);
-        }
-    }
+    let mut out = Map::default();
+    blur_down_into(src, &mut out, &mut Vec::new());
     out
 }
 
 /// Levels 0..`levels` of the pyramid of `base` (level 0 is `base` itself).
 pub fn pyramid(base: Map, levels: usize) -> Vec<Map> {
-    let mut out = Vec::with_capacity(levels);
-    out.push(base);
+    let mut out = vec![base];
+    let mut scratch = Vec::new();
     while out.len() < levels {
-        let Some(next) = out.last().map(blur_down) else {
-            break;
-        };
+        let mut next = Map::default();
+        if let Some(last) = out.last() {
+            blur_down_into(last, &mut next, &mut scratch);
+        }
         out.push(next);
     }
     out
@@ -69,11 +127,14 @@ pub fn levels_available(width: usize, height: usize) -> usize {
     (usize::BITS - m.leading_zeros()) as usize
 }
 
-/// Map `src`, at level `from`, down to level `to` ≥ `from` of the same pyramid.
+/// Map `src` `times` pyramid steps down.
 pub fn down_to(src: &Map, times: usize) -> Map {
     let mut m = src.clone();
+    let mut next = Map::default();
+    let mut scratch = Vec::new();
     for _ in 0..times {
-        m = blur_down(&m);
+        blur_down_into(&m, &mut next, &mut scratch);
+        std::mem::swap(&mut m, &mut next);
     }
     m
 }
@@ -100,5 +161,51 @@ mod tests {
         assert_eq!(levels_available(96, 64), 7);
         assert_eq!(levels_available(640, 480), 9);
         assert_eq!(levels_available(1, 1), 1);
+    }
+
+    /// The direct form: blur every pixel with clamped indices, then keep the
+    /// even ones.
+    fn reference(src: &Map) -> Map {
+        let (w, h) = (src.width as isize, src.height as isize);
+        let k = [1.0, 4.0, 6.0, 4.0, 1.0];
+        let (w2, h2) = half(src.width, src.height);
+        let mut out = Map::zeros(w2, h2);
+        for y2 in 0..h2 {
+            for x2 in 0..w2 {
+                let (x, y) = (
+                    if w > 1 { 2 * x2 as isize } else { 0 },
+                    if h > 1 { 2 * y2 as isize } else { 0 },
+                );
+                let mut s = 0.0f64;
+                for (j, kj) in k.iter().enumerate() {
+                    for (i, ki) in k.iter().enumerate() {
+                        let yy = (y + j as isize - 2).clamp(0, h - 1);
+                        let xx = (x + i as isize - 2).clamp(0, w - 1);
+                        s += kj * ki * src.data[(yy * w + xx) as usize] as f64;
+                    }
+                }
+                out.data[y2 * w2 + x2] = (s / 256.0) as f32;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn one_step_equals_the_direct_blur_and_subsample_at_every_size() {
+        for (w, h) in [(1, 1), (1, 7), (2, 2), (3, 5), (4, 9), (5, 6), (13, 8), (40, 3)] {
+            let data = (0..w * h)
+                .map(|i| ((i * 37 % 101) as f32 / 101.0).sin())
+                .collect();
+            let m = Map {
+                width: w,
+                height: h,
+                data,
+            };
+            let (fast, slow) = (blur_down(&m), reference(&m));
+            assert_eq!((fast.width, fast.height), (slow.width, slow.height));
+            for (a, b) in fast.data.iter().zip(&slow.data) {
+                assert!((a - b).abs() < 1e-5, "{w}×{h}: {a} vs {b}");
+            }
+        }
     }
 }

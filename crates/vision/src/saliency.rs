@@ -21,8 +21,8 @@
 //! - images too small for a 9-level pyramid shift every centre and surround down
 //!   (see [`Scales`]).
 
-use crate::image::{Image, Map, check_size};
-use crate::pyramid::{blur_down, down_to, levels_available, pyramid};
+use crate::image::{Image, Map, check_size, max_of};
+use crate::pyramid::{blur_down_into, blur_rows, half, levels_available, tap_rows};
 use crate::{Rect, VisionError};
 
 /// The normalisation operator N(·).
@@ -200,6 +200,13 @@ pub struct Analysis {
     pub orientation_maps: Vec<[Map; 4]>,
     /// Signed colour centre–surround maps (red–green, then blue–yellow).
     colour_signed: Vec<Map>,
+    /// Gaussian pyramids of intensity, red–green and blue–yellow, by level
+    /// (level 0 is kept only when it is a centre).
+    pyramids: [Vec<Map>; 3],
+    /// Oriented responses below the GIST levels (surrounds only).
+    deep_orientation: Vec<[Map; 4]>,
+    /// Row buffers of the pyramid steps.
+    scratch: Vec<f32>,
     /// At the saliency level: Σ N(I), Σ N(RG), Σ N(BY), and per orientation
     /// N(Σ N(O_θ)); computed when a saliency map is first asked for, so that
     /// GIST alone costs no normalisation.
@@ -235,133 +242,261 @@ pub struct Fixation {
 
 /// Compute the feature maps of `img`.
 pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
-    let scales = Scales::for_size(img.width, img.height)?;
-    let (w, h) = (img.width, img.height);
-    let n = w * h;
-    let mut int = Map::zeros(w, h);
-    for i in 0..n {
-        int.data[i] = (img.r[i] + img.g[i] + img.b[i]) * (1.0 / 3.0);
-    }
-    let imax = int.max();
-    let thresh = params.colour_threshold * imax;
-    let mut rg = Map::zeros(w, h);
-    let mut by = Map::zeros(w, h);
-    for i in 0..n {
-        let s = img.r[i] + img.g[i] + img.b[i];
-        if int.data[i] > thresh && s > 0.0 {
-            let inv = 1.0 / s;
-            let (r, g, b) = (img.r[i] * inv, img.g[i] * inv, img.b[i] * inv);
-            let rr = (r - 0.5 * (g + b)).max(0.0);
-            let gg = (g - 0.5 * (r + b)).max(0.0);
-            let bb = (b - 0.5 * (r + g)).max(0.0);
-            let yy = (0.5 * (r + g) - 0.5 * (r - g).abs() - b).max(0.0);
-            rg.data[i] = rr - gg;
-            by.data[i] = bb - yy;
-        }
-    }
-    let levels = scales.levels;
-    let pi = pyramid(int, levels);
-    let prg = pyramid(rg, levels);
-    let pby = pyramid(by, levels);
-    let c0 = scales.centres[0];
-    let mut po: Vec<[Map; 4]> = Vec::with_capacity(levels);
-    for (l, level) in pi.iter().enumerate() {
-        if l < c0 {
-            po.push(std::array::from_fn(|_| Map::zeros(0, 0)));
-        } else {
-            po.push(oriented(level));
-        }
-    }
-    let mut feature_maps = Vec::with_capacity(42);
-    let cs = |p: &[&Map], out: &mut Vec<Map>| {
-        for (ci, &c) in scales.centres.iter().enumerate() {
-            for &s in &scales.surrounds[ci] {
-                out.push(across_scale_diff(p[c], p[s]));
-            }
-        }
-    };
-    cs(&pi.iter().collect::<Vec<_>>(), &mut feature_maps);
-    // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
-    // (blue and yellow likewise) are normalised apart, so that one red item
-    // among green ones is a single peak in its half (double opponency).
-    let mut colour_signed = Vec::with_capacity(12);
-    for p in [&prg, &pby] {
-        for (ci, &c) in scales.centres.iter().enumerate() {
-            for &s in &scales.surrounds[ci] {
-                let d = signed_diff(&p[c], &p[s]);
-                let mut abs = d.clone();
-                abs.data.iter_mut().for_each(|v| *v = v.abs());
-                feature_maps.push(abs);
-                colour_signed.push(d);
-            }
-        }
-    }
-    for t in 0..4 {
-        cs(
-            &po.iter().map(|l| &l[t]).collect::<Vec<_>>(),
-            &mut feature_maps,
-        );
-    }
-    let gist_levels = scales.gist_orientation_levels();
-    let orientation_maps = gist_levels
-        .iter()
-        .map(|&l| {
-            if l < po.len() {
-                po[l].clone()
-            } else {
-                let base = blur_down(&pi[pi.len() - 1]);
-                oriented(&base)
-            }
-        })
-        .collect();
-    Ok(Analysis {
-        width: w,
-        height: h,
-        scales,
+    let mut a = Analysis {
+        width: 0,
+        height: 0,
+        scales: Scales::for_size(img.width, img.height)?,
         params: *params,
-        feature_maps,
-        orientation_maps,
-        colour_signed,
+        feature_maps: Vec::new(),
+        orientation_maps: Vec::new(),
+        colour_signed: Vec::new(),
+        pyramids: Default::default(),
+        deep_orientation: Vec::new(),
+        scratch: Vec::new(),
         sums: std::cell::OnceCell::new(),
-    })
+    };
+    a.reanalyse(img)?;
+    Ok(a)
+}
+
+/// The largest intensity (r + g + b) / 3 of an image (0 for a black one).
+fn intensity_max(img: &Image) -> f32 {
+    let n = img.r.len();
+    let (r, g, b) = (&img.r[..n], &img.g[..n], &img.b[..n]);
+    let mut lanes = [0.0f32; 8];
+    let chunks = r.chunks_exact(8).zip(g.chunks_exact(8)).zip(b.chunks_exact(8));
+    for ((r, g), b) in chunks {
+        for j in 0..8 {
+            lanes[j] = fmax((r[j] + g[j] + b[j]) * (1.0 / 3.0), lanes[j]);
+        }
+    }
+    for i in n / 8 * 8..n {
+        lanes[0] = fmax((r[i] + g[i] + b[i]) * (1.0 / 3.0), lanes[0]);
+    }
+    lanes.into_iter().fold(0.0, fmax)
+}
+
+/// max(a, b) as one instruction (a NaN in `a` gives `b`).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// max(x, 0).
+#[inline(always)]
+fn relu(x: f32) -> f32 {
+    if x > 0.0 { x } else { 0.0 }
+}
+
+/// Intensity and the two opponency signals of image row `y`. Colour uses
+/// chromaticity (r, g, b divided by r + g + b); pixels no brighter than
+/// `thresh` get none.
+#[inline]
+fn colour_row(img: &Image, y: usize, thresh: f32, int: &mut [f32], rg: &mut [f32], by: &mut [f32]) {
+    let w = img.width;
+    let o = y * w;
+    let (r, g, b) = (&img.r[o..o + w], &img.g[o..o + w], &img.b[o..o + w]);
+    let (int, rg, by) = (&mut int[..w], &mut rg[..w], &mut by[..w]);
+    // Branch-free, so that the loop vectorises: the division runs for every
+    // pixel (a black one has chromaticity 0 whatever it is divided by), and
+    // dark pixels are zeroed by a bit mask.
+    for x in 0..w {
+        let s = r[x] + g[x] + b[x];
+        let i = s * (1.0 / 3.0);
+        int[x] = i;
+        let inv = 1.0 / (s + 1e-30);
+        let (cr, cg, cb) = (r[x] * inv, g[x] * inv, b[x] * inv);
+        // Broadly tuned R, G, B, Y (Itti, Koch & Niebur 1998).
+        let rr = relu(cr - 0.5 * (cg + cb));
+        let gg = relu(cg - 0.5 * (cr + cb));
+        let bb = relu(cb - 0.5 * (cr + cg));
+        let yy = relu(0.5 * (cr + cg) - 0.5 * (cr - cg).abs() - cb);
+        let keep = 0u32.wrapping_sub((i > thresh) as u32);
+        rg[x] = f32::from_bits((rr - gg).to_bits() & keep);
+        by[x] = f32::from_bits((bb - yy).to_bits() & keep);
+    }
+}
+
+/// Level 1 of the intensity, red–green and blue–yellow pyramids straight from
+/// the image: each image row's channels are computed once, into a ring of
+/// five rows, and blurred down from there, so that no full-size map is
+/// written. Level 0 is kept (as maps) only when it is a centre.
+fn first_step(
+    img: &Image,
+    thresh: f32,
+    pyramids: &mut [Vec<Map>; 3],
+    keep_level0: bool,
+    scratch: &mut Vec<f32>,
+) {
+    let (w, h) = (img.width, img.height);
+    if keep_level0 {
+        let [pi, prg, pby] = pyramids;
+        for p in [&mut *pi, &mut *prg, &mut *pby] {
+            p[0].reshape(w, h);
+        }
+        for y in 0..h {
+            let row = y * w..(y + 1) * w;
+            colour_row(
+                img,
+                y,
+                thresh,
+                &mut pi[0].data[row.clone()],
+                &mut prg[0].data[row.clone()],
+                &mut pby[0].data[row],
+            );
+        }
+        for p in pyramids.iter_mut() {
+            let (lo, hi) = p.split_at_mut(1);
+            blur_down_into(&lo[0], &mut hi[0], scratch);
+        }
+        return;
+    }
+    let (w2, h2) = half(w, h);
+    for p in pyramids.iter_mut() {
+        p[0].reshape(0, 0);
+        p[1].reshape(w2, h2);
+    }
+    scratch.resize(17 * w, 0.0);
+    let (ring, v) = scratch.split_at_mut(15 * w);
+    let mut tags = [usize::MAX; 5];
+    for y2 in 0..h2 {
+        let rows = tap_rows(y2, h);
+        // Five consecutive rows fall in five different slots.
+        for &y in &rows {
+            let slot = y % 5;
+            if tags[slot] != y {
+                let chunk = &mut ring[slot * 3 * w..(slot + 1) * 3 * w];
+                let (int, rest) = chunk.split_at_mut(w);
+                let (rg, by) = rest.split_at_mut(w);
+                colour_row(img, y, thresh, int, rg, by);
+                tags[slot] = y;
+            }
+        }
+        for (k, p) in pyramids.iter_mut().enumerate() {
+            let src = rows.map(|y| &ring[((y % 5) * 3 + k) * w..((y % 5) * 3 + k + 1) * w]);
+            blur_rows(src, w, v, &mut p[1].data[y2 * w2..(y2 + 1) * w2]);
+        }
+    }
+}
+
+/// The oriented maps of pyramid level `l`.
+fn orientation_at<'a>(gist: &'a [[Map; 4]], deep: &'a [[Map; 4]], c0: usize, l: usize) -> &'a [Map; 4] {
+    if l < c0 + 4 { &gist[l - c0] } else { &deep[l - c0 - 4] }
 }
 
 impl Analysis {
+    /// Analyse another image into this analysis, with the same parameters,
+    /// reusing its buffers (the visual loop analyses one frame per step).
+    pub fn reanalyse(&mut self, img: &Image) -> Result<(), VisionError> {
+        let scales = Scales::for_size(img.width, img.height)?;
+        let n = img.width * img.height;
+        for len in [img.r.len(), img.g.len(), img.b.len()] {
+            if len != n {
+                return Err(VisionError::BufferSize {
+                    expected: n,
+                    got: len,
+                });
+            }
+        }
+        self.width = img.width;
+        self.height = img.height;
+        self.sums = std::cell::OnceCell::new();
+        let levels = scales.levels;
+        let c0 = scales.centres[0];
+        let thresh = self.params.colour_threshold * intensity_max(img);
+        for p in self.pyramids.iter_mut() {
+            p.resize_with(levels, Map::default);
+        }
+        first_step(img, thresh, &mut self.pyramids, c0 == 0, &mut self.scratch);
+        for p in self.pyramids.iter_mut() {
+            for l in 2..levels {
+                let (lo, hi) = p.split_at_mut(l);
+                blur_down_into(&lo[l - 1], &mut hi[0], &mut self.scratch);
+            }
+        }
+        // The oriented pyramid, from the centres down (levels ≥ c0 + 4 always exist).
+        self.orientation_maps.resize_with(4, Default::default);
+        self.deep_orientation
+            .resize_with(levels - c0 - 4, Default::default);
+        for l in c0..levels {
+            let out = if l < c0 + 4 {
+                &mut self.orientation_maps[l - c0]
+            } else {
+                &mut self.deep_orientation[l - c0 - 4]
+            };
+            oriented_into(&self.pyramids[0][l], out);
+        }
+        let pairs: Vec<(usize, usize)> = scales
+            .centres
+            .iter()
+            .zip(&scales.surrounds)
+            .flat_map(|(&c, s)| s.iter().map(move |&s| (c, s)))
+            .collect();
+        self.feature_maps.resize_with(7 * PAIRS, Map::default);
+        self.colour_signed.resize_with(2 * PAIRS, Map::default);
+        let (fm, sc) = (&mut self.feature_maps, &mut self.scratch);
+        for (k, &(c, s)) in pairs.iter().enumerate() {
+            let p = &self.pyramids[0];
+            across_scale(&p[c], &p[s], &mut fm[k], None, sc);
+        }
+        // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
+        // (blue and yellow likewise) are normalised apart, so that one red item
+        // among green ones is a single peak in its half (double opponency).
+        for f in 1..3 {
+            for (k, &(c, s)) in pairs.iter().enumerate() {
+                let p = &self.pyramids[f];
+                let i = (f - 1) * PAIRS + k;
+                let signed = Some(&mut self.colour_signed[i]);
+                across_scale(&p[c], &p[s], &mut fm[PAIRS + i], signed, sc);
+            }
+        }
+        for t in 0..4 {
+            for (k, &(c, s)) in pairs.iter().enumerate() {
+                let (g, d) = (&self.orientation_maps, &self.deep_orientation);
+                let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
+                across_scale(&oc[t], &os[t], &mut fm[(3 + t) * PAIRS + k], None, sc);
+            }
+        }
+        self.scales = scales;
+        Ok(())
+    }
+
     /// The normalised feature maps summed at the saliency level.
     fn sums(&self) -> &[Map; 7] {
         self.sums.get_or_init(|| {
-            let sl = self.scales.saliency_level;
-            let to_saliency = |m: &Map, c: usize| down_to(m, sl - c);
-            let centre_of = |k: usize| self.scales.centres[(k % PAIRS) / 2];
-            let norm = |m: &Map| normalize(m, self.params.normalization);
-            let sum_of = |feature: usize| {
-                let mut acc: Option<Map> = None;
-                for k in feature * PAIRS..(feature + 1) * PAIRS {
-                    let n = if feature == 1 || feature == 2 {
-                        let d = &self.colour_signed[k - PAIRS];
-                        let mut on = norm(&rectified(d, 1.0));
-                        add_into(&mut on, &norm(&rectified(d, -1.0)), 1.0);
-                        on
-                    } else {
-                        norm(&self.feature_maps[k])
-                    };
-                    let m = to_saliency(&n, centre_of(k));
-                    acc = Some(match acc {
-                        None => m,
-                        Some(mut a) => {
-                            add_into(&mut a, &m, 1.0);
-                            a
+            let how = self.params.normalization;
+            let mut half = Map::default();
+            let mut scratch = Vec::new();
+            std::array::from_fn(|f| {
+                // One accumulator per centre level.
+                let mut acc: [Map; 3] = std::array::from_fn(|ci| {
+                    let m = &self.feature_maps[f * PAIRS + 2 * ci];
+                    Map::zeros(m.width, m.height)
+                });
+                for k in 0..PAIRS {
+                    let acc = &mut acc[k / 2];
+                    if f == 1 || f == 2 {
+                        let d = &self.colour_signed[(f - 1) * PAIRS + k];
+                        for sign in [1.0, -1.0] {
+                            rectified_into(d, sign, &mut half);
+                            add_normalized(acc, &half, how, &mut scratch);
                         }
-                    });
+                    } else {
+                        add_normalized(acc, &self.feature_maps[f * PAIRS + k], how, &mut scratch);
+                    }
                 }
-                // PAIRS ≥ 1 maps per feature, so `acc` is always set.
-                acc.unwrap_or_default()
-            };
-            let sums: [Map; 7] = std::array::from_fn(|f| {
-                let s = sum_of(f);
-                if f >= 3 { norm(&s) } else { s }
-            });
-            sums
+                // Across-scale addition at the saliency level (the coarsest
+                // centre). A pyramid step is linear, so stepping the sum of
+                // two levels down equals stepping each down and adding.
+                let [a0, a1, a2] = acc;
+                let mut m = Map::default();
+                blur_down_into(&a0, &mut m, &mut scratch);
+                add_into(&mut m, &a1, 1.0);
+                let mut s = Map::default();
+                blur_down_into(&m, &mut s, &mut scratch);
+                add_into(&mut s, &a2, 1.0);
+                if f >= 3 { normalize(&s, how) } else { s }
+            })
         })
     }
 
@@ -501,54 +636,112 @@ pub fn aoi(winner: (f32, f32), size: usize, within: Rect) -> Rect {
     if clipped.is_empty() { within } else { clipped }
 }
 
-/// |C(c) − S(s)|, the surround sampled at the centre's pixels.
-fn across_scale_diff(centre: &Map, surround: &Map) -> Map {
+/// |C(c) − S(s)| into `out`, the surround sampled at the centre's pixels
+/// (proportional position, so that rounding of odd sides never reads outside
+/// the surround); with `signed`, C(c) − S(s) into it as well.
+fn across_scale(
+    centre: &Map,
+    surround: &Map,
+    out: &mut Map,
+    mut signed: Option<&mut Map>,
+    scratch: &mut Vec<f32>,
+) {
     let (w, h) = (centre.width, centre.height);
-    let mut out = Map::zeros(w, h);
-    // Surround pixel of a centre pixel: proportional position, so that
-    // rounding of odd sides never reads outside the surround map.
-    let xs: Vec<usize> = (0..w)
-        .map(|x| (x * surround.width / w).min(surround.width - 1))
-        .collect();
+    let (sw, sh) = (surround.width, surround.height);
+    out.reshape(w, h);
+    if let Some(s) = signed.as_deref_mut() {
+        s.reshape(w, h);
+    }
+    scratch.resize(w, 0.0);
+    let up = &mut scratch[..w];
+    let mut last = usize::MAX;
     for y in 0..h {
-        let sy = (y * surround.height / h).min(surround.height - 1);
-        let srow = &surround.data[sy * surround.width..(sy + 1) * surround.width];
-        let crow = &centre.data[y * w..(y + 1) * w];
-        let orow = &mut out.data[y * w..(y + 1) * w];
-        for x in 0..w {
-            orow[x] = (crow[x] - srow[xs[x]]).abs();
+        let sy = (y * sh / h).min(sh - 1);
+        if sy != last {
+            // The surround row stretched to the centre's width: sx = ⌊x·sw/w⌋.
+            let srow = &surround.data[sy * sw..(sy + 1) * sw];
+            let (mut sx, mut num) = (0usize, 0usize);
+            for u in up.iter_mut() {
+                *u = srow[sx.min(sw - 1)];
+                num += sw;
+                while num >= w {
+                    num -= w;
+                    sx += 1;
+                }
+            }
+            last = sy;
+        }
+        let row = y * w..(y + 1) * w;
+        let c = &centre.data[row.clone()];
+        let o = &mut out.data[row.clone()];
+        match signed.as_deref_mut() {
+            Some(s) => {
+                let s = &mut s.data[row];
+                for x in 0..w {
+                    let d = c[x] - up[x];
+                    s[x] = d;
+                    o[x] = d.abs();
+                }
+            }
+            None => {
+                for x in 0..w {
+                    o[x] = (c[x] - up[x]).abs();
+                }
+            }
         }
     }
-    out
 }
 
-/// C(c) − S(s), signed, the surround sampled at the centre's pixels.
-fn signed_diff(centre: &Map, surround: &Map) -> Map {
-    let (w, h) = (centre.width, centre.height);
-    let mut out = Map::zeros(w, h);
-    for y in 0..h {
-        let sy = (y * surround.height / h).min(surround.height - 1);
-        for x in 0..w {
-            let sx = (x * surround.width / w).min(surround.width - 1);
-            out.data[y * w + x] = centre.data[y * w + x] - surround.data[sy * surround.width + sx];
-        }
+/// max(0, sign · m) into `out`.
+fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
+    out.reshape(m.width, m.height);
+    for (o, v) in out.data.iter_mut().zip(&m.data) {
+        *o = relu(*v * sign);
     }
-    out
 }
 
-/// max(0, sign · m).
-fn rectified(m: &Map, sign: f32) -> Map {
-    let mut out = m.clone();
-    out.data.iter_mut().for_each(|v| *v = (*v * sign).max(0.0));
-    out
+/// The four oriented responses at one pixel from its 3 × 3 neighbourhood:
+/// rectified steerable second derivatives at 0°, 45°, 90° and 135° (the bar's
+/// long axis, angles counter-clockwise with y up), sharpened by subtracting
+/// the neighbouring angles.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn orient_px(
+    c: f32,
+    l: f32,
+    r: f32,
+    u: f32,
+    d: f32,
+    ul: f32,
+    ur: f32,
+    dl: f32,
+    dr: f32,
+) -> [f32; 4] {
+    let ixx = l - 2.0 * c + r;
+    let iyy = u - 2.0 * c + d;
+    let ixy = 0.25 * (dr + ul - ur - dl);
+    let mean = 0.5 * (ixx + iyy);
+    // A bar along θ curves most across it, along θ + 90°. With y down, the
+    // direction across a 45° bar is (1, 1)/√2.
+    let e = [iyy.abs(), (mean + ixy).abs(), ixx.abs(), (mean - ixy).abs()];
+    // The second derivative is tuned as cos²: a bar 45° off still gives half
+    // the response. Subtracting half the two neighbouring angles leaves each
+    // channel to bars within about 22° of its own angle.
+    [
+        relu(e[0] - 0.5 * (e[1] + e[3])),
+        relu(e[1] - 0.5 * (e[2] + e[0])),
+        relu(e[2] - 0.5 * (e[3] + e[1])),
+        relu(e[3] - 0.5 * (e[0] + e[2])),
+    ]
 }
 
-/// Rectified steerable second derivatives of a pyramid level at 0°, 45°, 90°
-/// and 135° (the bar's long axis, angles counter-clockwise with y up),
-/// sharpened by subtracting the neighbouring angles.
-fn oriented(m: &Map) -> [Map; 4] {
+/// The oriented responses of a pyramid level into `out` (borders replicated).
+fn oriented_into(m: &Map, out: &mut [Map; 4]) {
     let (w, h) = (m.width, m.height);
-    let mut out: [Map; 4] = std::array::from_fn(|_| Map::zeros(w, h));
+    for o in out.iter_mut() {
+        o.reshape(w, h);
+    }
+    let [o0, o1, o2, o3] = out;
     let d = &m.data;
     for y in 0..h {
         let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
@@ -557,27 +750,46 @@ fn oriented(m: &Map) -> [Map; 4] {
             &d[y * w..y * w + w],
             &d[yp * w..yp * w + w],
         );
-        for x in 0..w {
+        let row = y * w..(y + 1) * w;
+        let (d0, d1, d2, d3) = (
+            &mut o0.data[row.clone()],
+            &mut o1.data[row.clone()],
+            &mut o2.data[row.clone()],
+            &mut o3.data[row],
+        );
+        let mut put = |x: usize, e: [f32; 4]| {
+            d0[x] = e[0];
+            d1[x] = e[1];
+            d2[x] = e[2];
+            d3[x] = e[3];
+        };
+        let clamped = |x: usize| {
             let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let c = r0[x];
-            let ixx = r0[xm] - 2.0 * c + r0[xp];
-            let iyy = rm[x] - 2.0 * c + rp[x];
-            let ixy = 0.25 * (rp[xp] + rm[xm] - rm[xp] - rp[xm]);
-            let mean = 0.5 * (ixx + iyy);
-            // A bar along θ curves most across it, along θ + 90°. With y down,
-            // the direction across a 45° bar is (1, 1)/√2.
-            let e = [iyy.abs(), (mean + ixy).abs(), ixx.abs(), (mean - ixy).abs()];
-            // The second derivative is tuned as cos²: a bar 45° off still gives
-            // half the response. Subtracting half the two neighbouring angles
-            // leaves each channel to bars within about 22° of its own angle.
-            let i = y * w + x;
-            out[0].data[i] = (e[0] - 0.5 * (e[1] + e[3])).max(0.0);
-            out[1].data[i] = (e[1] - 0.5 * (e[2] + e[0])).max(0.0);
-            out[2].data[i] = (e[2] - 0.5 * (e[3] + e[1])).max(0.0);
-            out[3].data[i] = (e[3] - 0.5 * (e[0] + e[2])).max(0.0);
+            orient_px(
+                r0[x], r0[xm], r0[xp], rm[x], rp[x], rm[xm], rm[xp], rp[xm], rp[xp],
+            )
+        };
+        put(0, clamped(0));
+        if w > 1 {
+            put(w - 1, clamped(w - 1));
+        }
+        for x in 1..w.saturating_sub(1) {
+            put(
+                x,
+                orient_px(
+                    r0[x],
+                    r0[x - 1],
+                    r0[x + 1],
+                    rm[x],
+                    rp[x],
+                    rm[x - 1],
+                    rm[x + 1],
+                    rp[x - 1],
+                    rp[x + 1],
+                ),
+            );
         }
     }
-    out
 }
 
 fn add_into(a: &mut Map, b: &Map, k: f32) {
@@ -595,6 +807,48 @@ const FLAT: f32 = 1e-6;
 
 /// The normalisation operator N(·).
 pub fn normalize(m: &Map, how: Normalization) -> Map {
+    match how {
+        Normalization::MaxLocal => {
+            let mut out = Map::zeros(m.width, m.height);
+            add_normalized(&mut out, m, how, &mut Vec::new());
+            out
+        }
+        Normalization::Iterative { iterations } => normalize_iterative(m, iterations),
+    }
+}
+
+/// `acc += N(m)`. The map-maximum form is a scale factor, N(m) = m · (1 − m̄)² / max,
+/// so it is applied without building N(m).
+fn add_normalized(acc: &mut Map, m: &Map, how: Normalization, scratch: &mut Vec<f32>) {
+    match how {
+        Normalization::MaxLocal => {
+            let k = max_local_factor(m, scratch);
+            if k > 0.0 {
+                for (a, v) in acc.data.iter_mut().zip(&m.data) {
+                    *a += k * relu(*v);
+                }
+            }
+        }
+        Normalization::Iterative { iterations } => {
+            add_into(acc, &normalize_iterative(m, iterations), 1.0)
+        }
+    }
+}
+
+/// The factor of the map-maximum normalisation: scale to [0, 1], then
+/// multiply by (1 − m̄)², m̄ the mean of the other local maxima above a tenth
+/// of the maximum (Itti, Koch & Niebur 1998). 0 for a flat map.
+fn max_local_factor(m: &Map, scratch: &mut Vec<f32>) -> f32 {
+    let hi = m.max();
+    if hi <= FLAT || !hi.is_finite() {
+        return 0.0;
+    }
+    let mbar = mean_other_local_maxima(m, 0.1 * hi, scratch) / hi;
+    (1.0 - mbar) * (1.0 - mbar) / hi
+}
+
+/// Iterate M ← |M + M ∗ DoG − C_inh|₊ on M scaled to [0, 1].
+fn normalize_iterative(m: &Map, iterations: usize) -> Map {
     let hi = m.max();
     let mut out = m.clone();
     if hi <= FLAT || !hi.is_finite() {
@@ -602,71 +856,78 @@ pub fn normalize(m: &Map, how: Normalization) -> Map {
         return out;
     }
     let inv = 1.0 / hi;
-    out.data.iter_mut().for_each(|v| *v = (*v * inv).max(0.0));
-    match how {
-        Normalization::MaxLocal => {
-            let mbar = mean_other_local_maxima(&out, 0.1);
-            let f = (1.0 - mbar) * (1.0 - mbar);
-            out.data.iter_mut().for_each(|v| *v *= f);
-        }
-        Normalization::Iterative { iterations } => {
-            let w = out.width as f32;
-            let (sx, si) = ((0.02 * w).max(0.5), (0.25 * w).max(1.0));
-            for _ in 0..iterations {
-                let ex = gauss_blur(&out, sx);
-                let inh = gauss_blur(&out, si);
-                for i in 0..out.data.len() {
-                    out.data[i] =
-                        (out.data[i] + 0.25 * ex.data[i] - 2.25 * inh.data[i] - 0.02).max(0.0);
-                }
-            }
+    out.data.iter_mut().for_each(|v| *v = relu(*v * inv));
+    let w = out.width as f32;
+    let (sx, si) = ((0.02 * w).max(0.5), (0.25 * w).max(1.0));
+    for _ in 0..iterations {
+        let ex = gauss_blur(&out, sx);
+        let inh = gauss_blur(&out, si);
+        for i in 0..out.data.len() {
+            out.data[i] = relu(out.data[i] + 0.25 * ex.data[i] - 2.25 * inh.data[i] - 0.02);
         }
     }
     out
 }
 
-/// Mean of the local maxima above `thresh`, leaving out the global maximum.
-/// A plateau counts once: a pixel is a maximum when it beats its neighbours
-/// already scanned and is not beaten by those still to come.
-fn mean_other_local_maxima(m: &Map, thresh: f32) -> f32 {
+/// Mean of the local maxima above `thresh` (> 0), leaving out the global
+/// maximum. A plateau counts once: a pixel is a maximum when it beats its
+/// neighbours already scanned (row by row) and is not beaten by those still
+/// to come. The first pixel holding the global maximum is always such a
+/// maximum, so it is left out by subtracting it from the sum.
+fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 {
     let (w, h) = (m.width, m.height);
-    let pw = w + 2;
-    // Pad with −∞ so that every pixel has eight neighbours.
-    let mut p = vec![f32::NEG_INFINITY; pw * (h + 2)];
-    for y in 0..h {
-        p[(y + 1) * pw + 1..(y + 1) * pw + 1 + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+    if w == 0 || h == 0 {
+        return 0.0;
     }
-    let gmax = m.max();
-    let mut sum = 0.0;
-    let mut count = 0usize;
-    let mut global_seen = false;
-    for y in 1..=h {
-        let (up, row, down) = (
-            &p[(y - 1) * pw..y * pw],
-            &p[y * pw..(y + 1) * pw],
-            &p[(y + 1) * pw..(y + 2) * pw],
-        );
-        for x in 1..=w {
-            let v = row[x];
-            if v <= thresh {
-                continue;
-            }
-            // Earlier neighbours must be strictly lower, later ones not higher.
-            if up[x - 1] >= v || up[x] >= v || up[x + 1] >= v || row[x - 1] >= v {
-                continue;
-            }
-            if row[x + 1] > v || down[x - 1] > v || down[x] > v || down[x + 1] > v {
-                continue;
-            }
-            if !global_seen && v >= gmax {
-                global_seen = true;
-                continue;
-            }
-            sum += v;
-            count += 1;
+    let gmax = max_of(&m.data);
+    // The rows padded with −∞ at both ends, then the 3-wide maximum of each
+    // row with a row of −∞ above and below.
+    let pw = w + 2;
+    scratch.clear();
+    scratch.resize(pw * h + w * (h + 2), f32::NEG_INFINITY);
+    let (pad, r3) = scratch.split_at_mut(pw * h);
+    for y in 0..h {
+        pad[y * pw + 1..y * pw + 1 + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+        let p = &pad[y * pw..(y + 1) * pw];
+        let o = &mut r3[(y + 1) * w..(y + 2) * w];
+        for x in 0..w {
+            o[x] = fmax(fmax(p[x], p[x + 1]), p[x + 2]);
         }
     }
-    if count == 0 { 0.0 } else { sum / count as f32 }
+    // Eight partial sums side by side, so that the scan vectorises.
+    let (mut sum, mut count) = ([0.0f32; 8], [0u32; 8]);
+    #[inline(always)]
+    fn visit(v: f32, earlier: f32, later: f32, thresh: f32, sum: &mut f32, count: &mut u32) {
+        // Earlier neighbours must be strictly lower, later ones not higher.
+        let hit = (v > thresh) & (v > earlier) & (v >= later);
+        *sum += f32::from_bits(v.to_bits() & 0u32.wrapping_sub(hit as u32));
+        *count += hit as u32;
+    }
+    for y in 0..h {
+        let p = &pad[y * pw..(y + 1) * pw];
+        let (up, down) = (&r3[y * w..(y + 1) * w], &r3[(y + 2) * w..(y + 3) * w]);
+        let (left, mid, right) = (&p[..w], &p[1..w + 1], &p[2..w + 2]);
+        let chunks = mid
+            .chunks_exact(8)
+            .zip(left.chunks_exact(8))
+            .zip(right.chunks_exact(8))
+            .zip(up.chunks_exact(8).zip(down.chunks_exact(8)));
+        for (((m, l), r), (u, d)) in chunks {
+            for j in 0..8 {
+                let (earlier, later) = (fmax(u[j], l[j]), fmax(r[j], d[j]));
+                visit(m[j], earlier, later, thresh, &mut sum[j], &mut count[j]);
+            }
+        }
+        for x in w / 8 * 8..w {
+            let (earlier, later) = (fmax(up[x], left[x]), fmax(right[x], down[x]));
+            visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
+        }
+    }
+    let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<u32>());
+    if count <= 1 || !(gmax > thresh) {
+        return 0.0;
+    }
+    (sum - gmax) / (count - 1) as f32
 }
 
 /// Separable Gaussian blur, borders replicated, kernel cut at 3σ.
