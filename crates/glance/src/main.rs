@@ -107,7 +107,7 @@ struct SearchArgs {
     /// Seed of the display layouts.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Also write search.csv and search.md into this folder.
+    /// Also write search.csv, search.md and the plot search-slopes.png/.svg into this folder.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -963,9 +963,8 @@ fn cmd_search(args: SearchArgs) -> Result<()> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
-        output::write_file(dir, "search.csv", r.csv().as_bytes())?;
-        output::write_file(dir, "search.md", r.markdown().as_bytes())?;
-        println!("wrote {}", dir.display());
+        r.write(dir)?;
+        println!("wrote {} (search.csv, search.md, search-slopes.png)", dir.display());
     }
     Ok(())
 }

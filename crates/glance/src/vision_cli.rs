@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 use glance_vision::image::MAX_PIXELS;
 use glance_vision::saliency::{Fixation, SaliencyMap};
-use glance_vision::search::{SearchKind, mean_fixations, slope};
+use glance_vision::search::{SearchKind, fixation_counts, slope};
 use glance_vision::{Image, Map};
 
 /// The largest image file read, in bytes.
@@ -162,28 +162,61 @@ pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
     out
 }
 
+/// The Markdown image of the plot [`SearchResult::write`] draws.
+pub const SLOPES_IMAGE: &str = "![fixations to the target against N](search-slopes.png)";
+
+/// One target kind of the search experiment.
+#[derive(Clone, Debug)]
+pub struct SearchRow {
+    pub kind: SearchKind,
+    /// Mean fixations to the target at each set size.
+    pub mean: Vec<f64>,
+    /// Their standard deviation over the displays.
+    pub sd: Vec<f64>,
+    /// Least-squares slope of the means against N, in fixations per distractor.
+    pub slope: f64,
+}
+
 /// Mean fixations to the target per kind and set size, with the slopes.
 #[derive(Clone, Debug)]
 pub struct SearchResult {
+    /// The set sizes N (distractors).
     pub ns: Vec<usize>,
-    /// Per kind: mean fixations at each set size.
-    pub rows: Vec<(SearchKind, Vec<f64>, f64)>,
+    pub rows: Vec<SearchRow>,
+    /// Displays per (kind, N).
     pub trials: usize,
 }
 
-/// Run the search-array experiment.
+/// Run the search-array experiment, the (kind, N) cells on all cores.
 pub fn search_arrays(trials: usize, seed: u64) -> SearchResult {
+    use rayon::prelude::*;
     let ns = vec![4, 8, 16, 24, 32, 40];
     let xs: Vec<f64> = ns.iter().map(|&n| n as f64).collect();
+    let cells: Vec<(SearchKind, usize)> = SearchKind::ALL
+        .iter()
+        .flat_map(|&k| ns.iter().map(move |&n| (k, n)))
+        .collect();
+    let stats: Vec<(f64, f64)> = cells
+        .par_iter()
+        .map(|&(k, n)| {
+            let c = fixation_counts(k, n, trials, seed);
+            let len = c.len().max(1) as f64;
+            let mean = c.iter().sum::<usize>() as f64 / len;
+            let var = c.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / len;
+            (mean, var.sqrt())
+        })
+        .collect();
     let rows = SearchKind::ALL
         .iter()
-        .map(|&k| {
-            let ys: Vec<f64> = ns
-                .iter()
-                .map(|&n| mean_fixations(k, n, trials, seed))
-                .collect();
-            let sl = slope(&xs, &ys);
-            (k, ys, sl)
+        .zip(stats.chunks(ns.len()))
+        .map(|(&kind, st)| {
+            let mean: Vec<f64> = st.iter().map(|s| s.0).collect();
+            SearchRow {
+                kind,
+                slope: slope(&xs, &mean),
+                sd: st.iter().map(|s| s.1).collect(),
+                mean,
+            }
         })
         .collect();
     SearchResult { ns, rows, trials }
@@ -193,7 +226,7 @@ impl SearchResult {
     /// A Markdown table.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Mean fixations of the unbiased model until it lands on the target ({} displays per cell; a miss counts as N + 1):\n\n| target | ",
+            "Mean fixations of the unbiased model until it lands on the target ({} displays per cell, ± s.d.; a miss counts as N + 1):\n\n| target | ",
             self.trials
         );
         for n in &self.ns {
@@ -204,24 +237,107 @@ impl SearchResult {
             s.push_str("---|");
         }
         s.push_str("---|\n");
-        for (k, ys, sl) in &self.rows {
-            s.push_str(&format!("| {} | ", k.name()));
-            for y in ys {
-                s.push_str(&format!("{y:.2} | "));
+        for r in &self.rows {
+            s.push_str(&format!("| {} | ", r.kind.name()));
+            for (m, sd) in r.mean.iter().zip(&r.sd) {
+                s.push_str(&format!("{m:.2} ± {sd:.2} | "));
             }
-            s.push_str(&format!("{sl:.3} |\n"));
+            s.push_str(&format!("{:.3} |\n", r.slope));
         }
         s
     }
 
-    /// CSV: kind, n, mean fixations.
+    /// CSV: kind, N, mean and s.d. of the fixations, displays.
     pub fn csv(&self) -> String {
-        let mut s = String::from("target,distractors,mean_fixations\n");
-        for (k, ys, _) in &self.rows {
-            for (n, y) in self.ns.iter().zip(ys) {
-                s.push_str(&format!("{},{n},{y}\n", k.name()));
+        let mut s = String::from("target,distractors,mean_fixations,sd_fixations,displays\n");
+        for r in &self.rows {
+            for ((n, m), sd) in self.ns.iter().zip(&r.mean).zip(&r.sd) {
+                s.push_str(&format!("{},{n},{m},{sd},{}\n", r.kind.name(), self.trials));
             }
         }
         s
+    }
+
+    /// Write `search.csv`, `search.md` and the plot `search-slopes.png`/`.svg` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        crate::output::write_file(dir, "search.csv", self.csv().as_bytes())?;
+        let md = format!("{}\n{SLOPES_IMAGE}\n", self.markdown());
+        crate::output::write_file(dir, "search.md", md.as_bytes())?;
+        self.plot(&dir.join("search-slopes.png"), &dir.join("search-slopes.svg"))
+            .map_err(|e| anyhow!("{}: cannot draw the search slopes: {e}", dir.display()))
+    }
+
+    /// Fixations to the target against N, one line per target kind, with a
+    /// ±1 s.d. band: flat for feature targets, rising for the conjunction.
+    fn plot(&self, png: &Path, svg: &Path) -> Result<(), Box<dyn std::error::Error>> {
+        use plotters::prelude::*;
+        fn draw<DB: DrawingBackend>(
+            r: &SearchResult,
+            root: DrawingArea<DB, plotters::coord::Shift>,
+        ) -> Result<(), Box<dyn std::error::Error>>
+        where
+            DB::ErrorType: 'static,
+        {
+            root.fill(&WHITE)?;
+            let x_max = r.ns.iter().copied().max().unwrap_or(1) as f64;
+            let y_max = r
+                .rows
+                .iter()
+                .flat_map(|row| row.mean.iter().zip(&row.sd).map(|(m, s)| m + s))
+                .fold(2.0f64, f64::max);
+            let mut chart = ChartBuilder::on(&root)
+                .caption(
+                    format!(
+                        "Search: fixations to the target ({} displays per point, ±1 s.d.)",
+                        r.trials
+                    ),
+                    ("sans-serif", 18),
+                )
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(48)
+                .build_cartesian_2d(0.0..x_max + 2.0, 0.0..y_max * 1.05)?;
+            chart
+                .configure_mesh()
+                .x_desc("distractors N")
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_desc("fixations to the target")
+                .y_label_formatter(&|y| format!("{y:.0}"))
+                .label_style(("sans-serif", 12))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()?;
+            for (i, row) in r.rows.iter().enumerate() {
+                let color = crate::plot::PALETTE[i % crate::plot::PALETTE.len()];
+                let xs: Vec<f64> = r.ns.iter().map(|&n| n as f64).collect();
+                let upper = xs.iter().zip(row.mean.iter().zip(&row.sd));
+                let band: Vec<(f64, f64)> = upper
+                    .clone()
+                    .map(|(&x, (m, s))| (x, m + s))
+                    .chain(upper.rev().map(|(&x, (m, s))| (x, (m - s).max(0.0))))
+                    .collect();
+                chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15).filled())))?;
+                let pts: Vec<(f64, f64)> = xs.iter().copied().zip(row.mean.iter().copied()).collect();
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+                    .label(format!("{} (slope {:.3})", row.kind.name(), row.slope))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+                chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .label_font(("sans-serif", 12))
+                .draw()?;
+            root.present()?;
+            Ok(())
+        }
+        crate::plot::register_font();
+        draw(self, BitMapBackend::new(png, (800, 480)).into_drawing_area())?;
+        draw(self, SVGBackend::new(svg, (800, 480)).into_drawing_area())?;
+        Ok(())
     }
 }

@@ -16,7 +16,7 @@ use crate::plot::{self, PALETTE, Panel, Series};
 use crate::readout::{TABLE2, check_table2};
 use crate::reproduce::Options;
 use crate::run::{RunResult, Setup, train};
-use crate::vision_cli::{SearchResult, search_arrays};
+use crate::vision_cli::{SLOPES_IMAGE, SearchResult, search_arrays};
 use crate::visual::{
     Accuracy, AttentionMode, AttentionStats, Classifiers, VisualParams, VisualRun,
 };
@@ -281,6 +281,7 @@ impl VisualSection {
         s.push_str(&accuracy_md(&self.clean, &self.noisy));
         s.push_str("\n## Search arrays\n\n");
         s.push_str(&self.search.markdown());
+        s.push_str(&format!("\n{SLOPES_IMAGE}\n"));
         s
     }
 
@@ -308,10 +309,11 @@ impl VisualSection {
             100.0 * self.clean.digits,
             100.0 * self.noisy.digits
         ));
-        for (k, _, sl) in &self.search.rows {
+        for r in &self.search.rows {
             s.push_str(&format!(
-                "  search slope, {} target: {sl:.3} fixations per distractor\n",
-                k.name()
+                "  search slope, {} target: {:.3} fixations per distractor\n",
+                r.kind.name(),
+                r.slope
             ));
         }
         s
@@ -373,7 +375,7 @@ impl VisualSection {
             }
         }
         output::write_file(out, "visual-runs.csv", csv.as_bytes())?;
-        output::write_file(out, "search.csv", self.search.csv().as_bytes())?;
+        self.search.write(out)?;
         output::write_file(out, "visual.md", self.markdown().as_bytes())?;
         Ok(())
     }

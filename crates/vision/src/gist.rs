@@ -48,11 +48,26 @@ pub fn gist(a: &Analysis) -> Vec<f32> {
 }
 
 /// Means over a 4 × 4 grid; a cell with no pixel of its own (maps narrower
-/// than 4) takes the pixel under its centre.
+/// than 4) takes the pixel under its centre. Each band of rows is first
+/// summed column by column (a vectorised loop), then split into cells.
 fn grid_means(m: &Map, out: &mut Vec<f32>) {
     let (w, h) = (m.width, m.height);
+    let mut cols = [0.0f32; 64];
+    let mut heap = Vec::new();
+    let cols: &mut [f32] = if w <= cols.len() {
+        &mut cols[..w]
+    } else {
+        heap.resize(w, 0.0);
+        &mut heap
+    };
     for gy in 0..GRID {
         let (y0, y1) = (gy * h / GRID, (gy + 1) * h / GRID);
+        cols.fill(0.0);
+        for y in y0..y1 {
+            for (c, v) in cols.iter_mut().zip(&m.data[y * w..(y + 1) * w]) {
+                *c += v;
+            }
+        }
         for gx in 0..GRID {
             let (x0, x1) = (gx * w / GRID, (gx + 1) * w / GRID);
             if x1 <= x0 || y1 <= y0 {
@@ -61,10 +76,7 @@ fn grid_means(m: &Map, out: &mut Vec<f32>) {
                 out.push(m.at(cx, cy));
                 continue;
             }
-            let mut s = 0.0f32;
-            for y in y0..y1 {
-                s += m.data[y * w + x0..y * w + x1].iter().sum::<f32>();
-            }
+            let s: f32 = cols[x0..x1].iter().sum();
             out.push(s / ((x1 - x0) * (y1 - y0)) as f32);
         }
     }

@@ -181,3 +181,26 @@ pub fn max_of(data: &[f32]) -> f32 {
     }
     lanes.into_iter().fold(f32::NEG_INFINITY, f32::max)
 }
+
+/// The sum of a slice, with eight partial sums side by side so that it vectorises.
+pub fn sum_of(data: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let chunks = data.chunks_exact(8);
+    let rest: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for j in 0..8 {
+            lanes[j] += c[j];
+        }
+    }
+    lanes.iter().sum::<f32>() + rest
+}
+
+/// The first `n` values of a scratch buffer, grown when too short (and never
+/// shrunk, so that alternating sizes cost no refill).
+#[inline]
+pub(crate) fn scratch(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
+    if buf.len() < n {
+        buf.resize(n, 0.0);
+    }
+    &mut buf[..n]
+}

@@ -5,7 +5,7 @@
 //! kept rows only, over whole rows (contiguous, so the compiler vectorises
 //! it), then the horizontal pass at the kept columns of that one row.
 
-use crate::image::Map;
+use crate::image::{Map, scratch};
 
 /// The size of the next level: halved, a side of 1 staying 1.
 pub fn half(width: usize, height: usize) -> (usize, usize) {
@@ -27,75 +27,50 @@ pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
 }
 
 /// Blur five rows vertically and decimate the result horizontally into `out`
-/// (`out.len()` = the halved width `w` of the rows). `v` is scratch of at
-/// least 2`w`: the vertical pass runs over whole rows, then its result is
-/// split into even and odd columns, so that the horizontal pass reads
-/// contiguous memory (each of the three loops vectorises).
+/// (`out.len()` = the halved width of the rows, `w`). `v` is scratch of at
+/// least 2`w` + 8 values. The vertical pass runs over whole rows into a row
+/// with two replicated columns at each end; that row is split into even and
+/// odd positions, so that the horizontal pass reads contiguous memory with no
+/// border case (each of the three loops vectorises).
 #[inline]
 pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
-    let (col, rest) = v[..2 * w].split_at_mut(w);
+    let (col, rest) = v[..2 * w + 8].split_at_mut(w + 4);
     let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
-    for x in 0..w {
-        col[x] = (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    for (x, c) in col[2..w + 2].iter_mut().enumerate() {
+        *c = (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
     }
-    let (ne, no) = (w.div_ceil(2), w / 2);
-    let (even, odd) = rest.split_at_mut(ne);
-    let odd = &mut odd[..no];
-    for (i, p) in col.chunks_exact(2).enumerate() {
-        even[i] = p[0];
-        odd[i] = p[1];
+    (col[0], col[1]) = (col[2], col[2]);
+    (col[w + 2], col[w + 3]) = (col[w + 1], col[w + 1]);
+    // Padded position p is image column p − 2; even ones go to `e`, odd to `o`.
+    let (e, o) = rest.split_at_mut((w + 4).div_ceil(2));
+    let pairs = col.chunks_exact(2);
+    if let [last] = pairs.remainder() {
+        e[(w + 4) / 2] = *last;
     }
-    if ne > no {
-        even[no] = col[w - 1];
+    for (j, p) in pairs.enumerate() {
+        e[j] = p[0];
+        o[j] = p[1];
     }
-    decimate(even, odd, out);
-}
-
-/// out[i] = [1 4 6 4 1] / 256 around column 2i (borders replicated), from the
-/// even columns `e` and the odd ones `o`; the vertical pass's 1/16 is folded
-/// in here.
-#[inline]
-fn decimate(e: &[f32], o: &[f32], out: &mut [f32]) {
-    const K: f32 = 1.0 / 256.0;
-    let w = e.len() + o.len();
-    if w == 1 {
-        out[0] = 16.0 * e[0] * K;
-        return;
-    }
-    let at = |x: isize| {
-        let x = x.clamp(0, w as isize - 1) as usize;
-        if x % 2 == 0 { e[x / 2] } else { o[x / 2] }
-    };
-    let edge = |i: usize| {
-        let x = 2 * i as isize;
-        ((at(x - 2) + at(x + 2)) + 4.0 * (at(x - 1) + at(x + 1)) + 6.0 * at(x)) * K
-    };
-    // Interior: columns 2i − 2 ≥ 0 and 2i + 2 ≤ w − 1.
-    let w2 = out.len();
-    let hi = if w >= 3 { ((w - 3) / 2).min(w2 - 1) } else { 0 };
-    out[0] = edge(0);
-    if hi >= 1 {
-        let (e0, e1, e2) = (&e[..hi], &e[1..hi + 1], &e[2..hi + 2]);
-        let (o0, o1) = (&o[..hi], &o[1..hi + 1]);
-        for (k, dst) in out[1..=hi].iter_mut().enumerate() {
-            *dst = ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * K;
-        }
-    }
-    for i in (hi + 1).max(1)..w2 {
-        out[i] = edge(i);
+    // out[i] = [1 4 6 4 1] around column 2i (padded positions 2i … 2i + 4),
+    // with the vertical pass's 1/16 folded into 1/256.
+    let n = out.len();
+    let (e0, e1, e2) = (&e[..n], &e[1..n + 1], &e[2..n + 2]);
+    let (o0, o1) = (&o[..n], &o[1..n + 1]);
+    for (k, dst) in out.iter_mut().enumerate() {
+        *dst = ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * (1.0 / 256.0);
     }
 }
 
 /// One pyramid step from `src` into `dst` (resized; its buffer is reused).
-/// `scratch` is a row buffer, grown as needed.
-pub fn blur_down_into(src: &Map, dst: &mut Map, scratch: &mut Vec<f32>) {
+/// `buf` is a row buffer, grown as needed.
+pub fn blur_down_into(src: &Map, dst: &mut Map, buf: &mut Vec<f32>) {
     let (w, h) = (src.width, src.height);
     let (w2, h2) = half(w, h);
     dst.reshape(w2, h2);
-    scratch.resize(2 * w, 0.0);
+    let v = scratch(buf, 2 * w + 8);
     for y2 in 0..h2 {
         let rows = tap_rows(y2, h).map(|y| &src.data[y * w..(y + 1) * w]);
-        blur_rows(rows, w, scratch, &mut dst.data[y2 * w2..(y2 + 1) * w2]);
+        blur_rows(rows, w, v, &mut dst.data[y2 * w2..(y2 + 1) * w2]);
     }
 }
 

@@ -7,7 +7,7 @@
 //! digit on the standardised GIST vector.
 
 use crate::Rect;
-use crate::image::Image;
+use crate::image::{Image, sum_of};
 use crate::render::{Content, SignClass, tile_rect};
 use crate::saliency::{Analysis, Bias, Prior, aoi};
 
@@ -19,9 +19,7 @@ pub const FEATURES: usize = 8;
 /// whole image (so that a frame's lighting cancels).
 pub fn aoi_features(img: &Image, r: Rect) -> [f32; FEATURES] {
     let n_all = img.r.len() as f32;
-    let global =
-        (img.r.iter().sum::<f32>() + img.g.iter().sum::<f32>() + img.b.iter().sum::<f32>())
-            / (3.0 * n_all);
+    let global = (sum_of(&img.r) + sum_of(&img.g) + sum_of(&img.b)) / (3.0 * n_all);
     let g = global.max(1e-3);
     let (mut dark, mut red, mut green) = (0.0f32, 0.0f32, 0.0f32);
     let (mut cr, mut cg, mut cb) = (0.0f32, 0.0f32, 0.0f32);
@@ -119,12 +117,16 @@ pub fn attend_bottom_up(a: &Analysis, p: &AttendParams) -> (usize, Rect) {
 pub struct Recogniser {
     mean: [f32; FEATURES],
     inv_sd: [f32; FEATURES],
-    /// The standardised training samples and their contents.
-    samples: Vec<([f32; FEATURES], Content)>,
+    /// The standardised training samples, one column per statistic (so that
+    /// the distances to a query vectorise), and their signs.
+    columns: [Vec<f32>; FEATURES],
+    signs: Vec<SignClass>,
 }
 
 /// Neighbours that vote.
 const K: usize = 7;
+/// Distances computed per block of training samples.
+const BLOCK: usize = 256;
 
 impl Recogniser {
     /// Train on (features, content) samples.
@@ -143,34 +145,45 @@ impl Recogniser {
             }
         }
         let inv_sd = var.map(|v| 1.0 / v.sqrt().max(1e-4));
-        let samples = samples
-            .iter()
-            .map(|(f, c)| (std::array::from_fn(|j| (f[j] - mean[j]) * inv_sd[j]), *c))
-            .collect();
+        let columns = std::array::from_fn(|j| {
+            samples
+                .iter()
+                .map(|(f, _)| (f[j] - mean[j]) * inv_sd[j])
+                .collect()
+        });
         Recogniser {
             mean,
             inv_sd,
-            samples,
+            columns,
+            signs: samples.iter().map(|(_, c)| c.sign()).collect(),
         }
     }
 
     /// What sign the AOI shows: the majority of the k nearest training AOIs
-    /// (ties to the nearest neighbour's sign).
+    /// (ties to the nearest neighbour's sign; equally near samples in
+    /// training order).
     pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
         let z: [f32; FEATURES] = std::array::from_fn(|j| (f[j] - self.mean[j]) * self.inv_sd[j]);
         let mut best = [(f32::INFINITY, SignClass::None); K];
-        for (x, c) in &self.samples {
-            let mut d = 0.0;
-            for j in 0..FEATURES {
-                d += (z[j] - x[j]) * (z[j] - x[j]);
-            }
-            if d < best[K - 1].0 {
-                let mut i = K - 1;
-                while i > 0 && best[i - 1].0 > d {
-                    best[i] = best[i - 1];
-                    i -= 1;
+        let mut d = [0.0f32; BLOCK];
+        for start in (0..self.signs.len()).step_by(BLOCK) {
+            let end = (start + BLOCK).min(self.signs.len());
+            let d = &mut d[..end - start];
+            d.fill(0.0);
+            for (col, zj) in self.columns.iter().zip(z) {
+                for (di, x) in d.iter_mut().zip(&col[start..end]) {
+                    *di += (zj - x) * (zj - x);
                 }
-                best[i] = (d, c.sign());
+            }
+            for (i, &di) in d.iter().enumerate() {
+                if di < best[K - 1].0 {
+                    let mut k = K - 1;
+                    while k > 0 && best[k - 1].0 > di {
+                        best[k] = best[k - 1];
+                        k -= 1;
+                    }
+                    best[k] = (di, self.signs[start + i]);
+                }
             }
         }
         let mut votes = [0u32; 3];
@@ -187,12 +200,25 @@ impl Recogniser {
     }
 }
 
+/// Σ a·b, with eight partial sums side by side so that it vectorises.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut lanes = [0.0f32; 8];
+    for (x, y) in a.chunks_exact(8).zip(b.chunks_exact(8)) {
+        for j in 0..8 {
+            lanes[j] += x[j] * y[j];
+        }
+    }
+    let tail: f32 = (n / 8 * 8..n).map(|i| a[i] * b[i]).sum();
+    lanes.iter().sum::<f32>() + tail
+}
+
 /// Six logistic regressions on the standardised GIST vector, one per occupancy digit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
-    mean: Vec<f32>,
-    inv_sd: Vec<f32>,
-    /// Per digit (`FL` first): weights, then the bias.
+    /// Per digit (`FL` first): weights on the raw GIST vector (the
+    /// standardisation folded in), then the bias.
     weights: Vec<Vec<f32>>,
 }
 
@@ -228,15 +254,12 @@ impl Layout {
             for (zi, (_, bits)) in z.iter().zip(samples) {
                 for b in 0..6 {
                     let w = &weights[b];
-                    let mut s = w[d];
-                    for j in 0..d {
-                        s += w[j] * zi[j];
-                    }
+                    let s = w[d] + dot(&w[..d], zi);
                     let y = (bits >> (5 - b) & 1) as f32;
                     let e = sigmoid(s) - y;
                     let g = &mut grad[b];
-                    for j in 0..d {
-                        g[j] += e * zi[j];
+                    for (gj, zj) in g[..d].iter_mut().zip(zi) {
+                        *gj += e * zj;
                     }
                     g[d] += e;
                 }
@@ -248,22 +271,24 @@ impl Layout {
                 }
             }
         }
-        Layout {
-            mean,
-            inv_sd,
-            weights,
+        // w·z + c with z = (x − mean)·inv_sd is (w·inv_sd)·x + c − Σ w·inv_sd·mean.
+        for w in &mut weights {
+            let mut bias = w[d];
+            for j in 0..d {
+                w[j] *= inv_sd[j];
+                bias -= w[j] * mean[j];
+            }
+            w[d] = bias;
         }
+        Layout { weights }
     }
 
     /// The six occupancy bits read from a GIST vector, `FL` most significant.
     pub fn occupancy(&self, gist: &[f32]) -> u8 {
-        let d = self.mean.len();
         let mut out = 0u8;
         for w in &self.weights {
-            let mut s = w[d];
-            for j in 0..d.min(gist.len()) {
-                s += w[j] * (gist[j] - self.mean[j]) * self.inv_sd[j];
-            }
+            let d = w.len() - 1;
+            let s = w[d] + dot(&w[..d], gist);
             out = out << 1 | (s > 0.0) as u8;
         }
         out

@@ -9,7 +9,7 @@
 //! green billboards and bright cars. Each frame has its own brightness factor
 //! and pixel noise. The same scene and seed give the same image, bit for bit.
 
-use crate::rng::{SplitMix, mix};
+use crate::rng::{SplitMix, hash32, mix};
 use crate::{Image, Rect, VisionError};
 
 /// A lit lamp or a billboard's colour.
@@ -296,21 +296,20 @@ pub fn render_into(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Im
     let k = f.range(params.brightness.0, params.brightness.1);
     let a = params.noise * 3f32.sqrt();
     if a > 0.0 {
-        let inv = 2.0 * a / (1u32 << 21) as f32;
-        for i in 0..img.r.len() {
-            let bits = f.next_u64();
-            let n0 = (bits & 0x1F_FFFF) as f32 * inv - a;
-            let n1 = ((bits >> 21) & 0x1F_FFFF) as f32 * inv - a;
-            let n2 = ((bits >> 42) & 0x1F_FFFF) as f32 * inv - a;
-            img.r[i] = (img.r[i] * k + n0).clamp(0.0, 1.0);
-            img.g[i] = (img.g[i] * k + n1).clamp(0.0, 1.0);
-            img.b[i] = (img.b[i] * k + n2).clamp(0.0, 1.0);
+        // Uniform noise in [−a, a) from 24 bits of a counter-based hash per
+        // pixel and channel (uniform noise of s.d. `noise`).
+        let key = f.next_u64();
+        let scale = 2.0 * a / (1u32 << 24) as f32;
+        for (c, plane) in [&mut img.r, &mut img.g, &mut img.b].into_iter().enumerate() {
+            let key = (key >> (16 * c)) as u32 ^ (c as u32).wrapping_mul(0x9e37_79b9);
+            for (i, v) in plane.iter_mut().enumerate() {
+                let n = (hash32(key ^ i as u32) >> 8) as i32 as f32 * scale - a;
+                *v = (*v * k + n).clamp(0.0, 1.0);
+            }
         }
     } else if k != 1.0 {
-        for i in 0..img.r.len() {
-            img.r[i] = (img.r[i] * k).clamp(0.0, 1.0);
-            img.g[i] = (img.g[i] * k).clamp(0.0, 1.0);
-            img.b[i] = (img.b[i] * k).clamp(0.0, 1.0);
+        for plane in [&mut img.r, &mut img.g, &mut img.b] {
+            plane.iter_mut().for_each(|v| *v = (*v * k).clamp(0.0, 1.0));
         }
     }
 }

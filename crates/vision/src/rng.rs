@@ -47,3 +47,15 @@ pub fn mix(parts: &[u64]) -> u64 {
     }
     h
 }
+
+/// A 32-bit counter-based hash (the "lowbias32" finaliser): `hash32(key ^ i)`
+/// for i = 0, 1, 2, … is a stream of well-mixed numbers that a loop can
+/// compute in any order, so that the compiler vectorises it.
+#[inline(always)]
+pub fn hash32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^ (x >> 16)
+}

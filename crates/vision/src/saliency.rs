@@ -356,8 +356,7 @@ fn first_step(
         p[0].reshape(0, 0);
         p[1].reshape(w2, h2);
     }
-    scratch.resize(17 * w, 0.0);
-    let (ring, v) = scratch.split_at_mut(15 * w);
+    let (ring, v) = crate::image::scratch(scratch, 17 * w + 8).split_at_mut(15 * w);
     let mut tags = [usize::MAX; 5];
     for y2 in 0..h2 {
         let rows = tap_rows(y2, h);
@@ -652,8 +651,7 @@ fn across_scale(
     if let Some(s) = signed.as_deref_mut() {
         s.reshape(w, h);
     }
-    scratch.resize(w, 0.0);
-    let up = &mut scratch[..w];
+    let up = crate::image::scratch(scratch, w);
     let mut last = usize::MAX;
     for y in 0..h {
         let sy = (y * sh / h).min(sh - 1);
@@ -880,20 +878,35 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
         return 0.0;
     }
     let gmax = max_of(&m.data);
-    // The rows padded with −∞ at both ends, then the 3-wide maximum of each
-    // row with a row of −∞ above and below.
-    let pw = w + 2;
-    scratch.clear();
-    scratch.resize(pw * h + w * (h + 2), f32::NEG_INFINITY);
-    let (pad, r3) = scratch.split_at_mut(pw * h);
+    // The map laid out flat with a border of −∞ (one column between rows, a
+    // row above and below), so that one loop over the whole buffer visits
+    // every pixel with all eight neighbours at fixed offsets; beside it, the
+    // 3-wide maximum at each position.
+    let pw = w + 1;
+    let len = pw * (h + 2) + 1;
+    let (pad, r3) = crate::image::scratch(scratch, 2 * len).split_at_mut(len);
+    pad[..pw + 1].fill(f32::NEG_INFINITY);
     for y in 0..h {
-        pad[y * pw + 1..y * pw + 1 + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
-        let p = &pad[y * pw..(y + 1) * pw];
-        let o = &mut r3[(y + 1) * w..(y + 2) * w];
-        for x in 0..w {
-            o[x] = fmax(fmax(p[x], p[x + 1]), p[x + 2]);
-        }
+        let at = (y + 1) * pw + 1;
+        pad[at..at + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+        pad[at + w] = f32::NEG_INFINITY;
     }
+    pad[(h + 1) * pw + 1..].fill(f32::NEG_INFINITY);
+    r3[0] = f32::NEG_INFINITY;
+    r3[len - 1] = f32::NEG_INFINITY;
+    let inner = len - 2;
+    for (o, ((l, c), r)) in r3[1..len - 1]
+        .iter_mut()
+        .zip(pad[..inner].iter().zip(&pad[1..inner + 1]).zip(&pad[2..]))
+    {
+        *o = fmax(fmax(*l, *c), *r);
+    }
+    // Pixels are at positions pw + 1 .. len − pw − 1 (border cells included,
+    // which never count: they hold −∞).
+    let (start, n) = (pw + 1, len - 2 * pw - 2);
+    let mid = &pad[start..start + n];
+    let (left, right) = (&pad[start - 1..start - 1 + n], &pad[start + 1..start + 1 + n]);
+    let (up, down) = (&r3[start - pw..start - pw + n], &r3[start + pw..start + pw + n]);
     // Eight partial sums side by side, so that the scan vectorises.
     let (mut sum, mut count) = ([0.0f32; 8], [0u32; 8]);
     #[inline(always)]
@@ -903,25 +916,20 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
         *sum += f32::from_bits(v.to_bits() & 0u32.wrapping_sub(hit as u32));
         *count += hit as u32;
     }
-    for y in 0..h {
-        let p = &pad[y * pw..(y + 1) * pw];
-        let (up, down) = (&r3[y * w..(y + 1) * w], &r3[(y + 2) * w..(y + 3) * w]);
-        let (left, mid, right) = (&p[..w], &p[1..w + 1], &p[2..w + 2]);
-        let chunks = mid
-            .chunks_exact(8)
-            .zip(left.chunks_exact(8))
-            .zip(right.chunks_exact(8))
-            .zip(up.chunks_exact(8).zip(down.chunks_exact(8)));
-        for (((m, l), r), (u, d)) in chunks {
-            for j in 0..8 {
-                let (earlier, later) = (fmax(u[j], l[j]), fmax(r[j], d[j]));
-                visit(m[j], earlier, later, thresh, &mut sum[j], &mut count[j]);
-            }
+    let chunks = mid
+        .chunks_exact(8)
+        .zip(left.chunks_exact(8))
+        .zip(right.chunks_exact(8))
+        .zip(up.chunks_exact(8).zip(down.chunks_exact(8)));
+    for (((m, l), r), (u, d)) in chunks {
+        for j in 0..8 {
+            let (earlier, later) = (fmax(u[j], l[j]), fmax(r[j], d[j]));
+            visit(m[j], earlier, later, thresh, &mut sum[j], &mut count[j]);
         }
-        for x in w / 8 * 8..w {
-            let (earlier, later) = (fmax(up[x], left[x]), fmax(right[x], down[x]));
-            visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
-        }
+    }
+    for x in n / 8 * 8..n {
+        let (earlier, later) = (fmax(up[x], left[x]), fmax(right[x], down[x]));
+        visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
     }
     let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<u32>());
     if count <= 1 || !(gmax > thresh) {

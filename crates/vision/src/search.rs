@@ -166,18 +166,20 @@ pub fn fixations_to_target(d: &Display, params: &Params, max: usize) -> Option<u
         .map(|i| i + 1)
 }
 
-/// Mean fixations to the target over `trials` displays with `n` distractors;
+/// Fixations to the target on each of `trials` displays with `n` distractors;
 /// a display whose target is never reached counts as `n + 1` fixations.
-pub fn mean_fixations(kind: SearchKind, n: usize, trials: usize, seed: u64) -> f64 {
+pub fn fixation_counts(kind: SearchKind, n: usize, trials: usize, seed: u64) -> Vec<usize> {
     let params = Params::default();
-    let mut sum = 0.0;
-    for t in 0..trials {
-        let Ok(d) = display(kind, n, mix(&[seed, t as u64])) else {
-            continue;
-        };
-        sum += fixations_to_target(&d, &params, n + 1).unwrap_or(n + 1) as f64;
-    }
-    sum / trials.max(1) as f64
+    (0..trials)
+        .filter_map(|t| display(kind, n, mix(&[seed, t as u64])).ok())
+        .map(|d| fixations_to_target(&d, &params, n + 1).unwrap_or(n + 1))
+        .collect()
+}
+
+/// Mean fixations to the target over `trials` displays (see [`fixation_counts`]).
+pub fn mean_fixations(kind: SearchKind, n: usize, trials: usize, seed: u64) -> f64 {
+    let c = fixation_counts(kind, n, trials, seed);
+    c.iter().sum::<usize>() as f64 / c.len().max(1) as f64
 }
 
 /// The least-squares slope of `ys` against `xs`.
