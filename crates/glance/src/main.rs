@@ -254,8 +254,11 @@ struct ReproduceArgs {
     #[arg(long)]
     visual: bool,
     /// Seeds per agent in the visual section.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().seeds)]
     visual_seeds: usize,
+    /// Learning episodes per agent and seed in the visual section.
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().episodes)]
+    visual_episodes: usize,
 }
 
 /// Set by Ctrl-C or SIGTERM: runs stop at the end of their current episode.
@@ -544,6 +547,16 @@ fn start_or_resume(
 
 fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     let args = &reproduce_args.exp;
+    let budget = glance::visual_report::Budget {
+        seeds: reproduce_args.visual_seeds,
+        episodes: reproduce_args.visual_episodes,
+    };
+    if reproduce_args.visual && budget.seeds == 0 {
+        bail!("--visual-seeds 0: the visual section needs at least one seed");
+    }
+    if reproduce_args.visual && budget.episodes == 0 {
+        bail!("--visual-episodes 0: the visual agents need at least one episode");
+    }
     let (base, settings, out) =
         start_or_resume("reproduce", args, vec![], PathBuf::from("glance-reproduce"))?;
     let started = std::time::Instant::now();
@@ -574,11 +587,10 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     repro.write()?;
     print!("{}", report::terminal(&repro));
     if reproduce_args.visual {
-        if reproduce_args.visual_seeds == 0 {
-            bail!("--visual-seeds 0: the visual section needs at least one seed");
-        }
-        let v =
-            glance::visual_report::run(&repro.options, reproduce_args.visual_seeds, args.quiet)?;
+        let pb = progress_bar(budget.total_episodes(), args.quiet, "visual section");
+        let v = glance::visual_report::run(&repro.options, budget, args.quiet, &|| pb.inc(1));
+        pb.finish_and_clear();
+        let v = v?;
         v.write(&out)?;
         print!("{}", v.terminal());
     }
@@ -964,7 +976,10 @@ fn cmd_search(args: SearchArgs) -> Result<()> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
         r.write(dir)?;
-        println!("wrote {} (search.csv, search.md, search-slopes.png)", dir.display());
+        println!(
+            "wrote {} (search.csv, search.md, search-slopes.png)",
+            dir.display()
+        );
     }
     Ok(())
 }

@@ -263,18 +263,21 @@ impl SearchResult {
         crate::output::write_file(dir, "search.csv", self.csv().as_bytes())?;
         let md = format!("{}\n{SLOPES_IMAGE}\n", self.markdown());
         crate::output::write_file(dir, "search.md", md.as_bytes())?;
-        self.plot(&dir.join("search-slopes.png"), &dir.join("search-slopes.svg"))
-            .map_err(|e| anyhow!("{}: cannot draw the search slopes: {e}", dir.display()))
+        self.plot(
+            &dir.join("search-slopes.png"),
+            &dir.join("search-slopes.svg"),
+        )
+        .map_err(|e| anyhow!("{}: cannot draw the search slopes: {e}", dir.display()))
     }
 
     /// Fixations to the target against N, one line per target kind, with a
     /// ±1 s.d. band: flat for feature targets, rising for the conjunction.
-    fn plot(&self, png: &Path, svg: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    fn plot(&self, png: &Path, svg: &Path) -> crate::plot::DrawResult<()> {
         use plotters::prelude::*;
         fn draw<DB: DrawingBackend>(
             r: &SearchResult,
             root: DrawingArea<DB, plotters::coord::Shift>,
-        ) -> Result<(), Box<dyn std::error::Error>>
+        ) -> crate::plot::DrawResult<()>
         where
             DB::ErrorType: 'static,
         {
@@ -315,8 +318,12 @@ impl SearchResult {
                     .map(|(&x, (m, s))| (x, m + s))
                     .chain(upper.rev().map(|(&x, (m, s))| (x, (m - s).max(0.0))))
                     .collect();
-                chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15).filled())))?;
-                let pts: Vec<(f64, f64)> = xs.iter().copied().zip(row.mean.iter().copied()).collect();
+                chart.draw_series(std::iter::once(Polygon::new(
+                    band,
+                    color.mix(0.15).filled(),
+                )))?;
+                let pts: Vec<(f64, f64)> =
+                    xs.iter().copied().zip(row.mean.iter().copied()).collect();
                 chart
                     .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
                     .label(format!("{} (slope {:.3})", row.kind.name(), row.slope))
@@ -325,18 +332,15 @@ impl SearchResult {
                     });
                 chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .label_font(("sans-serif", 12))
-                .draw()?;
+            crate::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
             root.present()?;
             Ok(())
         }
         crate::plot::register_font();
-        draw(self, BitMapBackend::new(png, (800, 480)).into_drawing_area())?;
+        draw(
+            self,
+            BitMapBackend::new(png, (800, 480)).into_drawing_area(),
+        )?;
         draw(self, SVGBackend::new(svg, (800, 480)).into_drawing_area())?;
         Ok(())
     }

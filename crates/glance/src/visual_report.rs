@@ -21,6 +21,9 @@ use crate::visual::{
     Accuracy, AttentionMode, AttentionStats, Classifiers, VisualParams, VisualRun,
 };
 
+/// Displays per (target kind, N) in the section's search experiment.
+pub const SEARCH_TRIALS: usize = 20;
+
 /// One agent of the comparison over seeds.
 #[derive(Clone, Debug)]
 pub struct Agent {
@@ -102,6 +105,8 @@ impl Agent {
 pub struct VisualSection {
     pub map: String,
     pub seeds: usize,
+    /// Learning episodes per agent and seed.
+    pub episodes: usize,
     pub params: VisualParams,
     pub clean: Accuracy,
     pub noisy: Accuracy,
@@ -109,8 +114,42 @@ pub struct VisualSection {
     pub search: SearchResult,
 }
 
-/// Run the comparison on `options.base`'s map, rule critic, `seeds` seeds.
-pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection> {
+/// The budget of the visual section: each of the three agents learns for
+/// `episodes` episodes on each of `seeds` seeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Budget {
+    pub seeds: usize,
+    pub episodes: usize,
+}
+
+impl Default for Budget {
+    /// 10 seeds × 1000 episodes: enough for every agent's curve to level off
+    /// on map `c`, and the whole `reproduce --visual` within ten minutes on
+    /// two cores.
+    fn default() -> Budget {
+        Budget {
+            seeds: 10,
+            episodes: 1000,
+        }
+    }
+}
+
+impl Budget {
+    /// Learning episodes the section runs: three agents × seeds × episodes.
+    pub fn total_episodes(&self) -> u64 {
+        (3 * self.seeds * self.episodes) as u64
+    }
+}
+
+/// Run the comparison on `options.base`'s map, rule critic, within `budget`;
+/// `progress` is called after every learning episode of every agent.
+pub fn run(
+    options: &Options,
+    budget: Budget,
+    quiet: bool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<VisualSection> {
+    let seeds = budget.seeds;
     let vp = VisualParams::default();
     if !quiet {
         eprintln!(
@@ -131,6 +170,7 @@ pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection
             Setup::new(Config {
                 critic: CriticKind::Rules,
                 seed: options.base.seed.wrapping_add(i as u64),
+                episodes: budget.episodes,
                 ..options.base.clone()
             })
         })
@@ -143,7 +183,7 @@ pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection
     let symbolic: Vec<RunResult> = pool.install(|| {
         setups
             .par_iter()
-            .map(|s| train(s, &|| {}))
+            .map(|s| train(s, progress))
             .collect::<Result<_, _>>()
     })?;
     let mut agents = vec![Agent {
@@ -159,7 +199,7 @@ pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection
         let runs: Vec<VisualRun> = pool.install(|| {
             setups
                 .par_iter()
-                .map(|s| crate::visual::train(s, &p, &classifiers, &|| {}))
+                .map(|s| crate::visual::train(s, &p, &classifiers, progress))
                 .collect::<Result<_, _>>()
         })?;
         agents.push(Agent {
@@ -171,10 +211,11 @@ pub fn run(options: &Options, seeds: usize, quiet: bool) -> Result<VisualSection
     if !quiet {
         eprintln!("visual section: search arrays…");
     }
-    let search = search_arrays(10, options.base.seed);
+    let search = search_arrays(SEARCH_TRIALS, options.base.seed);
     Ok(VisualSection {
         map: options.base.map.clone(),
         seeds,
+        episodes: budget.episodes,
         params: vp,
         clean,
         noisy,
@@ -248,11 +289,11 @@ impl VisualSection {
     /// The Markdown section.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "# Visual section: map {}, rule critic, {} seeds\n\n\
+            "# Visual section: map {}, rule critic, {} seeds × {} episodes\n\n\
              (a) the symbolic agent; (b) the visual agent: rendered field of view → saliency biased by the learned attention → AOI → recogniser, GIST → layout; \
              (c) the bottom-up-only agent: the AOI is at the winner of the unbiased saliency map (attention only says whether to look). \
              Distractor probability {} on plain buildings.\n\n",
-            self.map, self.seeds, self.params.distractor_p
+            self.map, self.seeds, self.episodes, self.params.distractor_p
         );
         s.push_str("| agent | all Table 2 rows (seeds) |");
         for row in TABLE2 {
@@ -288,8 +329,8 @@ impl VisualSection {
     /// What the terminal shows.
     pub fn terminal(&self) -> String {
         let mut s = format!(
-            "\nvisual section (map {}, rule critic, {} seeds):\n",
-            self.map, self.seeds
+            "\nvisual section (map {}, rule critic, {} seeds × {} episodes):\n",
+            self.map, self.seeds, self.episodes
         );
         for a in &self.agents {
             s.push_str(&format!(

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{glance, s};
+use common::{fails, glance, ok, s};
 
 fn write_png(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> [u8; 3]) {
     let mut buf = Vec::new();
@@ -133,4 +133,88 @@ fn train_in_the_visual_world_writes_its_run_and_vision_note() {
     let note = std::fs::read_to_string(out_dir.join("vision.md")).unwrap();
     assert!(note.contains("Confusion matrix"), "{note}");
     assert!(out_dir.join("qtable.json").exists());
+}
+
+#[test]
+fn search_array_writes_its_table_and_slope_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("search");
+    let text = ok(&["search-array", "--trials", "2", "--out", s(&out_dir)]);
+    assert!(text.contains("| conjunction |"), "{text}");
+    for f in [
+        "search.csv",
+        "search.md",
+        "search-slopes.png",
+        "search-slopes.svg",
+    ] {
+        assert!(out_dir.join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out_dir.join("search.csv")).unwrap();
+    // Four kinds × six set sizes, and a header.
+    assert_eq!(csv.lines().count(), 25, "{csv}");
+    assert!(csv.starts_with("target,distractors,mean_fixations,sd_fixations,displays"));
+}
+
+#[test]
+fn reproduce_visual_writes_the_visual_section() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("repro");
+    // Bad flags are refused before anything is run or written.
+    for (flag, said) in [
+        ("--visual-seeds", "--visual-seeds 0"),
+        ("--visual-episodes", "--visual-episodes 0"),
+    ] {
+        let err = fails(&[
+            "reproduce",
+            "--visual",
+            flag,
+            "0",
+            "--out",
+            s(&out_dir),
+            "-q",
+        ]);
+        assert!(err.contains(said), "{err}");
+        assert!(!out_dir.exists(), "nothing is written for a refused flag");
+    }
+    let text = ok(&[
+        "reproduce",
+        "--visual",
+        "--visual-seeds",
+        "1",
+        "--visual-episodes",
+        "10",
+        "--episodes",
+        "10",
+        "--seeds",
+        "1",
+        "--out",
+        s(&out_dir),
+        "-q",
+    ]);
+    assert!(
+        text.contains("visual section (map c, rule critic, 1 seeds × 10 episodes)"),
+        "{text}"
+    );
+    for f in [
+        "visual.md",
+        "visual-runs.csv",
+        "visual-curves.png",
+        "visual-curves.svg",
+        "search.csv",
+        "search-slopes.png",
+    ] {
+        assert!(out_dir.join(f).exists(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(out_dir.join("visual.md")).unwrap();
+    for part in [
+        "visual top-down",
+        "visual bottom-up only",
+        "search-slopes.png",
+        "AOI on the light",
+    ] {
+        assert!(md.contains(part), "{part}: {md}");
+    }
+    // One row per agent and seed.
+    let csv = std::fs::read_to_string(out_dir.join("visual-runs.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
 }

@@ -167,7 +167,16 @@ mod tests {
 
     #[test]
     fn one_step_equals_the_direct_blur_and_subsample_at_every_size() {
-        for (w, h) in [(1, 1), (1, 7), (2, 2), (3, 5), (4, 9), (5, 6), (13, 8), (40, 3)] {
+        for (w, h) in [
+            (1, 1),
+            (1, 7),
+            (2, 2),
+            (3, 5),
+            (4, 9),
+            (5, 6),
+            (13, 8),
+            (40, 3),
+        ] {
             let data = (0..w * h)
                 .map(|i| ((i * 37 % 101) as f32 / 101.0).sin())
                 .collect();

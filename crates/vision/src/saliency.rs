@@ -264,7 +264,10 @@ fn intensity_max(img: &Image) -> f32 {
     let n = img.r.len();
     let (r, g, b) = (&img.r[..n], &img.g[..n], &img.b[..n]);
     let mut lanes = [0.0f32; 8];
-    let chunks = r.chunks_exact(8).zip(g.chunks_exact(8)).zip(b.chunks_exact(8));
+    let chunks = r
+        .chunks_exact(8)
+        .zip(g.chunks_exact(8))
+        .zip(b.chunks_exact(8));
     for ((r, g), b) in chunks {
         for j in 0..8 {
             lanes[j] = fmax((r[j] + g[j] + b[j]) * (1.0 / 3.0), lanes[j]);
@@ -379,8 +382,17 @@ fn first_step(
 }
 
 /// The oriented maps of pyramid level `l`.
-fn orientation_at<'a>(gist: &'a [[Map; 4]], deep: &'a [[Map; 4]], c0: usize, l: usize) -> &'a [Map; 4] {
-    if l < c0 + 4 { &gist[l - c0] } else { &deep[l - c0 - 4] }
+fn orientation_at<'a>(
+    gist: &'a [[Map; 4]],
+    deep: &'a [[Map; 4]],
+    c0: usize,
+    l: usize,
+) -> &'a [Map; 4] {
+    if l < c0 + 4 {
+        &gist[l - c0]
+    } else {
+        &deep[l - c0 - 4]
+    }
 }
 
 impl Analysis {
@@ -905,8 +917,14 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
     // which never count: they hold −∞).
     let (start, n) = (pw + 1, len - 2 * pw - 2);
     let mid = &pad[start..start + n];
-    let (left, right) = (&pad[start - 1..start - 1 + n], &pad[start + 1..start + 1 + n]);
-    let (up, down) = (&r3[start - pw..start - pw + n], &r3[start + pw..start + pw + n]);
+    let (left, right) = (
+        &pad[start - 1..start - 1 + n],
+        &pad[start + 1..start + 1 + n],
+    );
+    let (up, down) = (
+        &r3[start - pw..start - pw + n],
+        &r3[start + pw..start + pw + n],
+    );
     // Eight partial sums side by side, so that the scan vectorises.
     let (mut sum, mut count) = ([0.0f32; 8], [0u32; 8]);
     #[inline(always)]
