@@ -950,7 +950,7 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
         visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
     }
     let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<u32>());
-    if count <= 1 || !(gmax > thresh) {
+    if count <= 1 || gmax <= thresh {
         return 0.0;
     }
     (sum - gmax) / (count - 1) as f32
