@@ -130,7 +130,7 @@ struct SearchArgs {
     /// Seed of the display layouts.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Also write search.csv and search.md into this folder.
+    /// Also write search.csv, search.md and the plot search-slopes.png/.svg into this folder.
     #[arg(long)]
     out: Option<PathBuf>,
 }
@@ -319,8 +319,11 @@ struct ReproduceArgs {
     #[arg(long)]
     visual: bool,
     /// Seeds per agent in the visual section.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().seeds)]
     visual_seeds: usize,
+    /// Learning episodes per agent and seed in the visual section.
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().episodes)]
+    visual_episodes: usize,
 }
 
 /// Set by Ctrl-C or SIGTERM: runs stop at the end of their current episode.
@@ -643,6 +646,16 @@ fn start_or_resume(
 
 fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     let args = &reproduce_args.exp;
+    let budget = glance::visual_report::Budget {
+        seeds: reproduce_args.visual_seeds,
+        episodes: reproduce_args.visual_episodes,
+    };
+    if reproduce_args.visual && budget.seeds == 0 {
+        bail!("--visual-seeds 0: the visual section needs at least one seed");
+    }
+    if reproduce_args.visual && budget.episodes == 0 {
+        bail!("--visual-episodes 0: the visual agents need at least one episode");
+    }
     let (base, settings, out) = start_or_resume(
         "reproduce",
         args,
@@ -677,11 +690,10 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     repro.write()?;
     print!("{}", report::terminal(&repro));
     if reproduce_args.visual {
-        if reproduce_args.visual_seeds == 0 {
-            bail!("--visual-seeds 0: the visual section needs at least one seed");
-        }
-        let v =
-            glance::visual_report::run(&repro.options, reproduce_args.visual_seeds, args.quiet)?;
+        let pb = progress_bar(budget.total_episodes(), args.quiet, "visual section");
+        let v = glance::visual_report::run(&repro.options, budget, args.quiet, &|| pb.inc(1));
+        pb.finish_and_clear();
+        let v = v?;
         v.write(&out)?;
         // The page again, now with the visual section's files.
         glance::html::write(&out, None)?;
@@ -1153,9 +1165,11 @@ fn cmd_search(args: SearchArgs) -> Result<()> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
-        output::write_file(dir, "search.csv", r.csv().as_bytes())?;
-        output::write_file(dir, "search.md", r.markdown().as_bytes())?;
-        println!("wrote {}", dir.display());
+        r.write(dir)?;
+        println!(
+            "wrote {} (search.csv, search.md, search-slopes.png)",
+            dir.display()
+        );
     }
     Ok(())
 }

@@ -54,7 +54,7 @@ pub fn register_font() {
     });
 }
 
-type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+pub(crate) type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// A panel that draws itself into its area of a stacked figure.
 pub trait Figure {
@@ -63,9 +63,10 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-fn legend<'a, DB: DrawingBackend + 'a>(
+/// The legend of every chart here: boxed, 12-point labels, at `at`.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     at: SeriesLabelPosition,
 ) -> DrawResult<()>
