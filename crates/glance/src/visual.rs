@@ -7,6 +7,7 @@
 //! read-out and the reports work unchanged.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use glance_learn::Learner;
 use glance_vision::recognise::{
@@ -346,6 +347,20 @@ pub fn train(
     classifiers: &Arc<Classifiers>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<VisualRun, VisionError> {
+    let never = AtomicBool::new(false);
+    let run = train_until(setup, vp, classifiers, &never, progress)?;
+    Ok(run.unwrap_or_else(|| unreachable!("nothing asked the run to stop")))
+}
+
+/// [`train`], stopping after the current learning episode once `stop` is set
+/// (`None` then: the visual world keeps no checkpoints, so a stopped run is lost).
+pub fn train_until(
+    setup: &Setup,
+    vp: &VisualParams,
+    classifiers: &Arc<Classifiers>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Option<VisualRun>, VisionError> {
     let cfg = &setup.config;
     let mut learner = setup.learner();
     let perception = Visual::new(*vp, classifiers.clone(), mix(&[cfg.seed, STREAM_WORLD]))?;
@@ -368,6 +383,9 @@ pub fn train(
             None,
         ));
         progress();
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
     }
     let stats = env.perception().stats;
     // Evaluation: greedy, on its own world and frame streams.
@@ -401,7 +419,7 @@ pub fn train(
     if cfg.eval_episodes > 0 {
         eval.avg_reward = sum / cfg.eval_episodes as f64;
     }
-    Ok(VisualRun {
+    Ok(Some(VisualRun {
         run: RunResult {
             config: cfg.clone(),
             episodes,
@@ -410,5 +428,5 @@ pub fn train(
         },
         stats,
         eval_stats: env.perception().stats,
-    })
+    }))
 }

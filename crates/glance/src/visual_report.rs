@@ -6,6 +6,7 @@
 
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
 use rayon::prelude::*;
@@ -69,9 +70,16 @@ impl Agent {
 
     /// Fraction of looks with a readable light in view whose AOI held it (evaluation).
     pub fn aoi_on_light(&self) -> Option<f64> {
-        let looks: u64 = self.eval_stats.iter().map(|s| s.looks_with_light).sum();
-        let on: u64 = self.eval_stats.iter().map(|s| s.aoi_on_light).sum();
-        (!self.eval_stats.is_empty()).then(|| on as f64 / looks.max(1) as f64)
+        aoi_on_light(&self.eval_stats)
+    }
+
+    /// The agent of visual runs (one per seed).
+    pub fn of(name: &'static str, runs: Vec<VisualRun>) -> Agent {
+        Agent {
+            name,
+            eval_stats: runs.iter().map(|r| r.eval_stats).collect(),
+            runs: runs.into_iter().map(|r| r.run).collect(),
+        }
     }
 
     fn band(&self, ma: bool) -> (Vec<f64>, Vec<f64>) {
@@ -98,6 +106,42 @@ impl Agent {
         }
         (mean, sd)
     }
+}
+
+/// Over runs, the fraction of looks with a readable light in view whose AOI
+/// held it; `None` without runs (the symbolic agent has no AOI).
+pub fn aoi_on_light(stats: &[AttentionStats]) -> Option<f64> {
+    let looks: u64 = stats.iter().map(|s| s.looks_with_light).sum();
+    let on: u64 = stats.iter().map(|s| s.aoi_on_light).sum();
+    (!stats.is_empty()).then(|| on as f64 / looks.max(1) as f64)
+}
+
+/// Train one visual agent on every setup (one per seed) in parallel on `pool`;
+/// `None` when `stop` was set (the visual world keeps no checkpoints).
+pub fn train_seeds(
+    pool: &rayon::ThreadPool,
+    setups: &[Setup],
+    vp: &VisualParams,
+    classifiers: &Arc<Classifiers>,
+    stop: &AtomicBool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Option<Vec<VisualRun>>> {
+    let runs: Vec<Option<VisualRun>> = pool.install(|| {
+        setups
+            .par_iter()
+            .map(|s| crate::visual::train_until(s, vp, classifiers, stop, progress))
+            .collect::<Result<_, _>>()
+    })?;
+    Ok(runs.into_iter().collect())
+}
+
+/// The worker threads of `jobs` (all cores when `None`).
+pub fn pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = jobs {
+        builder = builder.num_threads(j);
+    }
+    builder.build().context("cannot start the worker threads")
 }
 
 /// The whole visual section.
@@ -175,11 +219,7 @@ pub fn run(
             })
         })
         .collect::<Result<_, _>>()?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(j) = options.jobs {
-        builder = builder.num_threads(j);
-    }
-    let pool = builder.build().context("cannot start the worker threads")?;
+    let pool = pool(options.jobs)?;
     let symbolic: Vec<RunResult> = pool.install(|| {
         setups
             .par_iter()
@@ -196,17 +236,10 @@ pub fn run(
             eprintln!("visual section: {} agent, {seeds} seeds…", mode.name());
         }
         let p = VisualParams { mode, ..vp };
-        let runs: Vec<VisualRun> = pool.install(|| {
-            setups
-                .par_iter()
-                .map(|s| crate::visual::train(s, &p, &classifiers, progress))
-                .collect::<Result<_, _>>()
-        })?;
-        agents.push(Agent {
-            name: mode.name(),
-            eval_stats: runs.iter().map(|r| r.eval_stats).collect(),
-            runs: runs.into_iter().map(|r| r.run).collect(),
-        });
+        let never = AtomicBool::new(false);
+        let runs = train_seeds(&pool, &setups, &p, &classifiers, &never, progress)?
+            .unwrap_or_default();
+        agents.push(Agent::of(mode.name(), runs));
     }
     if !quiet {
         eprintln!("visual section: search arrays…");
