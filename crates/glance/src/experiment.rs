@@ -5,6 +5,7 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
@@ -17,6 +18,8 @@ use crate::readout::TABLE2;
 use crate::reproduce::{Arm, Band, CriticSummary, run_arms};
 use crate::run::{RunResult, Setup};
 use crate::session::{Outcome, SessionOptions, run_in_dir};
+use crate::visual::{AttentionMode, AttentionStats, Classifiers, VisualParams};
+use crate::visual_report::{self, Budget};
 
 /// Mean and the half-width of a 95% confidence interval (Student's t) over seeds.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -92,9 +95,22 @@ pub struct Settings {
     /// Bottleneck: the swept values of `attention_reward`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub attention_rewards: Vec<f64>,
+    /// Learners with `--visual`: seeds and episodes of the visual arms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visual_seeds: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visual_episodes: Option<usize>,
 }
 
 impl Settings {
+    /// The visual arms' budget, when the learners experiment has them.
+    pub fn visual_budget(&self) -> Option<Budget> {
+        match (self.visual_seeds, self.visual_episodes) {
+            (Some(seeds), Some(episodes)) => Some(Budget { seeds, episodes }),
+            _ => None,
+        }
+    }
+
     /// The bottleneck experiment's plan.
     pub fn plan(&self) -> crate::bottleneck::Plan {
         crate::bottleneck::Plan {
@@ -140,6 +156,92 @@ pub struct Learners {
     pub options: Options,
     /// Per arm: its learner or baseline and its summary (critic, runs, recovery, curves).
     pub arms: Vec<(String, CriticSummary)>,
+    /// The visual arms (`--visual`), when run.
+    pub visual: Option<VisualArms>,
+}
+
+/// The visual arms of `experiment learners --visual`: Q-learning from rendered
+/// pixels (map with distractors), with learned top-down attention and with the
+/// bottom-up-only baseline, under both critics.
+pub const VISUAL_ARMS: [(&str, AttentionMode); 2] = [
+    ("visual-top-down", AttentionMode::TopDown),
+    ("visual-bottom-up", AttentionMode::BottomUp),
+];
+
+/// The visual arms' default budget: 5 seeds × 1000 episodes per arm (four
+/// arms), about three minutes on two cores; a visual step costs about a
+/// thousand symbolic ones.
+pub const VISUAL_BUDGET: Budget = Budget {
+    seeds: 5,
+    episodes: 1000,
+};
+
+/// Learning episodes the visual arms run within `budget`.
+pub fn visual_episodes(budget: Budget) -> u64 {
+    (2 * VISUAL_ARMS.len() * budget.seeds * budget.episodes) as u64
+}
+
+/// The visual arms as run.
+#[derive(Clone, Debug)]
+pub struct VisualArms {
+    pub budget: Budget,
+    pub params: VisualParams,
+    /// Per arm: name, summary, and per run what attention did in evaluation.
+    pub arms: Vec<(String, CriticSummary, Vec<AttentionStats>)>,
+}
+
+/// Run the visual arms on `options.base` (its map, steps, learning and reward
+/// parameters; seeds from `options.base.seed`), each learning `budget.episodes`
+/// episodes on `budget.seeds` seeds. Higher vision is trained once, from
+/// `options.base.seed`. The runs keep no folders or checkpoints: a resumed
+/// experiment computes them again (the same numbers: each run is determined by
+/// its seed). `progress` is called after every learning episode.
+pub fn visual_arms(
+    options: &Options,
+    budget: Budget,
+    vp: VisualParams,
+    stop: &AtomicBool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Ended<VisualArms>> {
+    let classifiers = Arc::new(Classifiers::train(&vp, options.base.seed)?);
+    let pool = visual_report::pool(options.jobs)?;
+    let mut arms = Vec::new();
+    for critic in [CriticKind::Rules, CriticKind::Traffic] {
+        let setups: Vec<Setup> = (0..budget.seeds as u64)
+            .map(|i| {
+                Setup::new(Config {
+                    critic,
+                    learner: LearnerKind::QLearning,
+                    attention: "learned".into(),
+                    seed: options.base.seed.wrapping_add(i),
+                    episodes: budget.episodes,
+                    ..options.base.clone()
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        for (name, mode) in VISUAL_ARMS {
+            let p = VisualParams { mode, ..vp };
+            let Some(runs) =
+                visual_report::train_seeds(&pool, &setups, &p, &classifiers, stop, progress)?
+            else {
+                return Ok(Ended::Interrupted {
+                    finished: 0,
+                    total: 2 * VISUAL_ARMS.len() * budget.seeds,
+                });
+            };
+            let agent = visual_report::Agent::of(name, runs);
+            arms.push((
+                name.to_string(),
+                CriticSummary::of(critic, agent.runs),
+                agent.eval_stats,
+            ));
+        }
+    }
+    Ok(Ended::Done(VisualArms {
+        budget,
+        params: vp,
+        arms,
+    }))
 }
 
 /// The attention baselines of the learners experiment: (name, `attention` key).
@@ -234,6 +336,7 @@ pub fn learners(
     Ok(Ended::Done(Learners {
         options,
         arms: summaries,
+        visual: None,
     }))
 }
 
@@ -267,16 +370,31 @@ fn oracle_runs(
 }
 
 impl Learners {
-    /// One row per (learner, critic): rewards with 95% intervals, evaluation, Table 2 recovery.
+    /// Every arm, the visual ones last: name, summary, and (visual arms) the
+    /// fraction of looks with a readable light in view whose AOI held it.
+    fn every_arm(&self) -> Vec<(&str, &CriticSummary, Option<(f64, u64)>)> {
+        let symbolic = self.arms.iter().map(|(k, c)| (k.as_str(), c, None));
+        let visual = self.visual.iter().flat_map(|v| {
+            v.arms.iter().map(|(k, c, st)| {
+                let looks = st.iter().map(|s| s.looks_with_light).sum();
+                let aoi = visual_report::aoi_on_light(st).map(|f| (f, looks));
+                (k.as_str(), c, aoi)
+            })
+        });
+        symbolic.chain(visual).collect()
+    }
+
+    /// One row per (learner, critic): rewards with 95% intervals, evaluation,
+    /// Table 2 recovery; with the visual arms, how often the AOI held the light.
     pub fn rows(&self) -> Vec<Vec<String>> {
-        self.arms
-            .iter()
-            .map(|(kind, c)| {
+        self.every_arm()
+            .into_iter()
+            .map(|(kind, c, aoi)| {
                 let finals: Vec<f64> = c.runs.iter().map(final_reward).collect();
                 let evals: Vec<f64> = c.runs.iter().map(|r| r.eval.avg_reward).collect();
                 let reds: Vec<f64> = c.runs.iter().map(|r| r.eval.red_lights as f64).collect();
                 let mut row = vec![
-                    kind.clone(),
+                    kind.to_string(),
                     c.critic.name().to_string(),
                     c.runs.len().to_string(),
                     Estimate::of(&finals).to_string(),
@@ -294,12 +412,19 @@ impl Learners {
                         row.push(format!("{}/{}", rec.attention, rec.seeds));
                     }
                 }
+                if self.visual.is_some() {
+                    row.push(match aoi {
+                        None => "–".into(),
+                        Some((_, 0)) => "no looks".into(),
+                        Some((f, looks)) => format!("{:.1}% of {looks}", 100.0 * f),
+                    });
+                }
                 row
             })
             .collect()
     }
 
-    fn head() -> Vec<String> {
+    fn head(&self) -> Vec<String> {
         let mut h: Vec<String> = [
             "learner",
             "critic",
@@ -316,6 +441,9 @@ impl Learners {
             h.push(format!("rule {} motor", row.rule));
             h.push(format!("rule {} attention", row.rule));
         }
+        if self.visual.is_some() {
+            h.push("AOI on the light".into());
+        }
         h
     }
 
@@ -327,8 +455,11 @@ impl Learners {
         for row in TABLE2 {
             let _ = write!(out, ",rule{r}_motor,rule{r}_attention", r = row.rule);
         }
+        if self.visual.is_some() {
+            out.push_str(",aoi_on_light,looks_with_light");
+        }
         out.push('\n');
-        for (kind, c) in &self.arms {
+        for (kind, c, aoi) in self.every_arm() {
             let finals = Estimate::of(&c.runs.iter().map(final_reward).collect::<Vec<_>>());
             let evals = Estimate::of(&c.runs.iter().map(|r| r.eval.avg_reward).collect::<Vec<_>>());
             let _ = write!(
@@ -357,6 +488,15 @@ impl Learners {
                     );
                 }
             }
+            if self.visual.is_some() {
+                match aoi {
+                    Some((f, looks)) if looks > 0 => {
+                        let _ = write!(out, ",{f},{looks}");
+                    }
+                    Some(_) => out.push_str(",,0"),
+                    None => out.push_str(",,"),
+                }
+            }
             out.push('\n');
         }
         out
@@ -364,7 +504,7 @@ impl Learners {
 
     /// The table for the terminal.
     pub fn terminal(&self) -> String {
-        text_table(&Learners::head(), &self.rows())
+        text_table(&self.head(), &self.rows())
     }
 
     /// Write `learners.csv`, the curves, `report.md` and `report.html` (run folders are already written).
@@ -380,11 +520,11 @@ impl Learners {
                 ),
                 y_label: "avg reward".into(),
                 series: self
-                    .arms
-                    .iter()
-                    .filter(|(_, c)| c.critic == critic)
+                    .every_arm()
+                    .into_iter()
+                    .filter(|(_, c, _)| c.critic == critic)
                     .enumerate()
-                    .map(|(i, (kind, c))| band_series(kind, &c.curve_ma.mean, &c.curve_ma.sd, i))
+                    .map(|(i, (kind, c, _))| band_series(kind, &c.curve_ma.mean, &c.curve_ma.sd, i))
                     .collect(),
             })
             .collect();
@@ -392,7 +532,7 @@ impl Learners {
             "every learner on map {}, {} seeds",
             self.options.base.map, self.options.seeds
         );
-        let intro = format!(
+        let mut intro = format!(
             "Every learner on map `{}` under both critics, {} seeds each (α = {}, γ = {}, λ = {} for Q(λ), {} episodes of {} steps). Rewards are average reward per step: the final one over the last tenth of the episodes, the evaluation one over {} greedy episodes; ± is a 95% confidence interval over seeds (Student's t). Rule columns count the seeds whose greedy policy matches Table 2's motor action and attention. The oracle (Q-learning that reads every sign in view, with no attention to choose or pay for) runs under the traffic critic only, and its rule columns are – : Table 2 names the paper's seven-digit states, which it does not have.",
             self.options.base.map,
             self.options.seeds,
@@ -403,13 +543,24 @@ impl Learners {
             self.options.base.episode_steps,
             self.options.base.eval_episodes
         );
+        if let Some(v) = &self.visual {
+            let _ = write!(
+                intro,
+                " The visual arms (`--visual`) are Q-learning from rendered pixels of the same map, a distractor (billboard or car) on a plain building with probability {}: `visual-top-down` biases the saliency map toward the attended location (the paper's model), `visual-bottom-up` puts the AOI at the winner of the unbiased map (its attention only says whether to look); {} seeds × {} episodes each (their own budget, so their final reward is over the last tenth of {} episodes), evaluated over the same {} greedy episodes. AOI on the light: of the greedy looks with a readable light in view (their number after “of”), the share whose AOI held it.",
+                v.params.distractor_p,
+                v.budget.seeds,
+                v.budget.episodes,
+                v.budget.episodes,
+                self.options.base.eval_episodes
+            );
+        }
         write_reports(
             out,
             &panels,
             &title,
             "glance experiment learners",
             &intro,
-            (&Learners::head(), &self.rows()),
+            (&self.head(), &self.rows()),
         )
     }
 }

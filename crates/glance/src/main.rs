@@ -169,7 +169,19 @@ struct SweepArgs {
 #[derive(Subcommand)]
 enum ExperimentCommand {
     /// Every learner (Q-learning, SARSA, Expected SARSA, Double Q, Q(λ)) on the map under both critics.
-    Learners(ExperimentArgs),
+    Learners {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// Add the visual arms: Q-learning from pixels with learned top-down attention and the bottom-up-only baseline, under both critics.
+        #[arg(long, conflicts_with = "resume")]
+        visual: bool,
+        /// Seeds per visual arm [default: 5].
+        #[arg(long, value_name = "N", requires = "visual")]
+        visual_seeds: Option<usize>,
+        /// Learning episodes per visual arm and seed [default: 1000].
+        #[arg(long, value_name = "E", requires = "visual")]
+        visual_episodes: Option<usize>,
+    },
     /// Learn on a chain of maps carrying the Q-table, against the last map from scratch.
     Transfer {
         #[command(flatten)]
@@ -354,9 +366,13 @@ fn main() -> ExitCode {
         Command::Reproduce(args) => cmd_reproduce(args),
         Command::Train(args) => cmd_train(args),
         Command::Sweep(args) => cmd_sweep(args),
-        Command::Experiment(ExperimentCommand::Learners(args)) => {
-            cmd_experiment("learners", args, Settings::default())
-        }
+        Command::Experiment(ExperimentCommand::Learners {
+            args,
+            visual,
+            visual_seeds,
+            visual_episodes,
+        }) => visual_settings(visual, visual_seeds, visual_episodes)
+            .and_then(|settings| cmd_experiment("learners", args, settings)),
         Command::Experiment(ExperimentCommand::Transfer { args, maps }) => cmd_experiment(
             "transfer",
             args,
@@ -707,6 +723,34 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The learners experiment's settings for `--visual [--visual-seeds N] [--visual-episodes E]`,
+/// checked before anything is written.
+fn visual_settings(
+    visual: bool,
+    seeds: Option<usize>,
+    episodes: Option<usize>,
+) -> Result<Settings> {
+    if !visual {
+        return Ok(Settings::default());
+    }
+    let default = glance::experiment::VISUAL_BUDGET;
+    let (seeds, episodes) = (
+        seeds.unwrap_or(default.seeds),
+        episodes.unwrap_or(default.episodes),
+    );
+    if seeds == 0 {
+        bail!("--visual-seeds 0: the visual arms need at least one seed");
+    }
+    if episodes == 0 {
+        bail!("--visual-episodes 0: the visual arms need at least one episode");
+    }
+    Ok(Settings {
+        visual_seeds: Some(seeds),
+        visual_episodes: Some(episodes),
+        ..Settings::default()
+    })
+}
+
 fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<ExitCode> {
     use glance::experiment::{self, Ended};
     let (base, settings, out) = start_or_resume(
@@ -735,8 +779,14 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<
     let pb = progress_bar(total, args.quiet, name);
     // Each experiment writes its files and hands back its table for the terminal.
     let ended = match name {
-        "learners" => experiment::learners(options, &STOP, &|n| pb.inc(n))?
-            .map(|r| r.write().map(|()| r.terminal())),
+        "learners" => match experiment::learners(options, &STOP, &|n| pb.inc(n))? {
+            Ended::Done(r) => {
+                pb.finish_and_clear();
+                learners_visual(r, settings.visual_budget(), args.quiet)?
+                    .map(|r| r.write().map(|()| r.terminal()))
+            }
+            Ended::Interrupted { finished, total } => Ended::Interrupted { finished, total },
+        },
         "bottleneck" => {
             glance::bottleneck::bottleneck(options, settings.plan(), &STOP, &|n| pb.inc(n))?
                 .map(|r| r.write().map(|()| r.terminal()))
@@ -749,6 +799,11 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<
         (
             "the others start again",
             "report.md, report.html, bottleneck.csv, runs.csv, reward-vs-k.png, speed-vs-k.png, curves.png",
+        )
+    } else if settings.visual_budget().is_some() {
+        (
+            "the others hold checkpoints (the visual arms keep none: a resume runs them again)",
+            "report.md, report.html, curves.png",
         )
     } else {
         (
@@ -773,6 +828,46 @@ fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The learners experiment's visual arms, when it has them (`--visual`), run
+/// after the symbolic ones with their own progress bar. They keep no run
+/// folders: a resumed experiment computes them again.
+fn learners_visual(
+    mut learners: glance::experiment::Learners,
+    budget: Option<glance::visual_report::Budget>,
+    quiet: bool,
+) -> Result<glance::experiment::Ended<glance::experiment::Learners>> {
+    use glance::experiment::{self, Ended};
+    let Some(budget) = budget else {
+        return Ok(Ended::Done(learners));
+    };
+    if !quiet {
+        eprintln!(
+            "visual arms: training higher vision, then {} seeds × {} episodes per arm…",
+            budget.seeds, budget.episodes
+        );
+    }
+    let pb = progress_bar(experiment::visual_episodes(budget), quiet, "visual arms");
+    let ended = experiment::visual_arms(
+        &learners.options,
+        budget,
+        glance::visual::VisualParams::default(),
+        &STOP,
+        &|| pb.inc(1),
+    );
+    pb.finish_and_clear();
+    Ok(match ended? {
+        Ended::Done(v) => {
+            learners.visual = Some(v);
+            Ended::Done(learners)
+        }
+        // The symbolic runs are all finished; none of the visual ones is kept.
+        Ended::Interrupted { total, .. } => Ended::Interrupted {
+            finished: learners.options.seeds * experiment::LEARNERS_ARMS,
+            total: learners.options.seeds * experiment::LEARNERS_ARMS + total,
+        },
+    })
 }
 
 fn parse_shard(text: &str) -> Result<glance::sweep::Shard, String> {

@@ -237,8 +237,8 @@ pub fn run(
         }
         let p = VisualParams { mode, ..vp };
         let never = AtomicBool::new(false);
-        let runs = train_seeds(&pool, &setups, &p, &classifiers, &never, progress)?
-            .unwrap_or_default();
+        let runs =
+            train_seeds(&pool, &setups, &p, &classifiers, &never, progress)?.unwrap_or_default();
         agents.push(Agent::of(mode.name(), runs));
     }
     if !quiet {

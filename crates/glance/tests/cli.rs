@@ -444,3 +444,92 @@ fn sweep_shards_merged_give_the_files_of_the_unsharded_sweep() {
     let err = fails(&["sweep", s(&file), "--shard", "4/3"]);
     assert!(err.contains("shard 4/3: I must be from 1 to N"), "{err}");
 }
+
+#[test]
+fn learners_visual_adds_its_rows_refuses_bad_flags_and_changes_nothing_without_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad");
+    for (flags, says) in [
+        (&["--visual-seeds", "2"][..], "--visual"),
+        (&["--visual-episodes", "2"][..], "--visual"),
+        (&["--visual", "--visual-seeds", "0"][..], "--visual-seeds 0"),
+        (
+            &["--visual", "--visual-episodes", "0"][..],
+            "--visual-episodes 0",
+        ),
+    ] {
+        let mut args = vec!["experiment", "learners", "--out", s(&bad), "-q"];
+        args.extend(flags);
+        let err = fails(&args);
+        assert!(err.contains(says), "{flags:?}: {err}");
+        assert!(!bad.exists(), "{flags:?} wrote {}", bad.display());
+    }
+    let small = [
+        "experiment",
+        "learners",
+        "--episodes",
+        "20",
+        "--seeds",
+        "1",
+        "--set",
+        "eval_episodes=5",
+        "-q",
+    ];
+    let (plain, visual) = (dir.path().join("plain"), dir.path().join("visual"));
+    let mut args = small.to_vec();
+    args.extend(["--out", s(&plain)]);
+    let text = ok(&args);
+    assert!(!text.contains("visual") && !text.contains("AOI"), "{text}");
+    let mut args = small.to_vec();
+    args.extend([
+        "--out",
+        s(&visual),
+        "--visual",
+        "--visual-seeds",
+        "1",
+        "--visual-episodes",
+        "3",
+    ]);
+    let text = ok(&args);
+    assert!(
+        text.contains("visual-top-down") && text.contains("visual-bottom-up"),
+        "{text}"
+    );
+    // The same files; the symbolic rows are those of the run without
+    // --visual, with the two AOI columns empty; the visual rows follow.
+    let names = |d: &std::path::Path| files(d).into_iter().map(|(p, _)| p).collect::<Vec<_>>();
+    assert_eq!(names(&plain), names(&visual));
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    let (a, b) = (read(&plain, "learners.csv"), read(&visual, "learners.csv"));
+    assert!(!a.contains("aoi_on_light"));
+    let mut lines = b.lines();
+    for line in a.lines() {
+        let suffix = if line.starts_with("learner,") {
+            ",aoi_on_light,looks_with_light"
+        } else {
+            ",,"
+        };
+        assert_eq!(lines.next(), Some(format!("{line}{suffix}").as_str()));
+    }
+    let rest: Vec<&str> = lines.collect();
+    assert_eq!(rest.len(), 4, "{b}");
+    assert!(rest[0].starts_with("visual-top-down,rules,1,"), "{b}");
+    assert!(rest[3].starts_with("visual-bottom-up,traffic,1,"), "{b}");
+    assert!(!read(&plain, "experiment.toml").contains("visual"));
+    assert!(read(&visual, "experiment.toml").contains("visual_episodes = 3"));
+    // A resumed run computes the visual arms again, to the same numbers.
+    ok(&["experiment", "learners", "--resume", s(&visual), "-q"]);
+    assert_eq!(read(&visual, "learners.csv"), b);
+    let err = fails(&[
+        "experiment",
+        "learners",
+        "--resume",
+        s(&visual),
+        "--visual",
+        "-q",
+    ]);
+    assert!(
+        err.contains("--visual") && err.contains("--resume"),
+        "{err}"
+    );
+}

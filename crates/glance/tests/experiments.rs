@@ -1,5 +1,7 @@
 //! Experiments beyond the paper: every learner, and knowledge transfer.
 
+mod common;
+
 use std::sync::atomic::AtomicBool;
 
 use glance::config::{Config, CriticKind, LearnerKind};
@@ -178,3 +180,99 @@ fn an_agent_that_never_looks_aliases_red_and_green_and_fr_tells_them_apart() {
     );
     assert_eq!(one_before.tells_apart, vec![glance_world::Location::FR]);
 }
+
+/// Issue 4, item 1: the visual baselines of `experiment learners --visual`.
+#[test]
+fn the_visual_arms_join_learners_csv_and_bottom_up_attention_does_worse() {
+    use common::bottom_up_does_worse;
+    use glance::visual::VisualParams;
+    use glance::visual_report::Budget;
+    let dir = tempfile::tempdir().unwrap();
+    // Map c as the experiment runs it (100 steps an episode, a distractor on a
+    // plain building with probability 0.5), a small budget: the symbolic arms
+    // 20 episodes on one seed, the visual arms 300 episodes on two, 20 greedy
+    // evaluation episodes. On map a (tests/visual.rs's setting) three seeds
+    // of 400 episodes do not separate the arms: map c has more lights to run.
+    let options = Options {
+        base: Config {
+            episodes: 20,
+            eval_episodes: 20,
+            ..Config::default()
+        },
+        seeds: 1,
+        jobs: None,
+        out: dir.path().to_path_buf(),
+        resume: false,
+    };
+    let never = AtomicBool::new(false);
+    let Ended::Done(mut learners) = experiment::learners(options, &never, &|_| {}).unwrap() else {
+        panic!("nothing asked it to stop");
+    };
+    let budget = Budget {
+        seeds: VISUAL_SEEDS,
+        episodes: 300,
+    };
+    let Ended::Done(visual) = experiment::visual_arms(
+        &learners.options,
+        budget,
+        VisualParams::default(),
+        &never,
+        &|| {},
+    )
+    .unwrap() else {
+        panic!("nothing asked it to stop");
+    };
+    learners.visual = Some(visual);
+    learners.write().unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("learners.csv")).unwrap();
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(head.last(), Some(&"looks_with_light"), "{csv}");
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    for arm in ["visual-top-down", "visual-bottom-up"] {
+        for critic in ["rules", "traffic"] {
+            let line = csv
+                .lines()
+                .find(|l| l.starts_with(&format!("{arm},{critic},")))
+                .unwrap_or_else(|| panic!("{arm} {critic} missing from\n{csv}"));
+            let cells: Vec<&str> = line.split(',').collect();
+            assert_eq!(cells.len(), head.len(), "{line}");
+            for name in [
+                "final_reward_mean",
+                "final_reward_ci95",
+                "eval_reward_mean",
+                "eval_red_lights_mean",
+                "rule1_motor",
+                "rule4–5_attention",
+            ] {
+                let v: f64 = cells[col(name)].parse().unwrap();
+                assert!(v.is_finite(), "{arm} {critic} {name} = {v}");
+            }
+            assert_eq!(cells[col("seeds")], VISUAL_SEEDS.to_string());
+        }
+    }
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(md.contains("visual-bottom-up") && md.contains("AOI on the light"));
+    let v = learners.visual.as_ref().unwrap();
+    let per_seed = |name: &str| {
+        let (_, c, _) = v
+            .arms
+            .iter()
+            .find(|(n, c, _)| n == name && c.critic == CriticKind::Rules)
+            .unwrap();
+        let rows = c.recovery.iter().map(|r| r.both).sum::<usize>() as f64;
+        (rows / c.runs.len() as f64, c.mean_red_lights)
+    };
+    let (top, bottom) = (per_seed("visual-top-down"), per_seed("visual-bottom-up"));
+    println!(
+        "rule critic, per seed (Table 2 rows, red lights): top-down {top:?}, bottom-up {bottom:?}"
+    );
+    // The margin of tests/visual.rs, and a stated one of this setting: at
+    // least ten more red lights per seed in the 20 greedy episodes.
+    assert!(
+        bottom_up_does_worse(top, bottom) && bottom.1 >= top.1 + 10.0,
+        "top-down {top:?}, bottom-up {bottom:?}"
+    );
+}
+
+/// Seeds per visual arm in the test above.
+const VISUAL_SEEDS: usize = 2;

@@ -1,6 +1,8 @@
 //! The visual loop (issue 3): higher vision's accuracy against the renderer's
 //! ground truth, and an agent that learns Table 2 from pixels.
 
+mod common;
+
 use std::sync::{Arc, OnceLock};
 
 use glance::config::Config;
@@ -115,7 +117,7 @@ fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
     // than the top-down agent; and its AOI holds the light in at least one
     // percentage point fewer of the looks with a readable light in view.
     assert!(
-        rb <= rt - 1.0 || reds(&bottom) >= reds(&top) + 1.0,
+        common::bottom_up_does_worse((rt, reds(&top)), (rb, reds(&bottom))),
         "bottom-up rows {rb}, red lights {}; top-down rows {rt}, red lights {}",
         reds(&bottom),
         reds(&top)
