@@ -369,10 +369,14 @@ fn oracle_runs(
     run_jobs(&jobs, options.jobs, options.resume, stop, progress)
 }
 
+/// An arm of the learners table: name, summary, and for a visual arm (share
+/// of looks whose AOI held the light, looks with a readable light in view).
+type ArmView<'a> = (&'a str, &'a CriticSummary, Option<(f64, u64)>);
+
 impl Learners {
     /// Every arm, the visual ones last: name, summary, and (visual arms) the
     /// fraction of looks with a readable light in view whose AOI held it.
-    fn every_arm(&self) -> Vec<(&str, &CriticSummary, Option<(f64, u64)>)> {
+    fn every_arm(&self) -> Vec<ArmView<'_>> {
         let symbolic = self.arms.iter().map(|(k, c)| (k.as_str(), c, None));
         let visual = self.visual.iter().flat_map(|v| {
             v.arms.iter().map(|(k, c, st)| {
