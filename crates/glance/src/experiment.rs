@@ -169,8 +169,8 @@ pub const VISUAL_ARMS: [(&str, AttentionMode); 2] = [
 ];
 
 /// The visual arms' default budget: 5 seeds × 1000 episodes per arm (four
-/// arms), about three minutes on two cores; a visual step costs about a
-/// thousand symbolic ones.
+/// arms), about 250 s of CPU: two minutes on two free cores, five on this
+/// project's shared machine (a visual step costs about a thousand symbolic ones).
 pub const VISUAL_BUDGET: Budget = Budget {
     seeds: 5,
     episodes: 1000,

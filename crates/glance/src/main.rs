@@ -244,7 +244,7 @@ struct ExperimentArgs {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
-    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue (bottleneck: start again).
+    /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue (bottleneck: start again; learners --visual: the visual arms run again).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
     resume: Option<PathBuf>,
     /// No progress bar.
