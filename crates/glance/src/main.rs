@@ -331,10 +331,10 @@ struct ReproduceArgs {
     #[arg(long)]
     visual: bool,
     /// Seeds per agent in the visual section.
-    #[arg(long, default_value_t = glance::visual_report::Budget::default().seeds)]
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().seeds, requires = "visual")]
     visual_seeds: usize,
     /// Learning episodes per agent and seed in the visual section.
-    #[arg(long, default_value_t = glance::visual_report::Budget::default().episodes)]
+    #[arg(long, default_value_t = glance::visual_report::Budget::default().episodes, requires = "visual")]
     visual_episodes: usize,
 }
 

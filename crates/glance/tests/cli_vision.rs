@@ -175,6 +175,10 @@ fn reproduce_visual_writes_the_visual_section() {
         ]);
         assert!(err.contains(said), "{err}");
         assert!(!out_dir.exists(), "nothing is written for a refused flag");
+        // A visual budget without --visual is a mistake, not silently ignored.
+        let err = fails(&["reproduce", flag, "2", "--out", s(&out_dir), "-q"]);
+        assert!(err.contains("--visual"), "{err}");
+        assert!(!out_dir.exists(), "nothing is written for a refused flag");
     }
     let text = ok(&[
         "reproduce",
