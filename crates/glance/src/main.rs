@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use glance::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance::config::{Config, CriticKind};
-use glance::experiment::Settings;
+use glance::experiment::{self, Settings};
 use glance::run::{Setup, load_map};
 use glance::session::{self, Outcome, SessionOptions};
 use glance::{mapview, output, readout, report, reproduce};
@@ -605,8 +605,7 @@ fn start_or_resume(
     args: &ExperimentArgs,
     wanted: Settings,
     default_out: PathBuf,
-) -> Result<(Config, Settings, PathBuf)> {
-    use glance::experiment;
+) -> Result<(experiment::Options, Settings)> {
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
@@ -629,7 +628,7 @@ fn start_or_resume(
                 settings.experiment
             );
         }
-        return Ok((base, settings, dir.clone()));
+        return Ok((options(base, &settings, args, dir.clone()), settings));
     }
     if args.seeds == 0 {
         bail!("--seeds 0: the experiment needs at least one seed");
@@ -657,7 +656,27 @@ fn start_or_resume(
         "experiment.toml",
         toml::to_string(&settings).unwrap_or_default().as_bytes(),
     )?;
-    Ok((base, settings, out))
+    Ok((options(base, &settings, args, out), settings))
+}
+
+/// What an experiment runs with: the base configuration at the settings' first
+/// seed, the seeds, the workers and the folder.
+fn options(
+    base: Config,
+    settings: &Settings,
+    args: &ExperimentArgs,
+    out: PathBuf,
+) -> experiment::Options {
+    experiment::Options {
+        base: Config {
+            seed: settings.seed,
+            ..base
+        },
+        seeds: settings.seeds,
+        jobs: args.jobs,
+        out,
+        resume: args.resume.is_some(),
+    }
 }
 
 fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
@@ -672,25 +691,16 @@ fn cmd_reproduce(reproduce_args: ReproduceArgs) -> Result<ExitCode> {
     if reproduce_args.visual && budget.episodes == 0 {
         bail!("--visual-episodes 0: the visual agents need at least one episode");
     }
-    let (base, settings, out) = start_or_resume(
+    let (options, settings) = start_or_resume(
         "reproduce",
         args,
         Settings::default(),
         PathBuf::from("glance-reproduce"),
     )?;
+    let out = options.out.clone();
     let started = std::time::Instant::now();
-    let total = (base.episodes * settings.seeds * 2) as u64;
+    let total = (options.base.episodes * settings.seeds * 2) as u64;
     let pb = progress_bar(total, args.quiet, "reproducing");
-    let options = reproduce::Options {
-        base: Config {
-            seed: settings.seed,
-            ..base
-        },
-        seeds: settings.seeds,
-        jobs: args.jobs,
-        out: out.clone(),
-        resume: args.resume.is_some(),
-    };
     let ended = reproduce::run(options, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();
     let repro = match ended? {
@@ -752,24 +762,15 @@ fn visual_settings(
 }
 
 fn cmd_experiment(name: &str, args: ExperimentArgs, wanted: Settings) -> Result<ExitCode> {
-    use glance::experiment::{self, Ended};
-    let (base, settings, out) = start_or_resume(
+    use glance::experiment::Ended;
+    let (options, settings) = start_or_resume(
         name,
         &args,
         wanted,
         PathBuf::from("glance-experiments").join(name),
     )?;
+    let out = options.out.clone();
     let started = std::time::Instant::now();
-    let options = experiment::Options {
-        base: Config {
-            seed: settings.seed,
-            ..base
-        },
-        seeds: settings.seeds,
-        jobs: args.jobs,
-        out: out.clone(),
-        resume: args.resume.is_some(),
-    };
     let runs_per_seed = match name {
         "learners" => experiment::LEARNERS_ARMS,
         "bottleneck" => settings.plan().arms(&options.base)?.len(),
@@ -838,7 +839,7 @@ fn learners_visual(
     budget: Option<glance::visual_report::Budget>,
     quiet: bool,
 ) -> Result<glance::experiment::Ended<glance::experiment::Learners>> {
-    use glance::experiment::{self, Ended};
+    use glance::experiment::Ended;
     let Some(budget) = budget else {
         return Ok(Ended::Done(learners));
     };

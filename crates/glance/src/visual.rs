@@ -397,28 +397,16 @@ pub fn train_until(
         stream(cfg.seed, STREAM_EVAL),
     );
     let mut unused = stream(cfg.seed, STREAM_EVAL + 1);
-    let mut eval = Evaluation {
-        episodes: cfg.eval_episodes,
-        ..Evaluation::default()
-    };
-    let mut sum = 0.0;
-    for _ in 0..cfg.eval_episodes {
-        let m = run_episode(
+    let eval = Evaluation::of((0..cfg.eval_episodes).map(|_| {
+        run_episode(
             &mut env,
             &mut learner,
             Mode::Evaluate,
             cfg.episode_steps,
             &mut unused,
             None,
-        );
-        sum += m.avg_reward();
-        eval.off_road += m.off_road as u64;
-        eval.red_lights += m.red_lights as u64;
-        eval.signal_entries += m.signal_entries as u64;
-    }
-    if cfg.eval_episodes > 0 {
-        eval.avg_reward = sum / cfg.eval_episodes as f64;
-    }
+        )
+    }));
     Ok(Some(VisualRun {
         run: RunResult {
             config: cfg.clone(),
