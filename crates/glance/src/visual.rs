@@ -74,7 +74,8 @@ impl Default for VisualParams {
 }
 
 impl VisualParams {
-    fn attend(&self) -> AttendParams {
+    /// Where the AOI goes: its size and the weight of the other tiles.
+    pub fn attend(&self) -> AttendParams {
         AttendParams {
             outside: self.outside,
             ..AttendParams::new(self.render.tile)
@@ -268,6 +269,11 @@ impl Visual {
     /// The last rendered image.
     pub fn image(&self) -> &Image {
         &self.img
+    }
+
+    /// The early-vision analysis of the last rendered image (saliency, GIST maps).
+    pub fn analysis(&self) -> &Analysis {
+        &self.analysis
     }
 }
 

@@ -10,7 +10,7 @@ use glance::run::{Rng, STREAM_WORLD, Setup, stream};
 use glance::visual::{AttentionMode, Classifiers, Visual, VisualParams};
 use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
 use glance_vision::rng::mix;
-use glance_vision::saliency::{Params, analyse};
+use glance_vision::saliency::Analysis;
 use glance_vision::{Image, Rect, gist};
 use glance_world::{Action, Attention};
 use numpy::ndarray::Array3;
@@ -66,20 +66,21 @@ pub struct DriveVisual {
 impl DriveVisual {
     /// The image just perceived, what the AOI of `attention` holds, and its GIST.
     fn percept(&self) -> Result<Percept, String> {
-        let img: &Image = self.cell.borrow_dependent().perception().image();
-        let a = analyse(img, &Params::default()).map_err(|e| e.to_string())?;
+        // The analysis the pipeline made of this frame when it perceived it.
+        let perception = self.cell.borrow_dependent().perception();
+        let (img, a): (&Image, &Analysis) = (perception.image(), perception.analysis());
         let side = self.attend.aoi;
         let mut fovea = vec![0u8; side * side * 3];
         if let Some(loc) = self.attention.0 {
             let (_, r) = match self.vp.mode {
-                AttentionMode::TopDown => attend_top_down(&a, loc as usize, &self.attend),
-                AttentionMode::BottomUp => attend_bottom_up(&a, &self.attend),
+                AttentionMode::TopDown => attend_top_down(a, loc as usize, &self.attend),
+                AttentionMode::BottomUp => attend_bottom_up(a, &self.attend),
             };
             crop(img, r, side, &mut fovea);
         }
         Ok(Percept {
             fovea,
-            periphery: gist::gist(&a),
+            periphery: gist::gist(a),
             image: img.to_rgb8(),
         })
     }
@@ -175,10 +176,7 @@ impl DriveVisual {
         Ok(DriveVisual {
             cell,
             canvas: std::sync::OnceLock::new(),
-            attend: AttendParams {
-                outside: vp.outside,
-                ..AttendParams::new(vp.render.tile)
-            },
+            attend: vp.attend(),
             vp,
             classifiers,
             steps: 0,
