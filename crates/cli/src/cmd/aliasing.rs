@@ -1,0 +1,66 @@
+//! `glance aliasing DIR`: the states of a trained run that stand for several world situations.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args as ClapArgs;
+use glance_core::config::Config;
+use glance_core::qtable_file::read_qtable;
+use glance_core::setup::Setup;
+use glance_lab::aliasing::{self, Aliased, names};
+use glance_lab::folder::write_file;
+
+#[derive(ClapArgs)]
+pub struct Args {
+    /// A run folder (holding config.toml and qtable.json).
+    dir: PathBuf,
+    /// Greedy episodes to observe.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+}
+
+/// The table as text (one aliased state a line).
+fn table(setup: &Setup, rows: &[Aliased]) -> String {
+    let mut out = String::from(
+        "state    steps   situations (FL FF FR L F R sign digits: steps)   attend to tell apart\n",
+    );
+    for r in rows {
+        let sits: Vec<String> = r
+            .situations
+            .iter()
+            .map(|(s, n)| format!("{s}: {n}"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "{}  {:>6}   {:<46}  {}",
+            setup.format_state(r.state),
+            r.occurrences,
+            sits.join(", "),
+            names(&r.tells_apart)
+        );
+    }
+    out
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let dir = &args.dir;
+    let config = Config::from_file(&dir.join("config.toml")).with_context(|| {
+        format!(
+            "{}: not a run folder written by `glance train`",
+            dir.display()
+        )
+    })?;
+    let q = read_qtable(&dir.join("qtable.json"))?;
+    let setup = Setup::new(config)?;
+    let rows = aliasing::aliasing(&setup, &q, args.episodes)?;
+    print!("{}", table(&setup, &rows));
+    write_file(dir, "aliasing.csv", aliasing::csv(&setup, &rows).as_bytes())?;
+    println!(
+        "\n{} aliased states in {} greedy episodes; wrote {}",
+        rows.len(),
+        args.episodes,
+        dir.join("aliasing.csv").display()
+    );
+    Ok(())
+}

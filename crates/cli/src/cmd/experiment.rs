@@ -1,0 +1,308 @@
+//! `glance experiment learners|transfer|bottleneck`: experiments beyond the paper.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Result, bail};
+use clap::Subcommand;
+use glance_core::config::Config;
+use glance_core::setup::load_map;
+use glance_lab::pool::Ended;
+use glance_lab::{bottleneck, learners, transfer};
+use glance_report::experiments as report;
+
+use super::reproduce::start_or_resume;
+use crate::args::ExperimentArgs;
+use crate::progress::{INTERRUPTED, STOP, bar};
+
+#[derive(Subcommand)]
+pub enum Which {
+    /// Every learner (Q-learning, SARSA, Expected SARSA, Double Q, Q(λ)) on the map under both critics.
+    Learners {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// Add the visual arms: Q-learning from pixels with learned top-down attention and the bottom-up-only baseline, under both critics.
+        #[arg(long, conflicts_with = "resume")]
+        visual: bool,
+        /// Seeds per visual arm [default: 5].
+        #[arg(long, value_name = "N", requires = "visual")]
+        visual_seeds: Option<usize>,
+        /// Learning episodes per visual arm and seed [default: 1000].
+        #[arg(long, value_name = "E", requires = "visual")]
+        visual_episodes: Option<usize>,
+    },
+    /// Learn on a chain of maps carrying the Q-table, against the last map from scratch.
+    Transfer {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The chain of maps, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "a,b,c,d")]
+        maps: Vec<String>,
+    },
+    /// The bottleneck as a variable: attend at most k locations a step (k = 0…6), the oracle, and a sweep of attention_reward.
+    Bottleneck {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The k of the main arms (at most k locations attended per step), comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0,1,2,3,4,5,6",
+            conflicts_with = "resume"
+        )]
+        ks: Vec<usize>,
+        /// The k at which attention_reward is swept, comma-separated.
+        #[arg(
+            long = "sweep-k",
+            value_delimiter = ',',
+            default_value = "1,2",
+            conflicts_with = "resume"
+        )]
+        sweep_ks: Vec<usize>,
+        /// The swept values of attention_reward (per attended cell), comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_negative_numbers = true,
+            default_value = "0,-0.02,-0.05,-0.1,-0.2",
+            conflicts_with = "resume"
+        )]
+        attention_rewards: Vec<f64>,
+        /// Run the main arms and the oracle only, without the attention_reward sweep.
+        #[arg(long, conflicts_with_all = ["sweep_ks", "attention_rewards", "resume"])]
+        no_sweep: bool,
+    },
+}
+
+/// The default folder of experiment `name`.
+fn folder(name: &str) -> PathBuf {
+    PathBuf::from("glance-experiments").join(name)
+}
+
+/// What ending an experiment prints: the interrupted line, or the table and the files.
+fn finish(
+    name: &str,
+    out: &std::path::Path,
+    started: std::time::Instant,
+    ended: Ended<String>,
+    files: &str,
+) -> Result<ExitCode> {
+    match ended {
+        Ended::Done(table) => {
+            print!("{table}");
+            println!(
+                "\nwrote {} ({files}) in {:.1} s",
+                out.display(),
+                started.elapsed().as_secs_f64()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Ended::Interrupted { finished, total } => {
+            eprintln!(
+                "interrupted: {finished} of {total} runs finished, the others hold checkpoints; resume with: glance experiment {name} --resume {}",
+                out.display()
+            );
+            Ok(ExitCode::from(INTERRUPTED))
+        }
+    }
+}
+
+pub fn run(which: Which) -> Result<ExitCode> {
+    match which {
+        Which::Learners {
+            args,
+            visual,
+            visual_seeds,
+            visual_episodes,
+        } => run_learners(args, visual, visual_seeds, visual_episodes),
+        Which::Transfer { args, maps } => run_transfer(args, maps),
+        Which::Bottleneck {
+            args,
+            ks,
+            sweep_ks,
+            attention_rewards,
+            no_sweep,
+        } => {
+            let settings = bottleneck::Settings {
+                ks,
+                sweep_ks: if no_sweep { vec![] } else { sweep_ks },
+                attention_rewards: if no_sweep { vec![] } else { attention_rewards },
+            };
+            run_bottleneck(args, settings)
+        }
+    }
+}
+
+fn run_learners(
+    args: ExperimentArgs,
+    visual: bool,
+    seeds: Option<usize>,
+    episodes: Option<usize>,
+) -> Result<ExitCode> {
+    let settings = if visual {
+        let d = learners::VISUAL_BUDGET;
+        let (seeds, episodes) = (seeds.unwrap_or(d.seeds), episodes.unwrap_or(d.episodes));
+        if seeds == 0 {
+            bail!("--visual-seeds 0: the visual arms need at least one seed");
+        }
+        if episodes == 0 {
+            bail!("--visual-episodes 0: the visual arms need at least one episode");
+        }
+        learners::Settings {
+            visual_seeds: Some(seeds),
+            visual_episodes: Some(episodes),
+        }
+    } else {
+        learners::Settings::default()
+    };
+    let (options, settings) = start_or_resume(
+        "learners",
+        &args,
+        &Config::default(),
+        settings,
+        |_, _| Ok(()),
+        folder("learners"),
+    )?;
+    let out = options.out.clone();
+    let started = std::time::Instant::now();
+    let total = (options.base.episodes * options.seeds * learners::LEARNERS_ARMS) as u64;
+    let pb = bar(total, args.quiet, "learners");
+    let ended = learners::learners(options, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let mut l = match ended? {
+        Ended::Done(l) => l,
+        Ended::Interrupted { finished, total } => {
+            return finish(
+                "learners",
+                &out,
+                started,
+                Ended::Interrupted { finished, total },
+                "",
+            );
+        }
+    };
+    if let Some(budget) = settings.visual_budget() {
+        if !args.quiet {
+            eprintln!(
+                "visual arms: training higher vision, then {} seeds × {} episodes per arm…",
+                budget.seeds, budget.episodes
+            );
+        }
+        let pb = bar(learners::visual_episodes(budget), args.quiet, "visual arms");
+        let ended = learners::visual_arms(&l.options, budget, &STOP, &|n| pb.inc(n));
+        pb.finish_and_clear();
+        match ended? {
+            Ended::Done(v) => l.visual = Some(v),
+            Ended::Interrupted { finished, total } => {
+                let symbolic = l.options.seeds * learners::LEARNERS_ARMS;
+                return finish(
+                    "learners",
+                    &out,
+                    started,
+                    Ended::Interrupted {
+                        finished: symbolic + finished,
+                        total: symbolic + total,
+                    },
+                    "",
+                );
+            }
+        }
+    }
+    l.write()?;
+    glance_report::run::render_runs(&out)?;
+    report::learners::write(&l)?;
+    glance_report::html::write(&out, None)?;
+    finish(
+        "learners",
+        &out,
+        started,
+        Ended::Done(report::learners::terminal(&l)),
+        "report.md, report.html, curves.png",
+    )
+}
+
+fn run_transfer(args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
+    let (options, settings) = start_or_resume(
+        "transfer",
+        &args,
+        &transfer::defaults(),
+        transfer::Settings { maps },
+        |_, s| {
+            for m in &s.maps {
+                load_map(m).map_err(|e| anyhow::anyhow!("--maps: {e}"))?;
+            }
+            Ok(())
+        },
+        folder("transfer"),
+    )?;
+    let out = options.out.clone();
+    let started = std::time::Instant::now();
+    let total = (options.base.episodes * options.seeds * (settings.maps.len() + 1)) as u64;
+    let pb = bar(total, args.quiet, "transfer");
+    let ended = transfer::transfer(options, settings.maps, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let t = match ended? {
+        Ended::Done(t) => t,
+        Ended::Interrupted { finished, total } => {
+            return finish(
+                "transfer",
+                &out,
+                started,
+                Ended::Interrupted { finished, total },
+                "",
+            );
+        }
+    };
+    t.write()?;
+    glance_report::run::render_runs(&out)?;
+    report::transfer::write(&t)?;
+    glance_report::html::write(&out, None)?;
+    finish(
+        "transfer",
+        &out,
+        started,
+        Ended::Done(report::transfer::terminal(&t)),
+        "report.md, report.html, curves.png",
+    )
+}
+
+fn run_bottleneck(args: ExperimentArgs, settings: bottleneck::Settings) -> Result<ExitCode> {
+    let (options, settings) = start_or_resume(
+        "bottleneck",
+        &args,
+        &bottleneck::defaults(),
+        settings,
+        |base, s| Ok(s.plan().check(base)?),
+        folder("bottleneck"),
+    )?;
+    let out = options.out.clone();
+    let started = std::time::Instant::now();
+    let plan = settings.plan();
+    let arms = plan.arms(&options.base)?.len();
+    let total = (options.base.episodes * options.seeds * arms) as u64;
+    let pb = bar(total, args.quiet, "bottleneck");
+    let ended = bottleneck::bottleneck(options, plan, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let b = match ended? {
+        Ended::Done(b) => b,
+        Ended::Interrupted { finished, total } => {
+            return finish(
+                "bottleneck",
+                &out,
+                started,
+                Ended::Interrupted { finished, total },
+                "",
+            );
+        }
+    };
+    b.write()?;
+    report::bottleneck::write(&b)?;
+    glance_report::html::write(&out, None)?;
+    finish(
+        "bottleneck",
+        &out,
+        started,
+        Ended::Done(report::bottleneck::terminal(&b)),
+        "report.md, report.html, bottleneck.csv, runs.csv, reward-vs-k.png, speed-vs-k.png, curves.png",
+    )
+}

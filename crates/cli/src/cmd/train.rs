@@ -1,0 +1,216 @@
+//! `glance train`: one run in its folder, resumable.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Result, bail};
+use clap::Args as ClapArgs;
+use glance_core::checkpoint::{CHECKPOINT_FILE, Checkpoint};
+use glance_core::config::Config;
+use glance_core::readout::{check_rules, paper_shaped};
+use glance_core::setup::{Preset, Setup};
+use glance_core::trainer::RunResult;
+use glance_lab::files::{RunFiles, is_finished};
+use glance_lab::folder::{prepare_dir, write_file};
+use glance_lab::session::{self, Finished, Outcome, SessionOptions};
+use glance_lab::stats::{MA_WINDOW, curve, moving_average};
+use glance_lab::visual::accuracies;
+
+use crate::args::{ConfigArgs, build_config};
+use crate::progress::{INTERRUPTED, STOP, bar};
+
+#[derive(ClapArgs)]
+pub struct Args {
+    #[command(flatten)]
+    common: ConfigArgs,
+    /// A built-in map name (a–d) or a map file.
+    #[arg(long)]
+    map: Option<String>,
+    /// The critic.
+    #[arg(long, value_parser = ["rules", "traffic"])]
+    critic: Option<String>,
+    /// The seed of every random stream.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// The world the agent perceives: the paper's symbols, or rendered pixels
+    /// through saliency and recognition (top-down, or bottom-up-only attention).
+    /// Sets the configuration key `perception`.
+    #[arg(long, value_parser = ["symbolic", "visual", "visual-bottom-up"])]
+    world: Option<String>,
+    /// Output folder [default: glance-runs/MAP-CRITIC-seedSEED].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the results already in the output folder.
+    #[arg(long)]
+    force: bool,
+    /// Write a checkpoint every N episodes (Ctrl-C always writes one).
+    #[arg(long, value_name = "N")]
+    checkpoint_every: Option<usize>,
+    /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "map", "critic", "seed", "out", "force", "world"])]
+    resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// The folder a run's files go to, when `--out` is not given.
+fn default_run_dir(cfg: &Config) -> PathBuf {
+    let map = Path::new(&cfg.map)
+        .file_stem()
+        .map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("glance-runs").join(format!("{map}-{}-seed{}", cfg.critic.name(), cfg.seed))
+}
+
+pub fn run(args: Args) -> Result<ExitCode> {
+    let (config, out, resume) = match &args.resume {
+        Some(dir) => {
+            let config = match Checkpoint::read(dir)? {
+                Some(ckpt) => ckpt.config,
+                None if is_finished(dir, RunFiles::Table) => {
+                    bail!(
+                        "{}: the run there is finished; there is nothing to resume",
+                        dir.display()
+                    )
+                }
+                None => bail!(
+                    "{}: no {CHECKPOINT_FILE} to resume from; start a run with `glance train --out {}`",
+                    dir.display(),
+                    dir.display()
+                ),
+            };
+            (config, dir.clone(), true)
+        }
+        None => {
+            let mut config = build_config(
+                &args.common,
+                &[
+                    ("map", args.map.clone()),
+                    ("critic", args.critic.clone()),
+                    ("perception", args.world.clone()),
+                ],
+            )?;
+            if let Some(seed) = args.seed {
+                config.seed = seed;
+            }
+            let out = args.out.clone().unwrap_or_else(|| default_run_dir(&config));
+            (config, out, false)
+        }
+    };
+    if args.checkpoint_every == Some(0) {
+        bail!("--checkpoint-every 0: give a number of episodes, at least 1");
+    }
+    if config.perception.is_visual() && !args.quiet {
+        eprintln!(
+            "training higher vision on {} rendered images…",
+            config.train_images
+        );
+    }
+    // Everything is checked before the folder is touched.
+    let setup = Setup::new(config)?;
+    if !resume {
+        prepare_dir(
+            &out,
+            args.force,
+            &["config.toml", "metrics.csv", CHECKPOINT_FILE],
+        )?;
+    }
+    let files = if setup.preset().paper_shaped() {
+        RunFiles::Table
+    } else {
+        RunFiles::Sight
+    };
+    let cfg = &setup.config;
+    let pb = bar(cfg.episodes as u64, args.quiet, "training");
+    let options = SessionOptions {
+        checkpoint_every: args.checkpoint_every,
+        resume,
+        files,
+    };
+    let outcome = session::run_in_dir(&setup, &out, options, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let result = match outcome? {
+        Outcome::Finished(Finished::ReadSight(_)) => {
+            bail!("{}: the run there is finished", out.display())
+        }
+        Outcome::Finished(run) => run.into_run()?,
+        Outcome::Interrupted { done, of } => {
+            eprintln!(
+                "interrupted after episode {done} of {of}; the checkpoint is in {}; resume with: glance train --resume {}",
+                out.join(CHECKPOINT_FILE).display(),
+                out.display()
+            );
+            return Ok(ExitCode::from(INTERRUPTED));
+        }
+    };
+    if paper_shaped(&result.q) {
+        glance_report::run::write_run(&out, &result, &setup.rules)?;
+    }
+    if let Preset::Visual(_) = setup.preset() {
+        vision_note(&setup, &out, &result, args.quiet)?;
+    }
+    if !args.quiet {
+        summary(&setup, &out, &result)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `vision.md` of a visual run: higher vision's accuracy and what attention did.
+fn vision_note(setup: &Setup, out: &Path, run: &RunResult, quiet: bool) -> Result<()> {
+    let (Some(classifiers), Some(stats)) = (setup.classifiers(), run.vision) else {
+        return Ok(());
+    };
+    let vp = setup.visual_params();
+    let (clean, noisy) = accuracies(classifiers, &vp)?;
+    let world = setup.config.perception.name();
+    write_file(
+        out,
+        "vision.md",
+        glance_report::experiments::visual::run_note(world, &vp, &clean, &noisy, &stats).as_bytes(),
+    )?;
+    if !quiet {
+        println!(
+            "{world}: sign accuracy {:.1}% noise-free, {:.1}% with noise; occupancy digits {:.1}% / {:.1}%; AOI on the light in {} of {} looks with a light in view",
+            100.0 * clean.sign,
+            100.0 * noisy.sign,
+            100.0 * clean.digits,
+            100.0 * noisy.digits,
+            stats.learning.aoi_on_light,
+            stats.learning.looks_with_light
+        );
+    }
+    Ok(())
+}
+
+fn summary(setup: &Setup, out: &Path, run: &RunResult) -> Result<()> {
+    let cfg = &setup.config;
+    println!(
+        "map {}, {} critic, seed {}: {} episodes; final 50-episode average reward {:.3}",
+        cfg.map,
+        cfg.critic.name(),
+        cfg.seed,
+        cfg.episodes,
+        moving_average(&curve(run), MA_WINDOW)
+            .last()
+            .copied()
+            .unwrap_or(0.0)
+    );
+    let evaluation = format!(
+        "evaluation: {} red lights in {} entries into signalised intersections, {} off-road moves, in {} episodes",
+        run.eval.red_lights, run.eval.signal_entries, run.eval.off_road, run.eval.episodes
+    );
+    if paper_shaped(&run.q) {
+        let matches = check_rules(&setup.rules, &run.q)?;
+        println!(
+            "Table 2 rows matched: {} of {} (motor {}, attention {}); {evaluation}",
+            matches.iter().filter(|m| m.full()).count(),
+            matches.len(),
+            matches.iter().filter(|m| m.motor).count(),
+            matches.iter().filter(|m| m.attention).count(),
+        );
+    } else {
+        println!("{}: {evaluation}", cfg.sight().name());
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}

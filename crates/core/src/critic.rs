@@ -1,0 +1,328 @@
+//! The critic (Fig. 1): the reward for an augmented action (SPEC §5).
+//!
+//! Two critics: the paper's designer rules (Table 2, read from a TOML file) and
+//! a traffic critic that judges only consequences. Off-road earns
+//! `off_road_reward` under both, replacing every other reward of the step.
+
+use glance_world::{Action, Attention, Motor, StepOutcome};
+use serde::Deserialize;
+
+use crate::action::Look;
+use crate::config::Config;
+use crate::state;
+
+/// The built-in rules: Table 2 of the paper, the file `rules/table2.toml`
+/// (the one source of Table 2: the read-out's expectations come from it too).
+pub const TABLE2_RULES: &str = include_str!("../../../rules/table2.toml");
+
+/// What the built-in rules file is called in messages.
+pub const TABLE2_NAME: &str = "<built-in Table 2 rules>";
+
+/// One designer rule: in `state`, `action` earns `reward`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rule {
+    /// How tables name the rule: its `label` key, else its 1-based place in the file.
+    pub label: String,
+    pub state: usize,
+    pub action: Action,
+    pub reward: f64,
+    /// The situation the rule is for (its `comment` key).
+    pub comment: String,
+}
+
+/// A rules file that could not be read, with where and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct RulesError(pub String);
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RulesFile {
+    #[serde(default)]
+    rule: Vec<RuleEntry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RuleEntry {
+    #[serde(default)]
+    label: Option<String>,
+    state: toml::Spanned<String>,
+    action: toml::Spanned<String>,
+    attention: toml::Spanned<String>,
+    reward: toml::Spanned<f64>,
+    #[serde(default)]
+    comment: String,
+}
+
+/// Parse a rules file; `file` names it in error messages.
+pub fn parse_rules(file: &str, src: &str) -> Result<Vec<Rule>, RulesError> {
+    let at = |offset: usize, what: String, fix: &str| {
+        let (line, col) = crate::config::line_col(src, offset);
+        RulesError(format!("{file}:{line}:{col}: {what}; {fix}"))
+    };
+    let parsed: RulesFile = toml::from_str(src).map_err(|e| {
+        let off = e.span().map_or(0, |s| s.start);
+        at(
+            off,
+            e.message().trim().replace("field", "key"),
+            "a rules file is a list of [[rule]] tables with state, action, attention, reward and an optional label and comment",
+        )
+    })?;
+    let mut rules: Vec<Rule> = Vec::new();
+    for (i, entry) in parsed.rule.into_iter().enumerate() {
+        let s = entry.state.get_ref();
+        let st = state::parse(s).ok_or_else(|| {
+            at(
+                entry.state.span().start,
+                format!("state {s:?} is not a seven-digit state"),
+                "write six occupancy digits 0/1 (FL FF FR L F R) and a sign digit 9, 2 or 3",
+            )
+        })?;
+        let motor = Motor::parse(entry.action.get_ref()).ok_or_else(|| {
+            at(
+                entry.action.span().start,
+                format!("unknown action {:?}", entry.action.get_ref()),
+                "use one of F, TR, TL, N",
+            )
+        })?;
+        let attention = Attention::parse(entry.attention.get_ref()).ok_or_else(|| {
+            at(
+                entry.attention.span().start,
+                format!("unknown attention {:?}", entry.attention.get_ref()),
+                "use one of FL, FF, FR, L, F, R, N",
+            )
+        })?;
+        let reward = *entry.reward.get_ref();
+        if !reward.is_finite() {
+            return Err(at(
+                entry.reward.span().start,
+                format!("reward {reward} is not finite"),
+                "give a finite number",
+            ));
+        }
+        if rules.iter().any(|r| r.state == st) {
+            return Err(at(
+                entry.state.span().start,
+                format!("a second rule for state {s}"),
+                "give each state at most one rule",
+            ));
+        }
+        rules.push(Rule {
+            label: entry.label.unwrap_or_else(|| (i + 1).to_string()),
+            state: st,
+            action: Action { motor, attention },
+            reward,
+            comment: entry.comment,
+        });
+    }
+    Ok(rules)
+}
+
+/// Table 2 of the paper, from the built-in rules file.
+pub fn table2() -> Vec<Rule> {
+    // The built-in file is checked by a test; it cannot fail to parse.
+    parse_rules(TABLE2_NAME, TABLE2_RULES).unwrap_or_default()
+}
+
+/// A typed action as one number, for the rule critic's comparison.
+#[inline(always)]
+fn key(motor: Motor, look: Look) -> u16 {
+    (motor as u16) << 8 | look.0 as u16
+}
+
+/// The rewards of a critic, as configuration keys.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Critic {
+    /// The paper's designer rules (Table 2).
+    Rules {
+        /// Per state: the rule's action (motor and look as one key) and reward.
+        table: Vec<Option<(u16, f64)>>,
+        wrong: f64,
+        default: f64,
+        off_road: f64,
+    },
+    /// Consequences only: moving, stopping, red lights, attention cost.
+    Traffic {
+        move_reward: f64,
+        stop: f64,
+        red_light: f64,
+        /// Added once per attended cell (0 when the agent does not choose: the oracle).
+        per_cell: f64,
+        off_road: f64,
+    },
+}
+
+impl Critic {
+    /// The rule critic for `rules`, with the rewards of `config`.
+    pub fn rules(rules: &[Rule], config: &Config) -> Critic {
+        let mut table = vec![None; state::N_STATES];
+        for r in rules {
+            table[r.state] = Some((
+                key(r.action.motor, Look::attention(r.action.attention)),
+                r.reward,
+            ));
+        }
+        Critic::Rules {
+            table,
+            wrong: config.wrong_rule_reward,
+            default: config.default_reward,
+            off_road: config.off_road_reward,
+        }
+    }
+
+    /// The traffic critic with the rewards of `config`; `chooses` is false for
+    /// an agent that does not choose its attention (the oracle: no cost).
+    pub fn traffic(config: &Config, chooses: bool) -> Critic {
+        Critic::Traffic {
+            move_reward: config.move_reward,
+            stop: config.stop_reward,
+            red_light: config.red_light_reward,
+            per_cell: if chooses {
+                config.attention_reward
+            } else {
+                0.0
+            },
+            off_road: config.off_road_reward,
+        }
+    }
+
+    /// The reward for the action (`motor`, `look`) taken in state `s`, whose move did `out`.
+    #[inline(always)]
+    pub fn reward(&self, s: usize, motor: Motor, look: Look, out: StepOutcome) -> f64 {
+        match self {
+            Critic::Rules {
+                table,
+                wrong,
+                default,
+                off_road,
+            } => {
+                if out.off_road {
+                    *off_road
+                } else {
+                    match table[s] {
+                        Some((k, rr)) if k == key(motor, look) => rr,
+                        Some(_) => *wrong,
+                        None => *default,
+                    }
+                }
+            }
+            Critic::Traffic {
+                move_reward,
+                stop,
+                red_light,
+                per_cell,
+                off_road,
+            } => {
+                if out.off_road {
+                    return *off_road;
+                }
+                let mut r = if motor == Motor::N {
+                    *stop
+                } else {
+                    *move_reward
+                };
+                if out.red_light {
+                    r += red_light;
+                }
+                let cells = look.count();
+                if cells > 0 {
+                    r += per_cell * f64::from(cells);
+                }
+                r
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn act(s: &str) -> (Motor, Look) {
+        let a = Action::parse(s).unwrap();
+        (a.motor, Look::attention(a.attention))
+    }
+
+    fn pay(critic: &Critic, s: usize, a: &str, out: StepOutcome) -> f64 {
+        let (m, l) = act(a);
+        critic.reward(s, m, l, out)
+    }
+
+    #[test]
+    fn table2_file_parses_to_four_rules() {
+        let rules = parse_rules("table2.toml", TABLE2_RULES).unwrap();
+        assert_eq!(rules.len(), 4);
+        assert_eq!(state::format(rules[1].state), "1010002");
+        assert_eq!(rules[1].action.to_string(), "N+FR");
+    }
+
+    #[test]
+    fn rule_critic_pays_the_rule_the_wrong_action_and_the_default() {
+        let cfg = Config::default();
+        let critic = Critic::rules(&parse_rules("t", TABLE2_RULES).unwrap(), &cfg);
+        let s = state::parse("0001019").unwrap();
+        let ok = StepOutcome::default();
+        assert_eq!(pay(&critic, s, "F+FR", ok), 3.0);
+        assert_eq!(pay(&critic, s, "F+N", ok), -1.0);
+        let other = state::parse("1110009").unwrap();
+        assert_eq!(pay(&critic, other, "TR+N", ok), 0.0);
+        let off = StepOutcome {
+            off_road: true,
+            ..StepOutcome::default()
+        };
+        assert_eq!(pay(&critic, s, "F+FR", off), -2.0);
+    }
+
+    #[test]
+    fn traffic_critic_judges_consequences() {
+        let critic = Critic::traffic(&Config::default(), true);
+        let s = 0;
+        let ok = StepOutcome::default();
+        assert_eq!(pay(&critic, s, "F+N", ok), 1.0);
+        assert_eq!(pay(&critic, s, "N+N", ok), -0.5);
+        assert_eq!(pay(&critic, s, "N+FR", ok), -0.55);
+        let red = StepOutcome {
+            red_light: true,
+            signal_entry: true,
+            ..StepOutcome::default()
+        };
+        assert_eq!(pay(&critic, s, "F+FR", red), 1.0 - 10.0 - 0.05);
+        let off = StepOutcome {
+            off_road: true,
+            ..StepOutcome::default()
+        };
+        assert_eq!(pay(&critic, s, "TR+FR", off), -2.0);
+    }
+
+    #[test]
+    fn rules_errors_name_file_line_and_column() {
+        let bad = "[[rule]]\nstate = \"0001014\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n";
+        let e = parse_rules("my.toml", bad).unwrap_err().0;
+        assert!(e.starts_with("my.toml:2:9: state \"0001014\""), "{e}");
+        let dup = format!(
+            "{}{}",
+            "[[rule]]\nstate = \"0001019\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n",
+            "[[rule]]\nstate = \"0001019\"\naction = \"N\"\nattention = \"N\"\nreward = 1\n"
+        );
+        let e = parse_rules("my.toml", &dup).unwrap_err().0;
+        assert!(
+            e.starts_with("my.toml:7:9: a second rule for state 0001019"),
+            "{e}"
+        );
+        let e = parse_rules(
+            "my.toml",
+            "[[rule]]\nstate = \"0001019\"\naction = \"JUMP\"\nattention = \"FR\"\nreward = 3\n",
+        )
+        .unwrap_err()
+        .0;
+        assert!(
+            e.contains("my.toml:3:10: unknown action \"JUMP\"; use one of F, TR, TL, N"),
+            "{e}"
+        );
+        let e = parse_rules("my.toml", "[[rule]]\nstate = \"0001019\"\nactoin = \"F\"\n")
+            .unwrap_err()
+            .0;
+        assert!(e.starts_with("my.toml:3:1: unknown key `actoin`"), "{e}");
+    }
+}

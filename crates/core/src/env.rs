@@ -1,0 +1,233 @@
+//! The episode loop: the whole of Fig. 1 and Table 1, one step at a time.
+//!
+//! [`Env`] is the world as the agent meets it; [`run_episode`] ties it to a
+//! learner. Every run of glance, symbolic or visual, one cell or a set of
+//! cells, learning or evaluating, goes through these two: the perception and
+//! the action space are type parameters, so each preset is compiled into its
+//! own loop with nothing paid for the generality.
+
+use glance_learn::Learner;
+use glance_world::{Attention, Motor, PoseId, StepOutcome, World, WorldState};
+use rand::Rng;
+
+use crate::action::{ActionSpace, Look};
+use crate::critic::Critic;
+use crate::metrics::EpisodeMetrics;
+use crate::perception::Perception;
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// The state perceived after the step (sₜ₊₁).
+    pub state: usize,
+    /// The critic's reward rₜ.
+    pub reward: f64,
+    /// What the motor action did.
+    pub outcome: StepOutcome,
+    /// The motor action taken.
+    pub motor: Motor,
+    /// The cells attended with it: they filtered the percept sₜ₊₁.
+    pub look: Look,
+}
+
+/// The environment of one agent: a world, its perception pipeline, its action
+/// space, its critic, and the dynamic state of the current episode.
+#[derive(Clone, Debug)]
+pub struct Env<'a, P, A, R> {
+    world: &'a World,
+    critic: &'a Critic,
+    perception: P,
+    actions: A,
+    rng: R,
+    ws: WorldState,
+    state: usize,
+}
+
+impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
+    /// An environment whose world draws its randomness (starts, lights) from `rng`.
+    /// Call [`Env::reset`] before the first step.
+    pub fn new(world: &'a World, perception: P, actions: A, critic: &'a Critic, rng: R) -> Self {
+        let ws = world.initial_state();
+        let mut env = Env {
+            world,
+            critic,
+            perception,
+            actions,
+            rng,
+            ws,
+            state: 0,
+        };
+        let first = env.actions.first_look();
+        env.state = env.perception.perceive(world, &env.ws, first);
+        env
+    }
+
+    /// Start an episode: a random start pose and light phases. The first state
+    /// attends nothing (its sign digits are 9), except for the oracle's.
+    pub fn reset(&mut self) -> usize {
+        self.ws = self.world.reset(&mut self.rng);
+        let first = self.actions.first_look();
+        self.state = self.perception.perceive(self.world, &self.ws, first);
+        self.state
+    }
+
+    /// Put the agent at `pose` and perceive it with the first look (tests, demonstrations).
+    pub fn place(&mut self, pose: PoseId) -> usize {
+        self.world.place(&mut self.ws, pose);
+        let first = self.actions.first_look();
+        self.state = self.perception.perceive(self.world, &self.ws, first);
+        self.state
+    }
+
+    /// The current state sₜ.
+    pub fn state(&self) -> usize {
+        self.state
+    }
+
+    /// The world's dynamic state (pose, light phases).
+    pub fn world_state(&self) -> &WorldState {
+        &self.ws
+    }
+
+    /// The world's dynamic state, to change (tests, demonstrations).
+    pub fn world_state_mut(&mut self) -> &mut WorldState {
+        &mut self.ws
+    }
+
+    /// The compiled world.
+    pub fn world(&self) -> &'a World {
+        self.world
+    }
+
+    /// The perception pipeline.
+    pub fn perception(&self) -> &P {
+        &self.perception
+    }
+
+    /// The perception pipeline, to restore (checkpoints).
+    pub fn perception_mut(&mut self) -> &mut P {
+        &mut self.perception
+    }
+
+    /// The action space.
+    pub fn actions(&self) -> &A {
+        &self.actions
+    }
+
+    /// The world's random generator (for checkpoints).
+    pub fn rng(&self) -> &R {
+        &self.rng
+    }
+
+    /// Take action `action` of the action space in the current state.
+    ///
+    /// The step is the paper's loop (Fig. 1, Table 1), after the learner chose
+    /// aₜ = (m, b) from sₜ:
+    /// 1. **act**: decode aₜ into the motor action m and the look b;
+    /// 2. **world**: m moves the agent, red lights judged against the lights
+    ///    the agent just perceived; then every light phase may flip;
+    /// 3. **sense, attend, recognise, state**: the new percept, filtered by the
+    ///    look b chosen with m (Table 1 timing), becomes sₜ₊₁;
+    /// 4. **reward**: the critic judges (sₜ, m, b) and what the move did.
+    #[inline(always)]
+    pub fn step(&mut self, action: usize) -> Transition {
+        let (motor, look) = self.actions.decode(action);
+        let outcome = self.world.step(&mut self.ws, motor, &mut self.rng);
+        let next = self.perception.perceive(self.world, &self.ws, look);
+        let reward = self.critic.reward(self.state, motor, look, outcome);
+        self.state = next;
+        Transition {
+            state: next,
+            reward,
+            outcome,
+            motor,
+            look,
+        }
+    }
+}
+
+/// Whether the agent learns or is evaluated greedily.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Explore with the learner's policy and update Q after every step.
+    Learn,
+    /// The greedy policy, ties toward the lowest action index, no updates.
+    Evaluate,
+}
+
+/// Something that watches an episode step by step (replays, state counts).
+/// Its methods do nothing by default; `()` watches nothing, at no cost.
+pub trait Observer {
+    /// The episode started in `state` with the world `ws`.
+    #[inline(always)]
+    fn start(&mut self, _ws: &WorldState, _state: usize) {}
+    /// In `state` the agent took `action`; `t` is what it did, `after` the world now.
+    #[inline(always)]
+    fn step(&mut self, _state: usize, _action: usize, _t: &Transition, _after: &WorldState) {}
+}
+
+impl Observer for () {}
+
+/// Run one episode of `steps` steps: reset `env`, then at every step the
+/// learner picks aₜ from sₜ ([`Learner::act`], or the greedy action when
+/// evaluating), [`Env::step`] runs the world, perception and critic, and the
+/// learner updates Q(sₜ, aₜ) from rₜ and sₜ₊₁ ([`Learner::learn`]).
+///
+/// The loop sees states only as numbers from the environment's perception, so
+/// a visual pipeline plugs in without changing it. `observer` sees every step.
+#[inline]
+pub fn run_episode<P, A, L, R, O>(
+    env: &mut Env<'_, P, A, R>,
+    learner: &mut L,
+    mode: Mode,
+    steps: usize,
+    agent_rng: &mut R,
+    observer: &mut O,
+) -> EpisodeMetrics
+where
+    P: Perception,
+    A: ActionSpace,
+    L: Learner,
+    R: Rng,
+    O: Observer,
+{
+    let mut m = EpisodeMetrics::default();
+    let mut s = env.reset();
+    observer.start(env.world_state(), s);
+    for _ in 0..steps {
+        let a = match mode {
+            Mode::Learn => learner.act(s, agent_rng),
+            Mode::Evaluate => learner.greedy(s, agent_rng),
+        };
+        let t = env.step(a);
+        if mode == Mode::Learn {
+            learner.learn(s, a, t.reward, t.state, agent_rng);
+        }
+        m.total_reward += t.reward;
+        m.steps += 1;
+        m.off_road += t.outcome.off_road as u32;
+        m.red_lights += t.outcome.red_light as u32;
+        m.signal_entries += t.outcome.signal_entry as u32;
+        count_look(&mut m.attention, t.look);
+        observer.step(s, a, &t, env.world_state());
+        s = t.state;
+    }
+    m
+}
+
+/// Count a look per attended location, or as `N` when nothing was attended.
+#[inline(always)]
+fn count_look(attention: &mut [u32; Attention::COUNT], look: Look) {
+    let bits = look.0;
+    if bits == 0 {
+        attention[Attention::NULL.index()] += 1;
+    } else if bits & (bits - 1) == 0 {
+        if let Some(c) = attention.get_mut(bits.trailing_zeros() as usize) {
+            *c += 1;
+        }
+    } else {
+        for loc in look.locations() {
+            attention[loc as usize] += 1;
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! `qtable.json`: a learned table of the paper's states and actions, each
+//! visited state by its seven-digit code and its values and visits by action name.
+
+use std::path::Path;
+
+use glance_learn::QTable;
+use glance_world::Action;
+use serde_json::{Map, Value, json};
+
+use crate::io::read_text;
+use crate::state;
+
+/// The format name and version written into every Q-table file.
+pub const QTABLE_FORMAT: &str = "glance-qtable";
+/// The Q-table file version this build reads and writes.
+pub const QTABLE_VERSION: u64 = 1;
+
+/// A `qtable.json` that cannot be read; the message names the file.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct QTableError(pub String);
+
+/// `qtable.json` of a table over the paper's states and actions.
+pub fn qtable_json(q: &QTable) -> String {
+    let names: Vec<String> = Action::all().map(|a| a.to_string()).collect();
+    let mut states = Map::new();
+    for s in 0..q.n_states() {
+        if q.state_visits(s) == 0 {
+            continue;
+        }
+        let mut values = Map::new();
+        let mut visits = Map::new();
+        for (a, name) in names.iter().enumerate() {
+            values.insert(name.clone(), json!(q.get(s, a)));
+            visits.insert(name.clone(), json!(q.visits(s, a)));
+        }
+        states.insert(
+            state::format(s),
+            json!({
+                "greedy": names.get(q.greedy(s)).cloned().unwrap_or_default(),
+                "visits": q.state_visits(s),
+                "q": values,
+                "action_visits": visits,
+            }),
+        );
+    }
+    let doc = json!({
+        "format": QTABLE_FORMAT,
+        "version": QTABLE_VERSION,
+        "actions": names,
+        "states": states,
+    });
+    let mut text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+    text.push('\n');
+    text
+}
+
+/// Read a `qtable.json` back; every problem names the file.
+pub fn read_qtable(path: &Path) -> Result<QTable, QTableError> {
+    let text = read_text(path)
+        .map_err(|e| QTableError(format!("{}: cannot read the Q-table: {e}", path.display())))?;
+    parse_qtable(&path.display().to_string(), &text)
+}
+
+/// Parse the text of a `qtable.json`; `name` names it in every error.
+pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
+    let bad = |what: &str| QTableError(format!("{name}: {what}"));
+    let doc: Value = serde_json::from_str(text)
+        .map_err(|e| bad(&format!("not a glance Q-table (invalid JSON: {e})")))?;
+    if doc.get("format").and_then(Value::as_str) != Some(QTABLE_FORMAT) {
+        return Err(bad(
+            "not a glance Q-table (no \"format\": \"glance-qtable\")",
+        ));
+    }
+    match doc.get("version").and_then(Value::as_u64) {
+        Some(QTABLE_VERSION) => {}
+        Some(v) => {
+            return Err(bad(&format!(
+                "Q-table format version {v}; this glance reads version {QTABLE_VERSION}"
+            )));
+        }
+        None => return Err(bad("the Q-table has no format version")),
+    }
+    let states = doc
+        .get("states")
+        .and_then(Value::as_object)
+        .ok_or_else(|| bad("the Q-table has no \"states\" object"))?;
+    if states.is_empty() {
+        return Err(bad(
+            "the Q-table holds no state (a run writes every state it visited)",
+        ));
+    }
+    let mut values = vec![0.0; state::N_STATES * Action::COUNT];
+    let mut visits = vec![0u32; state::N_STATES * Action::COUNT];
+    for (code, entry) in states {
+        let s = state::parse(code)
+            .ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
+        let qv = entry.get("q").and_then(Value::as_object);
+        let nv = entry.get("action_visits").and_then(Value::as_object);
+        let (Some(qv), Some(nv)) = (qv, nv) else {
+            return Err(bad(&format!(
+                "state {code} lacks \"q\" or \"action_visits\""
+            )));
+        };
+        for key in qv.keys().chain(nv.keys()) {
+            if Action::parse(key).is_none() {
+                return Err(bad(&format!(
+                    "state {code}: unknown action {key:?}; actions are a motor (F, TR, TL, N), `+` and an attention (FL, FF, FR, L, F, R, N)"
+                )));
+            }
+        }
+        for a in Action::all() {
+            let name = a.to_string();
+            let v = qv
+                .get(&name)
+                .and_then(Value::as_f64)
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(&format!("state {code}: no finite number for action {name}")))?;
+            let n = match nv.get(&name) {
+                None => {
+                    return Err(bad(&format!(
+                        "state {code}: no visit count for action {name}"
+                    )));
+                }
+                Some(n) => n.as_u64().ok_or_else(|| {
+                    bad(&format!(
+                        "state {code}: the visit count of action {name} is {n}, not a whole number ≥ 0"
+                    ))
+                })?,
+            };
+            values[s * Action::COUNT + a.index()] = v;
+            visits[s * Action::COUNT + a.index()] = u32::try_from(n).unwrap_or(u32::MAX);
+        }
+    }
+    QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
+        .ok_or_else(|| bad("the Q-table has the wrong shape"))
+}

@@ -1,0 +1,125 @@
+//! The report of the search arrays: the table of fixations, and the plot of
+//! fixations to the target against the number of distractors.
+
+use std::path::Path;
+
+use glance_lab::folder::write_file;
+use glance_lab::search::SearchResult;
+
+use crate::plot::DrawResult;
+use crate::{Result, error::draw_error};
+
+/// The Markdown image of the plot [`write`] draws.
+pub const SLOPES_IMAGE: &str = "![fixations to the target against N](search-slopes.png)";
+
+/// A Markdown table.
+pub fn markdown(r: &SearchResult) -> String {
+    let mut s = format!(
+        "Mean fixations of the unbiased model until it lands on the target ({} displays per cell, ± s.d.; a miss counts as N + 1):\n\n| target | ",
+        r.trials
+    );
+    for n in &r.ns {
+        s.push_str(&format!("N = {n} | "));
+    }
+    s.push_str("slope (fixations per distractor) |\n|---|");
+    for _ in &r.ns {
+        s.push_str("---|");
+    }
+    s.push_str("---|\n");
+    for r in &r.rows {
+        s.push_str(&format!("| {} | ", r.kind.name()));
+        for (m, sd) in r.mean.iter().zip(&r.sd) {
+            s.push_str(&format!("{m:.2} ± {sd:.2} | "));
+        }
+        s.push_str(&format!("{:.3} |\n", r.slope));
+    }
+    s
+}
+
+/// Write `search.md` and the plot `search-slopes.png`/`.svg` into `dir`.
+pub fn write(r: &SearchResult, dir: &Path) -> Result<()> {
+    let md = format!("{}\n{SLOPES_IMAGE}\n", markdown(r));
+    write_file(dir, "search.md", md.as_bytes())?;
+    plot_slopes(
+        r,
+        &dir.join("search-slopes.png"),
+        &dir.join("search-slopes.svg"),
+    )
+    .map_err(|e| {
+        draw_error(
+            format!("{}: cannot draw the search slopes", dir.display()),
+            e,
+        )
+    })
+}
+
+/// Fixations to the target against N, one line per target kind, with a
+/// ±1 s.d. band: flat for feature targets, rising for the conjunction.
+fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
+    use plotters::prelude::*;
+    fn draw<DB: DrawingBackend>(
+        r: &SearchResult,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> crate::plot::DrawResult<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let x_max = r.ns.iter().copied().max().unwrap_or(1) as f64;
+        let y_max = r
+            .rows
+            .iter()
+            .flat_map(|row| row.mean.iter().zip(&row.sd).map(|(m, s)| m + s))
+            .fold(2.0f64, f64::max);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "Search: fixations to the target ({} displays per point, ±1 s.d.)",
+                    r.trials
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(48)
+            .build_cartesian_2d(0.0..x_max + 2.0, 0.0..y_max * 1.05)?;
+        chart
+            .configure_mesh()
+            .x_desc("distractors N")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc("fixations to the target")
+            .y_label_formatter(&|y| format!("{y:.0}"))
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (i, row) in r.rows.iter().enumerate() {
+            let color = crate::plot::PALETTE[i % crate::plot::PALETTE.len()];
+            let xs: Vec<f64> = r.ns.iter().map(|&n| n as f64).collect();
+            let upper = xs.iter().zip(row.mean.iter().zip(&row.sd));
+            let band: Vec<(f64, f64)> = upper
+                .clone()
+                .map(|(&x, (m, s))| (x, m + s))
+                .chain(upper.rev().map(|(&x, (m, s))| (x, (m - s).max(0.0))))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                band,
+                color.mix(0.15).filled(),
+            )))?;
+            let pts: Vec<(f64, f64)> = xs.iter().copied().zip(row.mean.iter().copied()).collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+                .label(format!("{} (slope {:.3})", row.kind.name(), row.slope))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+            chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))?;
+        }
+        crate::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+        root.present()?;
+        Ok(())
+    }
+    crate::plot::register_font();
+    draw(r, BitMapBackend::new(png, (800, 480)).into_drawing_area())?;
+    draw(r, SVGBackend::new(svg, (800, 480)).into_drawing_area())?;
+    Ok(())
+}

@@ -1,0 +1,140 @@
+//! Pictures as files: the saliency model's maps and images, the top-down map
+//! ([`glance_core::mapview::Picture`]) as PNG, and the saliency overlay (the
+//! scene with its saliency and the numbered fixation path).
+
+use std::path::Path;
+
+use glance_core::mapview::Picture;
+use glance_vision::saliency::{Fixation, SaliencyMap};
+use glance_vision::{Image, Map};
+
+use crate::{Context, Result};
+
+/// Write a picture as PNG.
+pub fn write_picture_png(img: &Picture, path: &Path) -> Result<()> {
+    image::save_buffer(
+        path,
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ColorType::Rgb8,
+    )
+    .with_context(|| format!("{}: cannot write the PNG", path.display()))
+}
+
+/// A picture as an `image` buffer (for encoders).
+pub fn rgb_image(img: &Picture) -> image::RgbImage {
+    image::RgbImage::from_raw(img.width(), img.height(), img.as_raw().to_vec())
+        .unwrap_or_else(|| image::RgbImage::new(img.width(), img.height()))
+}
+
+/// Write a map in [0, 1] as a grey PNG.
+pub fn write_map_png(map: &Map, path: &Path) -> Result<()> {
+    let bytes: Vec<u8> = map
+        .data
+        .iter()
+        .map(|v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+        .collect();
+    image::save_buffer(
+        path,
+        &bytes,
+        map.width as u32,
+        map.height as u32,
+        image::ColorType::L8,
+    )
+    .with_context(|| format!("{}: cannot write the map", path.display()))
+}
+
+/// Write an RGB image as PNG.
+pub fn write_image_png(img: &Image, path: &Path) -> Result<()> {
+    image::save_buffer(
+        path,
+        &img.to_rgb8(),
+        img.width as u32,
+        img.height as u32,
+        image::ColorType::Rgb8,
+    )
+    .with_context(|| format!("{}: cannot write the image", path.display()))
+}
+
+/// 3 × 5 bitmaps of the digits, one row per 3 bits.
+const DIGITS: [[u8; 5]; 10] = [
+    [7, 5, 5, 5, 7],
+    [2, 6, 2, 2, 7],
+    [7, 1, 7, 4, 7],
+    [7, 1, 7, 1, 7],
+    [5, 5, 7, 1, 1],
+    [7, 4, 7, 1, 7],
+    [7, 4, 7, 5, 7],
+    [7, 1, 1, 1, 1],
+    [7, 5, 7, 5, 7],
+    [7, 5, 7, 1, 7],
+];
+
+fn draw_number(img: &mut Image, n: usize, x: i64, y: i64, px: i64, rgb: [f32; 3]) {
+    let s = n.to_string();
+    for (k, ch) in s.bytes().enumerate() {
+        let d = DIGITS[(ch - b'0') as usize];
+        let ox = x + k as i64 * 4 * px;
+        img.fill_rect(ox - px, y - px, ox + 4 * px, y + 6 * px, [0.0; 3]);
+        for (row, bits) in d.iter().enumerate() {
+            for col in 0..3 {
+                if bits >> (2 - col) & 1 == 1 {
+                    let (x0, y0) = (ox + col as i64 * px, y + row as i64 * px);
+                    img.fill_rect(x0, y0, x0 + px, y0 + px, rgb);
+                }
+            }
+        }
+    }
+}
+
+fn draw_line(img: &mut Image, a: (f32, f32), b: (f32, f32), w: i64, rgb: [f32; 3]) {
+    let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as usize).max(1);
+    for i in 0..=steps {
+        let t = i as f32 / steps as f32;
+        let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+        img.fill_rect(
+            x as i64 - w / 2,
+            y as i64 - w / 2,
+            x as i64 + w - w / 2,
+            y as i64 + w - w / 2,
+            rgb,
+        );
+    }
+}
+
+/// The image dimmed, the saliency map laid over it in red–yellow, and the
+/// numbered fixation path.
+pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
+    let up = s.upsampled();
+    let mut out = img.clone();
+    for i in 0..out.r.len() {
+        let v = up.data[i];
+        let grey = 0.5 * (img.r[i] + img.g[i] + img.b[i]) / 3.0;
+        out.r[i] = grey * (1.0 - v) + v;
+        out.g[i] = grey * (1.0 - v) + v * v;
+        out.b[i] = grey * (1.0 - v);
+    }
+    let px = ((img.width.max(img.height) / 250) as i64).max(1);
+    for w in fix.windows(2) {
+        draw_line(
+            &mut out,
+            (w[0].x, w[0].y),
+            (w[1].x, w[1].y),
+            px,
+            [0.2, 0.9, 1.0],
+        );
+    }
+    for (k, f) in fix.iter().enumerate() {
+        glance_vision::render::disc(&mut out, f.x, f.y, 2.5 * px as f32, [0.2, 0.9, 1.0]);
+        draw_number(
+            &mut out,
+            k + 1,
+            f.x as i64 + 3 * px,
+            f.y as i64 - 6 * px,
+            px,
+            [1.0; 3],
+        );
+    }
+    out
+}

@@ -1,0 +1,308 @@
+//! Learning curves as PNG and SVG (Fig. 4: average reward per episode, and its
+//! 50-episode window average), drawn with plotters and an embedded font so that
+//! no system font is needed.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+
+/// One curve: a mean and, optionally, a band around it.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub mean: Vec<f64>,
+    /// (low, high) per episode.
+    pub band: Option<(Vec<f64>, Vec<f64>)>,
+    pub color: RGBColor,
+}
+
+/// One panel: a title, a y-axis label, its curves.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    pub title: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// Colours for successive series.
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Make the embedded font the one plotters calls "sans-serif" (once).
+pub fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in; registering it cannot fail for a valid TTF.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+pub type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+/// A panel that draws itself into its area of a stacked figure.
+pub trait Figure {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+pub type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The legend of every chart here: boxed, 12-point labels, at `at`.
+pub fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    at: SeriesLabelPosition,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 12))
+        .draw()?;
+    Ok(())
+}
+
+fn draw_stack<DB: DrawingBackend, F: Figure>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[F],
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, panel) in areas.iter().zip(panels) {
+        panel.draw(area)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The size of a figure of `n` panels stacked.
+fn figure_size(n: usize) -> (u32, u32) {
+    (900, 300 * n as u32 + 40)
+}
+
+/// Draw `panels` stacked under `title`, as SVG text.
+pub fn svg_string<F: Figure>(title: &str, panels: &[F]) -> DrawResult<String> {
+    register_font();
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, figure_size(panels.len())).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    Ok(out)
+}
+
+/// Draw `panels` stacked under `title`, into `png` and `svg`.
+pub fn write_stack<F: Figure>(png: &Path, svg: &Path, title: &str, panels: &[F]) -> DrawResult<()> {
+    register_font();
+    let size = figure_size(panels.len());
+    {
+        let root = BitMapBackend::new(png, size).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    {
+        let root = SVGBackend::new(svg, size).into_drawing_area();
+        draw_stack(&root, title, panels)?;
+    }
+    Ok(())
+}
+
+impl Figure for Panel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let panel = self;
+        let n = panel
+            .series
+            .iter()
+            .map(|s| s.mean.len())
+            .max()
+            .unwrap_or(1)
+            .max(2);
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for s in &panel.series {
+            let mut vals: Vec<&f64> = s.mean.iter().collect();
+            if let Some((l, h)) = &s.band {
+                vals.extend(l.iter().chain(h.iter()));
+            }
+            for v in vals.into_iter().filter(|v| v.is_finite()) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let pad = ((hi - lo) * 0.05).max(1e-3);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(34)
+            .y_label_area_size(52)
+            .build_cartesian_2d(1f64..n as f64, (lo - pad)..(hi + pad))?;
+        chart
+            .configure_mesh()
+            .x_desc("episode")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc(&panel.y_label)
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for s in &panel.series {
+            if let Some((l, h)) = &s.band {
+                let upper = h.iter().enumerate().map(|(i, v)| (i as f64 + 1.0, *v));
+                let lower = l
+                    .iter()
+                    .enumerate()
+                    .rev()
+                    .map(|(i, v)| (i as f64 + 1.0, *v));
+                chart.draw_series(std::iter::once(Polygon::new(
+                    upper.chain(lower).collect::<Vec<_>>(),
+                    s.color.mix(0.2).filled(),
+                )))?;
+            }
+            let pts = s.mean.iter().enumerate().map(|(i, v)| (i as f64 + 1.0, *v));
+            let color = s.color;
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(1)))?
+                .label(&s.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
+    }
+}
+
+/// Draw `panels` of curves stacked, into `png` and `svg`.
+pub fn write_curves(png: &Path, svg: &Path, title: &str, panels: &[Panel]) -> DrawResult<()> {
+    write_stack(png, svg, title, panels)
+}
+
+/// Points with intervals: (x, mean, half-width of the interval).
+#[derive(Clone, Debug)]
+pub struct PointSeries {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+    pub color: RGBColor,
+}
+
+/// A panel of points against a variable (k, a reward), with optional
+/// horizontal reference lines (label, y).
+#[derive(Clone, Debug)]
+pub struct PointPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<PointSeries>,
+    pub references: Vec<(String, f64)>,
+}
+
+impl Figure for PointPanel {
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let panel = self;
+        let pts = || panel.series.iter().flat_map(|s| s.points.iter());
+        let finite = |v: &f64| v.is_finite();
+        let xs: Vec<f64> = pts().map(|p| p.0).filter(finite).collect();
+        let (x0, x1) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        let (x0, x1) = if x0.is_finite() { (x0, x1) } else { (0.0, 1.0) };
+        let integer_x = xs.iter().all(|x| x.fract() == 0.0);
+        let xpad = if integer_x {
+            0.5
+        } else {
+            ((x1 - x0) * 0.06).max(1e-3)
+        };
+        let half = |p: &(f64, f64, f64)| if p.2.is_finite() { p.2 } else { 0.0 };
+        let ys: Vec<f64> = pts()
+            .flat_map(|p| [p.1 - half(p), p.1 + half(p)])
+            .chain(panel.references.iter().map(|r| r.1))
+            .filter(finite)
+            .collect();
+        let (y0, y1) = ys
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &y| {
+                (lo.min(y), hi.max(y))
+            });
+        let (y0, y1) = if y0.is_finite() { (y0, y1) } else { (0.0, 1.0) };
+        let ypad = ((y1 - y0) * 0.08).max(1e-3);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(34)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad)..(y1 + ypad))?;
+        let x_fmt = |x: &f64| {
+            if integer_x {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.2}")
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc(&panel.x_label)
+            .x_label_formatter(&x_fmt)
+            .y_desc(&panel.y_label)
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        for (label, y) in &panel.references {
+            let grey = BLACK.mix(0.5);
+            chart
+                .draw_series(LineSeries::new(
+                    [(x0 - xpad, *y), (x1 + xpad, *y)],
+                    grey.stroke_width(1),
+                ))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        }
+        for s in &panel.series {
+            let color = s.color;
+            let means = s.points.iter().map(|p| (p.0, p.1));
+            chart
+                .draw_series(LineSeries::new(means, color.stroke_width(2)))?
+                .label(&s.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+            chart.draw_series(s.points.iter().map(|p| {
+                ErrorBar::new_vertical(p.0, p.1 - half(p), p.1, p.1 + half(p), color.filled(), 8)
+            }))?;
+        }
+        legend(&mut chart, SeriesLabelPosition::UpperRight)
+    }
+}

@@ -1,0 +1,174 @@
+//! The rendered files of a run folder: `rules.md` (the learned rule table,
+//! the rules checked, the evaluation) and `curve.png`/`curve.svg` (Fig. 4 for
+//! one run), drawn from the run the lab trained or read back.
+
+use std::path::Path;
+
+use glance_core::critic::Rule;
+use glance_core::readout::{check_rule, paper_shaped, rule_table};
+use glance_core::state;
+use glance_core::trainer::RunResult;
+use glance_lab::stats::{MA_WINDOW, curve, moving_average};
+use glance_learn::QTable;
+
+use crate::plot::{self, PALETTE, Panel, Series};
+use crate::render::{Document, Markdown, Renderer, Table};
+use crate::{Result, error::draw_error};
+
+/// The learned rule table (the greedy action of every visited state, lowest
+/// action index on ties) with the rows of `rules` marked, as a table.
+pub fn rule_table_of(q: &QTable, rules: &[Rule]) -> Result<Table> {
+    let mut t = Table::new([
+        "State",
+        "Action",
+        "Attention",
+        "Q-value",
+        "Visits",
+        "Table 2",
+    ]);
+    for line in rule_table(q)? {
+        let code = state::format(line.state);
+        let mark = match rules.iter().find(|r| r.state == line.state) {
+            Some(rule) => {
+                if check_rule(rule, q)?.full() {
+                    format!("rule {}: matched", rule.label)
+                } else {
+                    format!("rule {}: not matched (expects {})", rule.label, rule.action)
+                }
+            }
+            None => String::new(),
+        };
+        t.row([
+            code,
+            line.action.motor.to_string(),
+            line.action.attention.to_string(),
+            format!("{:.3}", line.q),
+            line.visits.to_string(),
+            mark,
+        ]);
+    }
+    for rule in rules {
+        if !check_rule(rule, q)?.visited {
+            t.row([
+                state::format(rule.state),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "0".into(),
+                format!("rule {}: not matched (never visited)", rule.label),
+            ]);
+        }
+    }
+    Ok(t)
+}
+
+/// `rules.md` of a run as a document.
+pub fn rules_document(run: &RunResult, rules: &[Rule]) -> Result<Document> {
+    let c = &run.config;
+    let mut doc = Document::new();
+    doc.heading(
+        1,
+        format!(
+            "Learned rules: map {}, {} critic, seed {}",
+            c.map,
+            c.critic.name(),
+            c.seed
+        ),
+    );
+    if paper_shaped(&run.q) {
+        doc.paragraph("The greedy action of every visited state (lowest action index on ties).")
+            .table(rule_table_of(&run.q, rules)?)
+            .heading(2, "Table 2");
+        let mut t = Table::new(["Rule", "State", "Expected", "Motor", "Attention"]);
+        let yes = |b: bool| if b { "matched" } else { "not matched" };
+        for rule in rules {
+            let m = check_rule(rule, &run.q)?;
+            t.row([
+                rule.label.clone(),
+                state::format(rule.state),
+                rule.action.to_string(),
+                yes(m.motor).into(),
+                yes(m.attention).into(),
+            ]);
+        }
+        doc.table(t);
+    }
+    doc.heading(2, "Evaluation").paragraph(format!(
+        "{} greedy episodes: average reward per step {:.4}, off-road moves {}, red lights run {} in {} entries into signalised intersections.",
+        run.eval.episodes, run.eval.avg_reward, run.eval.off_road, run.eval.red_lights, run.eval.signal_entries
+    ));
+    Ok(doc)
+}
+
+/// The two panels of Fig. 4 for one run.
+pub fn run_panels(run: &RunResult) -> Vec<Panel> {
+    let avg = curve(run);
+    let ma = moving_average(&avg, MA_WINDOW);
+    let series = |label: &str, mean: Vec<f64>| Series {
+        label: label.into(),
+        mean,
+        band: None,
+        color: PALETTE[0],
+    };
+    vec![
+        Panel {
+            title: "Average reward per step in each episode".into(),
+            y_label: "avg reward".into(),
+            series: vec![series(&format!("seed {}", run.config.seed), avg)],
+        },
+        Panel {
+            title: format!("Average over a {MA_WINDOW}-episode window"),
+            y_label: "avg reward".into(),
+            series: vec![series(&format!("seed {}", run.config.seed), ma)],
+        },
+    ]
+}
+
+/// Write `rules.md` and `curve.png`/`curve.svg` of a run into its folder.
+pub fn write_run(dir: &Path, run: &RunResult, rules: &[Rule]) -> Result<()> {
+    let md = Markdown.render(&rules_document(run, rules)?);
+    glance_lab::folder::write_file(dir, "rules.md", md.as_bytes())?;
+    let title = format!(
+        "map {}, {} critic, seed {}",
+        run.config.map,
+        run.config.critic.name(),
+        run.config.seed
+    );
+    plot::write_curves(
+        &dir.join("curve.png"),
+        &dir.join("curve.svg"),
+        &title,
+        &run_panels(run),
+    )
+    .map_err(|e| {
+        draw_error(
+            format!("{}: cannot draw the learning curve", dir.display()),
+            e,
+        )
+    })
+}
+
+/// Draw `rules.md` and the curve of every finished Q-table run folder at or
+/// below `dir` that lacks them (the lab writes the data as each run finishes;
+/// this adds what people read), in parallel. Returns how many were drawn.
+pub fn render_runs(dir: &Path) -> Result<usize> {
+    use rayon::prelude::*;
+    let todo: Vec<std::path::PathBuf> = crate::html::find_runs(dir)
+        .into_iter()
+        .map(|rel| dir.join(rel))
+        .filter(|run| {
+            !["rules.md", "curve.png", "curve.svg"]
+                .iter()
+                .all(|f| run.join(f).exists())
+        })
+        .collect();
+    todo.par_iter()
+        .map(|run_dir| -> Result<()> {
+            let config = glance_core::config::Config::from_file(&run_dir.join("config.toml"))?;
+            let run = glance_lab::files::read_run(run_dir, &config)?;
+            let rules = glance_core::setup::load_rules(&config.rules)?;
+            write_run(run_dir, &run, &rules)
+        })
+        .collect::<Result<Vec<()>>>()?;
+    Ok(todo.len())
+}
