@@ -1,12 +1,13 @@
 //! Property tests: random valid maps × random action sequences (fixed seed, so
 //! CI always runs the same cases).
 
-use glance::config::Config;
-use glance::critic::{Critic, TABLE2_RULES, parse_rules};
-use glance::episode::Env;
-use glance::perception::Symbolic;
-use glance::run::stream;
-use glance::state;
+use glance_core::action::PaperActions;
+use glance_core::config::Config;
+use glance_core::critic::{Critic, TABLE2_RULES, parse_rules};
+use glance_core::env::Env;
+use glance_core::perception::Symbolic;
+use glance_core::setup::stream;
+use glance_core::state;
 use glance_learn::{Agent, Learner, Method, Policy, Schedule};
 use glance_world::{Action, Heading, Location, Map, SignValue, Tile, World, step};
 use proptest::prelude::*;
@@ -105,8 +106,8 @@ proptest! {
     #[test]
     fn driving_keeps_every_invariant(map in city(), actions in prop::collection::vec(0usize..28, 1..300), seed in any::<u64>()) {
         let world = World::new(map.clone(), 0.3);
-        let critic = Critic::traffic(&Config::default());
-        let mut env = Env::new(&world, Symbolic, &critic, stream(seed, 1));
+        let critic = Critic::traffic(&Config::default(), true);
+        let mut env = Env::new(&world, Symbolic, PaperActions, &critic, stream(seed, 1));
         let mut s = env.reset();
         let mut reds = 0;
         for &a in &actions {
@@ -157,11 +158,11 @@ proptest! {
     fn learning_stays_finite_and_replays_identically(map in city(), seed in any::<u64>(), steps in 50usize..400) {
         let world = World::new(map, 0.2);
         let rules = Critic::rules(&parse_rules("t", TABLE2_RULES).unwrap(), &Config::default());
-        let traffic = Critic::traffic(&Config::default());
+        let traffic = Critic::traffic(&Config::default(), true);
         let methods = [Method::QLearning, Method::Sarsa, Method::ExpectedSarsa, Method::DoubleQ, Method::QLambda { lambda: 0.9 }];
         for (critic, method) in [&rules, &traffic].into_iter().flat_map(|c| methods.map(|m| (c, m))) {
             let run = || {
-                let mut env = Env::new(&world, Symbolic, critic, stream(seed, 1));
+                let mut env = Env::new(&world, Symbolic, PaperActions, critic, stream(seed, 1));
                 let mut agent = stream(seed, 2);
                 let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
                 let mut learner = Agent::new(method, state::N_STATES, Action::COUNT, 0.3, 0.9, policy);

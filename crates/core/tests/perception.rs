@@ -1,11 +1,12 @@
 //! States as the paper prints them, and the timing rule of Table 1 (SPEC §3–4).
 
-use glance::config::Config;
-use glance::critic::{Critic, TABLE2_RULES, parse_rules};
-use glance::episode::Env;
-use glance::perception::Symbolic;
-use glance::run::stream;
-use glance::state;
+use glance_core::action::PaperActions;
+use glance_core::config::Config;
+use glance_core::critic::{Critic, TABLE2_RULES, parse_rules};
+use glance_core::env::Env;
+use glance_core::perception::Symbolic;
+use glance_core::setup::stream;
+use glance_core::state;
 use glance_world::{Action, Heading, SignValue, World, builtin};
 
 fn a(name: &str) -> usize {
@@ -23,7 +24,7 @@ fn setup() -> (World, Critic) {
 #[test]
 fn states_two_before_one_before_and_in_a_cross() {
     let (world, critic) = setup();
-    let mut env = Env::new(&world, Symbolic, &critic, stream(1, 1));
+    let mut env = Env::new(&world, Symbolic, PaperActions, &critic, stream(1, 1));
     env.reset();
     let two_before = world.pose_id((6, 4), Heading::N).unwrap();
     assert_eq!(state::format(env.place(two_before)), "0001019");
@@ -54,7 +55,7 @@ fn states_two_before_one_before_and_in_a_cross() {
 #[test]
 fn attending_nothing_or_late_yields_nine() {
     let (world, critic) = setup();
-    let mut env = Env::new(&world, Symbolic, &critic, stream(1, 1));
+    let mut env = Env::new(&world, Symbolic, PaperActions, &critic, stream(1, 1));
     env.reset();
     let two_before = world.pose_id((6, 4), Heading::N).unwrap();
     env.place(two_before);
@@ -74,9 +75,9 @@ fn attending_nothing_or_late_yields_nine() {
 #[test]
 fn off_road_stays_and_earns_minus_two_under_both_critics() {
     let (world, rules) = setup();
-    let traffic = Critic::traffic(&Config::default());
+    let traffic = Critic::traffic(&Config::default(), true);
     for critic in [&rules, &traffic] {
-        let mut env = Env::new(&world, Symbolic, critic, stream(1, 1));
+        let mut env = Env::new(&world, Symbolic, PaperActions, critic, stream(1, 1));
         env.reset();
         // Heading N at (2, 4) the corner is ahead: F would face a wall.
         let pose = world.pose_id((2, 4), Heading::N).unwrap();
@@ -95,8 +96,8 @@ fn off_road_stays_and_earns_minus_two_under_both_critics() {
 #[test]
 fn traffic_critic_punishes_running_the_red() {
     let (world, _) = setup();
-    let traffic = Critic::traffic(&Config::default());
-    let mut env = Env::new(&world, Symbolic, &traffic, stream(1, 1));
+    let traffic = Critic::traffic(&Config::default(), true);
+    let mut env = Env::new(&world, Symbolic, PaperActions, &traffic, stream(1, 1));
     env.reset();
     env.place(world.pose_id((5, 4), Heading::N).unwrap());
     world.set_light(env.world_state_mut(), (3, 5), SignValue::Red);

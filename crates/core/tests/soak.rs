@@ -1,7 +1,7 @@
 //! Soak: 100 million learning steps on map `c` with memory flat. Run on demand:
 //!
 //! ```sh
-//! cargo test --release -p glance --test soak -- --ignored --nocapture
+//! cargo test --release -p glance-core --test soak -- --ignored --nocapture
 //! ```
 //!
 //! It drives the step loop (environment and learner) without keeping per-episode
@@ -10,9 +10,9 @@
 
 use std::time::Instant;
 
-use glance::config::Config;
-use glance::episode::{Mode, run_episode};
-use glance::run::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
+use glance_core::config::Config;
+use glance_core::env::{Mode, run_episode};
+use glance_core::setup::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
 use glance_learn::Learner;
 
 fn memory_kib(key: &str) -> u64 {
@@ -36,7 +36,7 @@ fn hundred_million_steps_with_flat_memory() {
     };
     let steps = config.episode_steps;
     let setup = Setup::new(config).unwrap();
-    let mut learner = setup.learner();
+    let mut learner = setup.learner().unwrap();
     let mut env = setup.env(STREAM_WORLD);
     let mut rng = stream(setup.config.seed, STREAM_AGENT);
     let started = Instant::now();
@@ -44,8 +44,15 @@ fn hundred_million_steps_with_flat_memory() {
     let mut total_reward = 0.0;
     for ep in 0..episodes {
         learner.begin_episode(ep, episodes);
-        total_reward +=
-            run_episode(&mut env, &mut learner, Mode::Learn, steps, &mut rng, None).total_reward;
+        total_reward += run_episode(
+            &mut env,
+            &mut learner,
+            Mode::Learn,
+            steps,
+            &mut rng,
+            &mut (),
+        )
+        .total_reward;
         let done = (ep + 1) * steps;
         if [10_000_000, 50_000_000, 100_000_000].contains(&done) {
             let (rss, peak) = (memory_kib("VmRSS:"), memory_kib("VmHWM:"));
