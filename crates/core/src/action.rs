@@ -111,6 +111,21 @@ pub trait ActionSpace: Clone + Send + Sync {
     fn name(&self, a: usize) -> String;
     /// Parse [`ActionSpace::name`]; `None` for a name this space does not hold.
     fn parse(&self, name: &str) -> Option<usize>;
+    /// Count the look of action `a` in per-location counts (`FL FF FR L F R`,
+    /// then `N` for nothing attended), as the episode metrics keep them.
+    #[inline]
+    fn count_look(&self, a: usize, counts: &mut [u32; Attention::COUNT]) {
+        let mut bits = self.decode(a).1.0;
+        if bits == 0 {
+            counts[Attention::NULL.index()] += 1;
+        }
+        while bits != 0 {
+            if let Some(c) = counts.get_mut(bits.trailing_zeros() as usize) {
+                *c += 1;
+            }
+            bits &= bits - 1;
+        }
+    }
 }
 
 /// Motor and look of each of the paper's 28 actions, `motor × 7 + attention`
@@ -164,7 +179,26 @@ impl ActionSpace for PaperActions {
     fn parse(&self, name: &str) -> Option<usize> {
         Action::parse(name).map(Action::index)
     }
+
+    /// One cell or none: the attention's own index, `a mod 7`.
+    #[inline(always)]
+    fn count_look(&self, a: usize, counts: &mut [u32; Attention::COUNT]) {
+        if let Some(c) = counts.get_mut(PAPER_SLOT[a] as usize) {
+            *c += 1;
+        }
+    }
 }
+
+/// The attention index (`FL FF FR L F R N`) of each of the paper's actions.
+const PAPER_SLOT: [u8; Action::COUNT] = {
+    let mut out = [0u8; Action::COUNT];
+    let mut i = 0;
+    while i < Action::COUNT {
+        out[i] = (i % Attention::COUNT) as u8;
+        i += 1;
+    }
+    out
+};
 
 /// How much of its field of view an agent may process each step (SPEC §9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -7,7 +7,9 @@
 use glance_world::{Action, Attention, Motor, StepOutcome};
 use serde::Deserialize;
 
-use crate::action::Look;
+use std::borrow::Cow;
+
+use crate::action::{ActionSpace, Look, PaperActions};
 use crate::config::Config;
 use crate::state;
 
@@ -141,6 +143,8 @@ pub enum Critic {
         wrong: f64,
         default: f64,
         off_road: f64,
+        /// The same rewards, compiled for the paper's 28 actions (see [`Payoff`]).
+        paper: Vec<f64>,
     },
     /// Consequences only: moving, stopping, red lights, attention cost.
     Traffic {
@@ -163,12 +167,18 @@ impl Critic {
                 r.reward,
             ));
         }
-        Critic::Rules {
+        let mut critic = Critic::Rules {
             table,
             wrong: config.wrong_rule_reward,
             default: config.default_reward,
             off_road: config.off_road_reward,
+            paper: Vec::new(),
+        };
+        let paper = Payoff::tabulate(&critic, &PaperActions, state::N_STATES);
+        if let Critic::Rules { paper: p, .. } = &mut critic {
+            *p = paper;
         }
+        critic
     }
 
     /// The traffic critic with the rewards of `config`; `chooses` is false for
@@ -196,6 +206,7 @@ impl Critic {
                 wrong,
                 default,
                 off_road,
+                ..
             } => {
                 if out.off_road {
                     *off_road
@@ -231,6 +242,79 @@ impl Critic {
                 }
                 r
             }
+        }
+    }
+}
+
+/// A critic compiled for one action space: every reward it can pay, by
+/// state, action index and whether the move ran a red light, so that the
+/// step loop looks a reward up instead of working it out. Built from
+/// [`Critic::reward`] itself, so the two cannot disagree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Payoff<'a> {
+    /// `[(s × stride + a) × 2 + red]`.
+    table: Cow<'a, [f64]>,
+    /// Actions per state in the table, or 0 when the reward does not depend on the state.
+    stride: usize,
+    off_road: f64,
+}
+
+impl<'a> Payoff<'a> {
+    /// `critic` compiled for `actions` over states `0..n_states`.
+    pub fn new<A: ActionSpace>(critic: &'a Critic, actions: &A, n_states: usize) -> Payoff<'a> {
+        match critic {
+            Critic::Rules {
+                paper, off_road, ..
+            } if actions.n_actions() == PaperActions.n_actions()
+                && (0..PaperActions.n_actions())
+                    .all(|a| actions.decode(a) == PaperActions.decode(a))
+                && paper.len() == n_states * actions.n_actions() * 2 =>
+            {
+                Payoff {
+                    table: Cow::Borrowed(paper),
+                    stride: actions.n_actions(),
+                    off_road: *off_road,
+                }
+            }
+            Critic::Rules { off_road, .. } => Payoff {
+                table: Cow::Owned(Payoff::tabulate(critic, actions, n_states)),
+                stride: actions.n_actions(),
+                off_road: *off_road,
+            },
+            Critic::Traffic { off_road, .. } => Payoff {
+                table: Cow::Owned(Payoff::tabulate(critic, actions, 1)),
+                stride: 0,
+                off_road: *off_road,
+            },
+        }
+    }
+
+    /// Every reward of `critic` for `actions` in states `0..n_states`, red or not.
+    fn tabulate<A: ActionSpace>(critic: &Critic, actions: &A, n_states: usize) -> Vec<f64> {
+        let mut out = Vec::with_capacity(n_states * actions.n_actions() * 2);
+        for s in 0..n_states {
+            for a in 0..actions.n_actions() {
+                let (motor, look) = actions.decode(a);
+                for red in [false, true] {
+                    let outcome = StepOutcome {
+                        red_light: red,
+                        signal_entry: red,
+                        off_road: false,
+                    };
+                    out.push(critic.reward(s, motor, look, outcome));
+                }
+            }
+        }
+        out
+    }
+
+    /// The reward for action index `a` taken in state `s`, whose move did `out`.
+    #[inline(always)]
+    pub fn reward(&self, s: usize, a: usize, out: StepOutcome) -> f64 {
+        if out.off_road {
+            self.off_road
+        } else {
+            self.table[(s * self.stride + a) * 2 + out.red_light as usize]
         }
     }
 }
@@ -293,6 +377,41 @@ mod tests {
             ..StepOutcome::default()
         };
         assert_eq!(pay(&critic, s, "TR+FR", off), -2.0);
+    }
+
+    #[test]
+    fn compiled_payoffs_pay_what_the_critics_pay() {
+        use crate::action::{SetActions, Sight};
+        let rules = Critic::rules(&table2(), &Config::default());
+        let traffic = Critic::traffic(&Config::default(), true);
+        let sets = SetActions::new(Sight::Cells(2));
+        for critic in [&rules, &traffic] {
+            let paper = Payoff::new(critic, &PaperActions, state::N_STATES);
+            for s in 0..state::N_STATES {
+                for a in 0..Action::COUNT {
+                    let (m, l) = PaperActions.decode(a);
+                    for (off_road, red_light) in [(false, false), (false, true), (true, false)] {
+                        let out = StepOutcome {
+                            off_road,
+                            red_light,
+                            signal_entry: red_light,
+                        };
+                        let want = critic.reward(s, m, l, out);
+                        assert_eq!(paper.reward(s, a, out).to_bits(), want.to_bits());
+                    }
+                }
+            }
+        }
+        let on_sets = Payoff::new(&traffic, &sets, 64 * 9);
+        for a in 0..sets.n_actions() {
+            let (m, l) = sets.decode(a);
+            let out = StepOutcome {
+                red_light: true,
+                signal_entry: true,
+                off_road: false,
+            };
+            assert_eq!(on_sets.reward(7, a, out), traffic.reward(7, m, l, out));
+        }
     }
 
     #[test]

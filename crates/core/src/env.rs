@@ -7,11 +7,11 @@
 //! own loop with nothing paid for the generality.
 
 use glance_learn::Learner;
-use glance_world::{Attention, Motor, PoseId, StepOutcome, World, WorldState};
+use glance_world::{Motor, PoseId, StepOutcome, World, WorldState};
 use rand::Rng;
 
 use crate::action::{ActionSpace, Look};
-use crate::critic::Critic;
+use crate::critic::{Critic, Payoff};
 use crate::metrics::EpisodeMetrics;
 use crate::perception::Perception;
 
@@ -35,7 +35,7 @@ pub struct Transition {
 #[derive(Clone, Debug)]
 pub struct Env<'a, P, A, R> {
     world: &'a World,
-    critic: &'a Critic,
+    payoff: Payoff<'a>,
     perception: P,
     actions: A,
     rng: R,
@@ -48,9 +48,10 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     /// Call [`Env::reset`] before the first step.
     pub fn new(world: &'a World, perception: P, actions: A, critic: &'a Critic, rng: R) -> Self {
         let ws = world.initial_state();
+        let payoff = Payoff::new(critic, &actions, perception.n_states());
         let mut env = Env {
             world,
-            critic,
+            payoff,
             perception,
             actions,
             rng,
@@ -128,13 +129,14 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     ///    the agent just perceived; then every light phase may flip;
     /// 3. **sense, attend, recognise, state**: the new percept, filtered by the
     ///    look b chosen with m (Table 1 timing), becomes sₜ₊₁;
-    /// 4. **reward**: the critic judges (sₜ, m, b) and what the move did.
+    /// 4. **reward**: the critic judges (sₜ, m, b) and what the move did
+    ///    (looked up in the critic compiled for this action space, [`Payoff`]).
     #[inline(always)]
     pub fn step(&mut self, action: usize) -> Transition {
         let (motor, look) = self.actions.decode(action);
         let outcome = self.world.step(&mut self.ws, motor, &mut self.rng);
         let next = self.perception.perceive(self.world, &self.ws, look);
-        let reward = self.critic.reward(self.state, motor, look, outcome);
+        let reward = self.payoff.reward(self.state, action, outcome);
         self.state = next;
         Transition {
             state: next,
@@ -208,26 +210,9 @@ where
         m.off_road += t.outcome.off_road as u32;
         m.red_lights += t.outcome.red_light as u32;
         m.signal_entries += t.outcome.signal_entry as u32;
-        count_look(&mut m.attention, t.look);
+        env.actions.count_look(a, &mut m.attention);
         observer.step(s, a, &t, env.world_state());
         s = t.state;
     }
     m
-}
-
-/// Count a look per attended location, or as `N` when nothing was attended.
-#[inline(always)]
-fn count_look(attention: &mut [u32; Attention::COUNT], look: Look) {
-    let bits = look.0;
-    if bits == 0 {
-        attention[Attention::NULL.index()] += 1;
-    } else if bits & (bits - 1) == 0 {
-        if let Some(c) = attention.get_mut(bits.trailing_zeros() as usize) {
-            *c += 1;
-        }
-    } else {
-        for loc in look.locations() {
-            attention[loc as usize] += 1;
-        }
-    }
 }

@@ -66,3 +66,25 @@ impl Evaluation {
         eval
     }
 }
+
+/// The window of the moving average (Fig. 4, bottom row).
+pub const MA_WINDOW: usize = 50;
+
+/// The per-episode measures, by the names of `metrics.csv`'s first columns
+/// (then one `att_X` column per attention).
+pub const EPISODE_COLUMNS: &str =
+    "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries";
+
+/// The trailing moving average over `window` (over those available at the start).
+pub fn moving_average(xs: &[f64], window: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(xs.len());
+    let mut sum = 0.0;
+    for i in 0..xs.len() {
+        sum += xs[i];
+        if i >= window {
+            sum -= xs[i - window];
+        }
+        out.push(sum / (i + 1).min(window) as f64);
+    }
+    out
+}

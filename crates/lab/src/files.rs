@@ -26,9 +26,7 @@ pub const EVALUATION_FILE: &str = "evaluation.csv";
 /// The file that marks a finished sight run (written last).
 pub const SIGHT_FILE: &str = "sight.csv";
 
-/// The columns every per-episode CSV starts with.
-pub const EPISODE_COLUMNS: &str =
-    "episode,avg_reward,avg_reward_ma50,total_reward,off_road,red_lights,signal_entries";
+pub use glance_core::metrics::EPISODE_COLUMNS;
 
 /// `metrics.csv` of any run's episodes: [`EPISODE_COLUMNS`], then how often
 /// each location was attended and how often nothing was (`att_N`).

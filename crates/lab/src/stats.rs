@@ -9,22 +9,7 @@ use glance_core::state;
 use glance_core::trainer::RunResult;
 use glance_world::Action;
 
-/// The window of the moving average (Fig. 4, bottom row).
-pub const MA_WINDOW: usize = 50;
-
-/// The trailing moving average over `window` (over those available at the start).
-pub fn moving_average(xs: &[f64], window: usize) -> Vec<f64> {
-    let mut out = Vec::with_capacity(xs.len());
-    let mut sum = 0.0;
-    for i in 0..xs.len() {
-        sum += xs[i];
-        if i >= window {
-            sum -= xs[i - window];
-        }
-        out.push(sum / (i + 1).min(window) as f64);
-    }
-    out
-}
+pub use glance_core::metrics::{MA_WINDOW, moving_average};
 
 /// Average reward per step of each episode of a run.
 pub fn curve(run: &RunResult) -> Vec<f64> {

@@ -1,7 +1,7 @@
 //! A Python dict of configuration keys as a [`Config`]: every key and message
 //! is the Rust configuration's (README "Configuration").
 
-use glance::config::Config;
+use glance_core::config::Config;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};

@@ -1,11 +1,13 @@
 //! Training runs, the built-in maps, action and state codes, and drawing an
 //! environment, for Python.
 
-use glance::episode::EpisodeMetrics;
-use glance::mapview::Canvas;
-use glance::output::{EPISODE_COLUMNS, MA_WINDOW};
-use glance::readout::{TABLE2, check_table2, rule_table};
-use glance::run::{RunResult, Setup, Trainer};
+use glance_core::action::Look;
+use glance_core::critic::Rule;
+use glance_core::mapview::Canvas;
+use glance_core::metrics::{EPISODE_COLUMNS, EpisodeMetrics, MA_WINDOW, moving_average};
+use glance_core::readout::{check_rules, rule_table};
+use glance_core::setup::Setup;
+use glance_core::trainer::{RunResult, Trainer};
 use glance_world::{Action, Attention, Location, Motor, World, WorldState};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray3};
@@ -23,7 +25,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(state_code, m)?)?;
     m.add_function(wrap_pyfunction!(state_index, m)?)?;
     m.add_function(wrap_pyfunction!(crate::errors::_panic_for_tests, m)?)?;
-    m.add("N_STATES", glance::state::N_STATES)?;
+    m.add("N_STATES", glance_core::state::N_STATES)?;
     m.add("N_ACTIONS", Action::COUNT)?;
     m.add(
         "MOTORS",
@@ -77,10 +79,10 @@ fn encode_action(motor: &str, attention: &str) -> PyResult<usize> {
 #[pyfunction]
 fn state_code(i: i64) -> PyResult<String> {
     match usize::try_from(i) {
-        Ok(s) if s < glance::state::N_STATES => Ok(glance::state::format(s)),
+        Ok(s) if s < glance_core::state::N_STATES => Ok(glance_core::state::format(s)),
         _ => Err(PyValueError::new_err(format!(
             "state {i} is not a state: states are 0 to {}",
-            glance::state::N_STATES - 1
+            glance_core::state::N_STATES - 1
         ))),
     }
 }
@@ -88,7 +90,7 @@ fn state_code(i: i64) -> PyResult<String> {
 /// The state index of a seven-digit code.
 #[pyfunction]
 fn state_index(code: &str) -> PyResult<usize> {
-    glance::state::parse(code).ok_or_else(|| {
+    glance_core::state::parse(code).ok_or_else(|| {
         PyValueError::new_err(format!(
             "{code:?} is not a state: six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
         ))
@@ -100,15 +102,15 @@ fn state_index(code: &str) -> PyResult<usize> {
 fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
     glance_world::builtin_names()
         .map(|name| {
-            let map = glance::run::load_map(name).map_err(setup_error)?;
+            let map = glance_core::setup::load_map(name).map_err(setup_error)?;
             let d = PyDict::new(py);
             d.set_item("name", name)?;
             d.set_item("description", &map.description)?;
             d.set_item("width", map.width())?;
             d.set_item("height", map.height())?;
             d.set_item("light_flip_p", map.light_flip_p)?;
-            d.set_item("summary", glance::mapview::summary(&map))?;
-            d.set_item("text", glance::mapview::render_text(&map, false))?;
+            d.set_item("summary", glance_core::mapview::summary(&map))?;
+            d.set_item("text", glance_core::mapview::render_text(&map, false))?;
             Ok(d)
         })
         .collect()
@@ -138,7 +140,7 @@ fn train<'py>(
         } else {
             indicatif::ProgressBar::hidden()
         };
-        let mut trainer = Trainer::new(&setup);
+        let mut trainer = Trainer::new(&setup).map_err(setup_error)?;
         while !trainer.finished() {
             // Ctrl-C arrives as KeyboardInterrupt; nothing of the run is kept.
             if trainer.done() % SIGNAL_EVERY == 0 {
@@ -150,9 +152,9 @@ fn train<'py>(
             bar.inc(1);
         }
         bar.finish_and_clear();
-        Ok(trainer.finish())
+        trainer.finish().map_err(setup_error)
     })?;
-    run_dict(py, &run)
+    run_dict(py, &run, &setup.rules)
 }
 
 /// Per-episode columns, named as in `metrics.csv`.
@@ -162,7 +164,7 @@ fn episode_columns<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let avg: Vec<f64> = episodes.iter().map(|m| m.avg_reward()).collect();
-    let ma = glance::plot::moving_average(&avg, MA_WINDOW);
+    let ma = moving_average(&avg, MA_WINDOW);
     let count = |f: fn(&EpisodeMetrics) -> u32| episodes.iter().map(f).collect::<Vec<u32>>();
     for name in EPISODE_COLUMNS.split(',') {
         match name {
@@ -211,7 +213,11 @@ fn col<T, U>(items: &[T], f: impl Fn(&T) -> U) -> Vec<U> {
     items.iter().map(f).collect()
 }
 
-fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict>> {
+fn run_dict<'py>(
+    py: Python<'py>,
+    run: &RunResult,
+    table2: &[Rule],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("config", run.config.to_toml())?;
     d.set_item("episodes", episode_columns(py, &run.episodes)?)?;
@@ -223,21 +229,22 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
     e.set_item("signal_entries", run.eval.signal_entries)?;
     d.set_item("evaluation", e)?;
 
-    let lines = rule_table(&run.q);
+    let readout = |e: glance_core::readout::NotPaperShaped| PyValueError::new_err(e.to_string());
+    let lines = rule_table(&run.q).map_err(readout)?;
     let rules = PyDict::new(py);
     let codes: Vec<String> = lines
         .iter()
-        .map(|l| glance::state::format(l.state))
+        .map(|l| glance_core::state::format(l.state))
         .collect();
-    let table2_of = |code: &str| {
-        TABLE2
+    let table2_of = |s: usize| {
+        table2
             .iter()
-            .find(|r| r.state == code)
-            .map_or(String::new(), |r| r.rule.to_string())
+            .find(|r| r.state == s)
+            .map_or(String::new(), |r| r.label.clone())
     };
     rules.set_item(
         "table2_rule",
-        codes.iter().map(|c| table2_of(c)).collect::<Vec<_>>(),
+        lines.iter().map(|l| table2_of(l.state)).collect::<Vec<_>>(),
     )?;
     rules.set_item("state", codes)?;
     rules.set_item("action", col(&lines, |l| l.action.to_string()))?;
@@ -247,14 +254,14 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
     rules.set_item("visits", col(&lines, |l| l.visits).into_pyarray(py))?;
     d.set_item("rules", rules)?;
 
-    let matches = check_table2(&run.q);
+    let matches = check_rules(table2, &run.q).map_err(readout)?;
     let t2 = PyDict::new(py);
-    t2.set_item("rule", col(&TABLE2, |r| r.rule))?;
-    t2.set_item("state", col(&TABLE2, |r| r.state))?;
+    t2.set_item("rule", col(table2, |r| r.label.clone()))?;
     t2.set_item(
-        "expected",
-        col(&TABLE2, |r| format!("{}+{}", r.motor, r.attention)),
+        "state",
+        col(table2, |r| glance_core::state::format(r.state)),
     )?;
+    t2.set_item("expected", col(table2, |r| r.action.to_string()))?;
     t2.set_item("visited", col(&matches, |m| m.visited))?;
     t2.set_item("motor_matched", col(&matches, |m| m.motor))?;
     t2.set_item("attention_matched", col(&matches, |m| m.attention))?;
@@ -277,7 +284,7 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
     )?;
     d.set_item(
         "states",
-        (0..ns).map(glance::state::format).collect::<Vec<_>>(),
+        (0..ns).map(glance_core::state::format).collect::<Vec<_>>(),
     )?;
     d.set_item(
         "actions",
@@ -288,14 +295,14 @@ fn run_dict<'py>(py: Python<'py>, run: &RunResult) -> PyResult<Bound<'py, PyDict
 
 /// The world as text: the map, the agent as an arrow, its field of view on a
 /// blue ground and the attended cell on a yellow one, then `status`.
-pub fn ansi(world: &World, ws: &WorldState, attention: Attention, status: &str) -> String {
-    let text = glance::mapview::render_text(world.map(), false);
+pub fn ansi(world: &World, ws: &WorldState, attention: Look, status: &str) -> String {
+    let text = glance_core::mapview::render_text(world.map(), false);
     let (pos, heading) = world.pose(ws.pose);
     let fov: Vec<(i32, i32)> = Location::ALL
         .iter()
         .map(|&l| world.cell_at(ws.pose, l))
         .collect();
-    let attended = attention.0.map(|l| world.cell_at(ws.pose, l));
+    let attended = attention.first().map(|l| world.cell_at(ws.pose, l));
     let mut out = String::new();
     for (r, line) in text.lines().enumerate() {
         for (c, ch) in line.chars().enumerate() {
@@ -345,7 +352,7 @@ pub fn rgb<'py>(
     canvas: &Canvas,
     world: &World,
     ws: &WorldState,
-    attention: Attention,
+    attention: Look,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let img = canvas.frame(world, ws, attention);
     let (w, h) = (img.width() as usize, img.height() as usize);

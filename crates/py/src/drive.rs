@@ -6,11 +6,12 @@
 //! `FL FF FR L F R` (0 road, 1 building) and the sign index (0 nothing
 //! readable, 1 red, 2 green: the paper's digits 9, 2, 3).
 
-use glance::config::Config;
-use glance::episode::Env;
-use glance::perception::Symbolic;
-use glance::run::{Rng, STREAM_WORLD, Setup, stream};
-use glance_world::{Action, Attention, Location};
+use glance_core::action::{Look, PaperActions};
+use glance_core::config::Config;
+use glance_core::env::Env;
+use glance_core::perception::Symbolic;
+use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
+use glance_world::{Action, Location};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
@@ -51,11 +52,11 @@ impl Batch {
 
 /// One environment and its episode bookkeeping.
 struct Lane<'a> {
-    env: Env<'a, Symbolic, Rng>,
+    env: Env<'a, Symbolic, PaperActions, Rng>,
     /// Steps taken in the current episode.
     steps: u64,
-    /// The attention chosen at the last step (for drawing).
-    attention: Attention,
+    /// The cells attended at the last step (for drawing).
+    attention: Look,
     /// The episode ended at the last step, and the next step resets (when autoresetting).
     pending_reset: bool,
 }
@@ -99,7 +100,7 @@ impl Lane<'_> {
         if self.pending_reset {
             self.pending_reset = false;
             self.steps = 0;
-            self.attention = Attention::NULL;
+            self.attention = Look::NONE;
             return Out {
                 state: self.env.reset(),
                 ..Out::default()
@@ -107,8 +108,7 @@ impl Lane<'_> {
         }
         let t = self.env.step(action);
         self.steps += 1;
-        self.attention =
-            Attention::from_index(action % Attention::COUNT).unwrap_or(Attention::NULL);
+        self.attention = t.look;
         let truncated = self.steps >= episode_steps;
         self.pending_reset = autoreset && truncated;
         Out {
@@ -128,7 +128,7 @@ type Reset<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>);
 pub struct Drive {
     cell: Cell,
     /// The map drawn once, on the first `rgb`.
-    canvas: std::sync::OnceLock<glance::mapview::Canvas>,
+    canvas: std::sync::OnceLock<glance_core::mapview::Canvas>,
     n: usize,
     autoreset: bool,
     episode_steps: u64,
@@ -183,7 +183,7 @@ impl Drive {
                 .map(|_| Lane {
                     env: s.env(STREAM_WORLD),
                     steps: 0,
-                    attention: Attention::NULL,
+                    attention: Look::NONE,
                     pending_reset: false,
                 })
                 .collect()
@@ -239,12 +239,13 @@ impl Drive {
                         lane.env = Env::new(
                             &setup.world,
                             Symbolic,
+                            PaperActions,
                             &setup.critic,
                             stream(seeds[i], STREAM_WORLD),
                         );
                     }
                     let s = lane.env.reset();
-                    (lane.steps, lane.attention, lane.pending_reset) = (0, Attention::NULL, false);
+                    (lane.steps, lane.attention, lane.pending_reset) = (0, Look::NONE, false);
                     states[i] = s as i64;
                     obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(s));
                 }
@@ -323,7 +324,7 @@ impl Drive {
                 "step {}/{}  state {}",
                 lane.steps,
                 self.episode_steps,
-                glance::state::format(lane.env.state())
+                glance_core::state::format(lane.env.state())
             ),
         ))
     }
@@ -335,7 +336,7 @@ impl Drive {
         let world = lane.env.world();
         let canvas = self
             .canvas
-            .get_or_init(|| glance::mapview::Canvas::new(world.map()));
+            .get_or_init(|| glance_core::mapview::Canvas::new(world.map()));
         crate::core::rgb(py, canvas, world, lane.env.world_state(), lane.attention)
     }
 

@@ -3,7 +3,7 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use glance::run::SetupError;
+use glance_core::setup::SetupError;
 use pyo3::exceptions::{
     PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError, PyRuntimeError,
     PyValueError,
@@ -29,9 +29,11 @@ pub fn setup_error(e: SetupError) -> PyErr {
     let message = e.to_string();
     match &e {
         SetupError::MapFile(_, io) | SetupError::RulesFile(_, io) => io_error(io.kind(), message),
-        SetupError::Config(_) | SetupError::Map(_) | SetupError::Rules(_) => {
-            PyValueError::new_err(message)
-        }
+        SetupError::Config(_)
+        | SetupError::Map(_)
+        | SetupError::Rules(_)
+        | SetupError::Vision(_)
+        | SetupError::Learner(_) => PyValueError::new_err(message),
     }
 }
 

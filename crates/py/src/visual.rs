@@ -5,14 +5,15 @@
 
 use std::sync::Arc;
 
-use glance::episode::Env;
-use glance::run::{Rng, STREAM_WORLD, Setup, stream};
-use glance::visual::{AttentionMode, Classifiers, Visual, VisualParams};
+use glance_core::action::{Look, PaperActions};
+use glance_core::env::Env;
+use glance_core::perception::visual::{AttentionMode, Classifiers, Visual, VisualParams};
+use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
 use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
 use glance_vision::rng::mix;
 use glance_vision::saliency::Analysis;
 use glance_vision::{Image, Rect, gist};
-use glance_world::{Action, Attention};
+use glance_world::Action;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray1, PyArray3};
 use pyo3::exceptions::PyValueError;
@@ -21,7 +22,7 @@ use pyo3::types::PyDict;
 
 use crate::errors::{detached, setup_error};
 
-type VisualEnv<'a> = Env<'a, Visual, Rng>;
+type VisualEnv<'a> = Env<'a, Visual, PaperActions, Rng>;
 
 self_cell::self_cell!(
     struct Cell {
@@ -55,12 +56,12 @@ type Step<'py> = (
 pub struct DriveVisual {
     cell: Cell,
     /// The map drawn once, on the first `rgb`.
-    canvas: std::sync::OnceLock<glance::mapview::Canvas>,
+    canvas: std::sync::OnceLock<glance_core::mapview::Canvas>,
     vp: VisualParams,
     classifiers: Arc<Classifiers>,
     attend: AttendParams,
     steps: u64,
-    attention: Attention,
+    attention: Look,
 }
 
 impl DriveVisual {
@@ -71,7 +72,7 @@ impl DriveVisual {
         let (img, a): (&Image, &Analysis) = (perception.image(), perception.analysis());
         let side = self.attend.aoi;
         let mut fovea = vec![0u8; side * side * 3];
-        if let Some(loc) = self.attention.0 {
+        if let Some(loc) = self.attention.first() {
             let (_, r) = match self.vp.mode {
                 AttentionMode::TopDown => attend_top_down(a, loc as usize, &self.attend),
                 AttentionMode::BottomUp => attend_bottom_up(a, &self.attend),
@@ -169,6 +170,7 @@ impl DriveVisual {
             Env::new(
                 &s.world,
                 perception,
+                PaperActions,
                 &s.critic,
                 stream(s.config.seed, STREAM_WORLD),
             )
@@ -180,7 +182,7 @@ impl DriveVisual {
             vp,
             classifiers,
             steps: 0,
-            attention: Attention::NULL,
+            attention: Look::NONE,
         })
     }
 
@@ -223,12 +225,18 @@ impl DriveVisual {
                 let perception = Visual::new(vp, classifiers, mix(&[seed, STREAM_WORLD]))
                     .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 self.cell.with_dependent_mut(|s, env| {
-                    *env = Env::new(&s.world, perception, &s.critic, stream(seed, STREAM_WORLD));
+                    *env = Env::new(
+                        &s.world,
+                        perception,
+                        PaperActions,
+                        &s.critic,
+                        stream(seed, STREAM_WORLD),
+                    );
                 });
             }
             let state = self.cell.with_dependent_mut(|_, env| env.reset());
             self.steps = 0;
-            self.attention = Attention::NULL;
+            self.attention = Look::NONE;
             Ok((self.percept().map_err(PyValueError::new_err)?, state))
         })?;
         let (obs, image) = self.output(py, percept)?;
@@ -250,13 +258,13 @@ impl DriveVisual {
         let (t, percept) = detached(py, || {
             let t = self.cell.with_dependent_mut(|_, env| env.step(a));
             self.steps += 1;
-            self.attention = Attention::from_index(a % Attention::COUNT).unwrap_or(Attention::NULL);
+            self.attention = t.look;
             Ok((t, self.percept().map_err(PyValueError::new_err)?))
         })?;
         let (obs, image) = self.output(py, percept)?;
         let info = PyDict::new(py);
         info.set_item("state_index", t.state)?;
-        info.set_item("state", glance::state::format(t.state))?;
+        info.set_item("state", glance_core::state::format(t.state))?;
         info.set_item("off_road", t.outcome.off_road)?;
         info.set_item("red_light", t.outcome.red_light)?;
         info.set_item("signal_entry", t.outcome.signal_entry)?;
@@ -268,7 +276,7 @@ impl DriveVisual {
         let env = self.cell.borrow_dependent();
         let canvas = self
             .canvas
-            .get_or_init(|| glance::mapview::Canvas::new(env.world().map()));
+            .get_or_init(|| glance_core::mapview::Canvas::new(env.world().map()));
         crate::core::rgb(py, canvas, env.world(), env.world_state(), self.attention)
     }
 
@@ -283,7 +291,7 @@ impl DriveVisual {
                 "step {}/{}  perceived state {}",
                 self.steps,
                 self.episode_steps(),
-                glance::state::format(env.state())
+                glance_core::state::format(env.state())
             ),
         )
     }

@@ -1,15 +1,16 @@
 //! The visual loop's speed (issue 3): saliency + GIST of a 640 × 480 image,
 //! and one whole visual-loop step on the default 96 × 64 field of view.
 //!
-//! Run: `cargo bench -p glance --bench vision`.
+//! Run: `cargo bench -p glance-core --bench vision`.
 
 use std::sync::{Arc, OnceLock};
 
 use divan::counter::ItemsCount;
-use glance::config::Config;
-use glance::episode::{Mode, run_episode};
-use glance::run::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
-use glance::visual::{Classifiers, Visual, VisualParams};
+use glance_core::action::PaperActions;
+use glance_core::config::Config;
+use glance_core::env::{Env, Mode, run_episode};
+use glance_core::perception::visual::{Classifiers, Visual, VisualParams};
+use glance_core::setup::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
 use glance_learn::Learner;
 use glance_vision::render::{Content, Lamp, RenderParams, Scene, Tile, random_scene, render_into};
 use glance_vision::saliency::{Bias, Params, analyse};
@@ -111,17 +112,18 @@ fn visual_loop_step_96x64(bencher: divan::Bencher) {
         .bench_local(|| {
             let vp = VisualParams::default();
             let perception = Visual::new(vp, c.clone(), 1).unwrap();
-            let mut env = glance::episode::Env::new(
+            let mut env = Env::new(
                 &setup.world,
                 perception,
+                PaperActions,
                 &setup.critic,
                 stream(1, STREAM_WORLD),
             );
-            let mut learner = setup.learner();
+            let mut learner = setup.learner().unwrap();
             let mut rng = stream(1, STREAM_AGENT);
             for ep in 0..episodes {
                 learner.begin_episode(ep, 2000);
-                run_episode(&mut env, &mut learner, Mode::Learn, 100, &mut rng, None);
+                run_episode(&mut env, &mut learner, Mode::Learn, 100, &mut rng, &mut ());
             }
         });
 }

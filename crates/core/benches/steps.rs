@@ -2,15 +2,16 @@
 //! world step (lights included), critic and Q update, over a whole paper run
 //! (2000 episodes of 100 steps, ε decaying from 1.0 to 0.02).
 //!
-//! Run: `cargo bench -p glance --bench steps`. Divan reports items (steps) per
+//! Run: `cargo bench -p glance-core --bench steps`. Divan reports items (steps) per
 //! second. `naive_scanning_learner` is the comparison in the same run: the same
 //! loop with a learner that scans the 28 values of a row for every choice and
 //! every bootstrap target, as a straightforward Q-learner does.
 
 use divan::counter::ItemsCount;
-use glance::config::{Config, CriticKind};
-use glance::episode::{Mode, run_episode};
-use glance::run::{STREAM_AGENT, STREAM_WORLD, Setup, stream, train};
+use glance_core::config::{Config, CriticKind};
+use glance_core::env::{Mode, run_episode};
+use glance_core::setup::{STREAM_AGENT, STREAM_WORLD, Setup, stream};
+use glance_core::trainer::train;
 use glance_learn::{Learner, QTable, Scan, Schedule};
 use rand::{Rng, RngExt};
 
@@ -100,7 +101,14 @@ fn naive_scanning_learner(bencher: divan::Bencher) {
             let mut rng = stream(setup.config.seed, STREAM_AGENT);
             for ep in 0..episodes {
                 learner.begin_episode(ep, episodes);
-                run_episode(&mut env, &mut learner, Mode::Learn, steps, &mut rng, None);
+                run_episode(
+                    &mut env,
+                    &mut learner,
+                    Mode::Learn,
+                    steps,
+                    &mut rng,
+                    &mut (),
+                );
             }
         });
 }
