@@ -146,20 +146,22 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
         let learner = fresh
             .restore(ckpt.agent.clone())
             .map_err(|e| CheckpointError(format!("its learner does not fit: {e}")))?;
-        let mut perception = make(setup, STREAM_WORLD)
+        let perception = make(setup, STREAM_WORLD)
             .map_err(|e| CheckpointError(format!("its run cannot be set up: {e}")))?;
-        perception
+        let mut env = Env::new(
+            &setup.world,
+            perception,
+            actions,
+            &setup.critic,
+            ckpt.world_rng.clone(),
+        );
+        // After the environment's first percept, which a fresh run made too.
+        env.perception_mut()
             .restore(&ckpt.perception)
             .map_err(|e| CheckpointError(format!("its perception does not fit: {e}")))?;
         Ok(Run {
             learner,
-            env: Env::new(
-                &setup.world,
-                perception,
-                actions,
-                &setup.critic,
-                ckpt.world_rng.clone(),
-            ),
+            env,
             agent_rng: ckpt.agent_rng.clone(),
             episodes: ckpt.metrics.clone(),
             setup,

@@ -14,7 +14,7 @@ use crate::progress::{INTERRUPTED, STOP, bar};
 
 #[derive(ClapArgs)]
 pub struct Args {
-    /// The sweep file (TOML: seeds, seed, [base] keys, [grid] lists of values).
+    /// The sweep file (TOML: seeds, seed, a `base` table of keys, a `grid` table of value lists).
     #[arg(required_unless_present_any = ["resume", "merge"])]
     file: Option<PathBuf>,
     /// Run only shard I of N (I from 1): every N-th run, for one task of a job

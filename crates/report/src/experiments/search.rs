@@ -9,7 +9,7 @@ use glance_lab::search::SearchResult;
 use crate::plot::DrawResult;
 use crate::{Result, error::draw_error};
 
-/// The Markdown image of the plot [`write`] draws.
+/// The Markdown image of the plot [`write()`] draws.
 pub const SLOPES_IMAGE: &str = "![fixations to the target against N](search-slopes.png)";
 
 /// A Markdown table.
