@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use glance_learn::{Agent, Learner, QTable};
+use glance_learn::{Agent, AgentParams, Learner, QTable, StepSize};
 use glance_world::{Action, Map, MapErrors, World, builtin, builtin_names};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -84,6 +84,9 @@ impl Setup {
     /// Check the configuration, load its map and rules, and resolve `light_flip_p`.
     pub fn new(mut config: Config) -> Result<Setup, SetupError> {
         config.validate()?;
+        agent_params(&config)
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
         let map = load_map(&config.map)?;
         let p = config
             .light_flip_p
@@ -127,16 +130,26 @@ impl Setup {
 
     /// A fresh agent of this configuration's method, rates, exploration and
     /// `q_init` over `n_states × n_actions` (no baseline, no carried values).
+    ///
+    /// # Panics
+    ///
+    /// When `n_states` or `n_actions` is 0: [`Setup::new`] checked the
+    /// parameters, so nothing else can be refused.
     pub fn agent(&self, n_states: usize, n_actions: usize) -> Agent {
-        Agent::with_initial(
-            self.config.method(),
-            n_states,
-            n_actions,
-            self.config.alpha,
-            self.config.gamma,
-            self.config.exploration(),
-            self.config.q_init,
-        )
+        Agent::new(&agent_params(&self.config), n_states, n_actions)
+            .unwrap_or_else(|e| panic!("the agent of a checked configuration: {e}"))
+    }
+}
+
+/// The learner's parameters of a configuration.
+fn agent_params(config: &Config) -> AgentParams {
+    AgentParams {
+        method: config.method(),
+        step_size: StepSize::Constant(config.alpha),
+        gamma: config.gamma,
+        policy: config.exploration(),
+        q_init: config.q_init,
+        ..AgentParams::default()
     }
 }
 

@@ -7,7 +7,7 @@ use glance::episode::Env;
 use glance::perception::Symbolic;
 use glance::run::stream;
 use glance::state;
-use glance_learn::{Agent, Learner, Method, Policy, Schedule};
+use glance_learn::{Agent, AgentParams, Learner, Method, Policy, Schedule, StepSize};
 use glance_world::{Action, Heading, Location, Map, SignValue, Tile, World, step};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};
@@ -164,7 +164,8 @@ proptest! {
                 let mut env = Env::new(&world, Symbolic, critic, stream(seed, 1));
                 let mut agent = stream(seed, 2);
                 let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
-                let mut learner = Agent::new(method, state::N_STATES, Action::COUNT, 0.3, 0.9, policy);
+                let params = AgentParams { method, step_size: StepSize::Constant(0.3), gamma: 0.9, policy, ..AgentParams::default() };
+                let mut learner = Agent::new(&params, state::N_STATES, Action::COUNT).unwrap();
                 let mut trace = Vec::new();
                 for ep in 0..3 {
                     learner.begin_episode(ep, 3);

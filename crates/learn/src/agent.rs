@@ -1,26 +1,15 @@
 //! Tabular agents: Q-learning (the paper's), SARSA, Expected SARSA, Double
-//! Q-learning and Watkins's Q(λ), with optional optimistic initial values.
+//! Q-learning, Watkins's Q(λ), and the model-based Dyna-Q and prioritized
+//! sweeping, with the step-size schedules of [`StepSize`] and the decision
+//! statistics of [`crate::stats`].
 
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
-use crate::{Learner, Policy, QTable};
-
-/// How the agent turns a transition into an update.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum Method {
-    /// Q(s, a) ← (1 − α) Q(s, a) + α (r + γ maxₐ′ Q(s′, a′)) (the paper's eq. 5, corrected).
-    QLearning,
-    /// On-policy: the target uses the action the policy takes next.
-    Sarsa,
-    /// The target is the policy's expectation of Q(s′, ·).
-    ExpectedSarsa,
-    /// Two tables; each update picks one at random, chooses a′ by it and
-    /// values a′ by the other, which removes Q-learning's maximisation bias.
-    DoubleQ,
-    /// Watkins's Q(λ): replacing eligibility traces, cut after an exploratory action.
-    QLambda { lambda: f64 },
-}
+use crate::model::{Model, ModelState};
+use crate::queue::Queue;
+use crate::stats::{Decision, Moments, PairStats};
+use crate::{AgentParams, LearnError, Learner, Method, Policy, QTable, StepSize};
 
 /// The first update that made a Q-value NaN or infinite.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,7 +17,7 @@ pub struct Divergence {
     pub state: usize,
     pub action: usize,
     pub value: f64,
-    /// 0-based index of the update (one update per learning step).
+    /// 0-based index of the real step whose update (or planning) made it.
     pub update: u64,
 }
 
@@ -38,10 +27,11 @@ const TRACE_FLOOR: f64 = 1e-4;
 /// A tabular agent.
 #[derive(Clone, Debug)]
 pub struct Agent {
-    method: Method,
+    params: AgentParams,
+    /// α of every update this episode ([`StepSize::PerPair`] ignores it).
     alpha: f64,
-    gamma: f64,
-    policy: Policy,
+    /// [`StepSize::PerPair`]'s ω.
+    omega: Option<f64>,
     /// The policy's parameter (ε or τ) in force this episode.
     param: f64,
     /// The table the agent acts on and is read out from (for Double Q, the mean of the two).
@@ -55,15 +45,27 @@ pub struct Agent {
     /// Baselines: each step one group of actions is drawn uniformly and the
     /// agent chooses within it (something outside the agent decides the rest).
     forced: Option<Vec<Vec<usize>>>,
+    /// [`StepSize::PerPair`]: updates of each pair so far, real and planned.
+    steps: Vec<u32>,
+    /// Model-free learners tracking statistics: the moments of each pair's targets.
+    moments: Vec<Moments>,
+    /// Model-based learners: what followed each pair.
+    model: Option<Box<Model>>,
+    /// Prioritized sweeping's queue.
+    queue: Option<Box<Queue>>,
     updates: u64,
     divergence: Option<Divergence>,
+    /// Q-learning, free to choose, one α for every pair: the path inlined into the episode loop.
+    plain: bool,
 }
 
 /// The value of actions an agent may never take (see [`Agent::with_forced`]):
 /// finite, so that tables stay finite, and below anything that can be learned.
 pub const FORBIDDEN: f64 = -1e300;
 
-/// All an agent has learned, for checkpoints.
+/// All an agent has learned, for checkpoints. The parts a method does not use
+/// are empty and left out of the serialised form, so that states written
+/// before they existed still read.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AgentState {
     pub n_states: usize,
@@ -73,62 +75,99 @@ pub struct AgentState {
     pub traces: Vec<(usize, f64)>,
     pub next: Option<(usize, usize)>,
     pub updates: u64,
+    /// [`StepSize::PerPair`]: updates of each pair, real and planned, row-major.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub step_counts: Vec<u32>,
+    /// Model-free learners tracking statistics: each pair's target moments, row-major.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moments: Vec<Moments>,
+    /// Model-based learners: the model, and prioritized sweeping's queue.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelState>,
 }
 
 impl Agent {
-    /// An agent with every value at 0.
+    /// An agent over `n_states × n_actions` with every value at `params.q_init`;
+    /// the error names the first parameter out of range, or what is wrong with the shape.
     pub fn new(
-        method: Method,
+        params: &AgentParams,
         n_states: usize,
         n_actions: usize,
-        alpha: f64,
-        gamma: f64,
-        policy: Policy,
-    ) -> Agent {
-        Agent::with_initial(method, n_states, n_actions, alpha, gamma, policy, 0.0)
-    }
-
-    /// An agent with every value at `q_init` (optimistic when above what can be earned).
-    pub fn with_initial(
-        method: Method,
-        n_states: usize,
-        n_actions: usize,
-        alpha: f64,
-        gamma: f64,
-        policy: Policy,
-        q_init: f64,
-    ) -> Agent {
-        let table = QTable::filled(n_states, n_actions, q_init);
-        Agent {
+    ) -> Result<Agent, LearnError> {
+        params.validate()?;
+        let shape = |why| LearnError::Shape {
+            n_states,
+            n_actions,
+            why,
+        };
+        if n_states == 0 || n_actions == 0 {
+            return Err(shape("an agent needs at least one state and one action"));
+        }
+        let n = n_states
+            .checked_mul(n_actions)
+            .filter(|n| *n <= u32::MAX as usize)
+            .ok_or_else(|| shape("states × actions must be at most 2³² − 1"))?;
+        let table = QTable::filled(n_states, n_actions, params.q_init);
+        let method = params.method;
+        let omega = match params.step_size {
+            StepSize::PerPair { omega } => Some(omega),
+            _ => None,
+        };
+        Ok(Agent {
             pair: (method == Method::DoubleQ).then(|| Box::new((table.clone(), table.clone()))),
             q: table,
-            method,
-            alpha,
-            gamma,
-            param: policy.schedule().value(0, 1),
-            policy,
+            alpha: params.step_size.episode_value(0, 1).unwrap_or(1.0),
+            omega,
+            param: params.policy.schedule().value(0, 1),
             traces: Vec::new(),
             next: None,
             forced: None,
+            steps: if omega.is_some() {
+                vec![0; n]
+            } else {
+                Vec::new()
+            },
+            moments: if params.track_stats && !method.is_model_based() {
+                vec![Moments::default(); n]
+            } else {
+                Vec::new()
+            },
+            model: method
+                .is_model_based()
+                .then(|| Box::new(Model::new(n_states, n_actions))),
+            queue: matches!(method, Method::PrioritizedSweeping { .. })
+                .then(|| Box::new(Queue::new(n))),
             updates: 0,
             divergence: None,
-        }
+            plain: method == Method::QLearning && omega.is_none(),
+            params: *params,
+        })
     }
 
     /// Restrict the agent to `groups`: every step one group is drawn uniformly
     /// and the agent chooses within it, ε-greedily; the target of Q-learning is
     /// the mean over groups of the best value within each. Actions in no group
-    /// are worth [`FORBIDDEN`]. `None` when a group is empty, an action is out of
-    /// range, or the method is not Q-learning.
-    pub fn with_forced(mut self, groups: Vec<Vec<usize>>) -> Option<Agent> {
+    /// are worth [`FORBIDDEN`]. Refused when the method is not Q-learning,
+    /// there are no groups, a group is empty or an action is out of range.
+    pub fn with_forced(mut self, groups: Vec<Vec<usize>>) -> Result<Agent, LearnError> {
         let n = self.q.n_actions();
-        if self.method != Method::QLearning
-            || groups.is_empty()
-            || groups
-                .iter()
-                .any(|g| g.is_empty() || g.iter().any(|a| *a >= n))
-        {
-            return None;
+        if self.params.method != Method::QLearning {
+            return Err(LearnError::ForcedMethod(self.params.method));
+        }
+        if groups.is_empty() {
+            return Err(LearnError::NoGroups);
+        }
+        for (k, g) in groups.iter().enumerate() {
+            if g.is_empty() {
+                return Err(LearnError::EmptyGroup(k));
+            }
+            if let Some(&action) = g.iter().find(|a| **a >= n) {
+                return Err(LearnError::GroupAction {
+                    group: k,
+                    action,
+                    n_actions: n,
+                });
+            }
         }
         for a in (0..n).filter(|a| !groups.iter().any(|g| g.contains(a))) {
             for s in 0..self.q.n_states() {
@@ -136,7 +175,8 @@ impl Agent {
             }
         }
         self.forced = Some(groups);
-        Some(self)
+        self.plain = false;
+        Ok(self)
     }
 
     /// Best value and action within `group` in state `s` (lowest index on ties).
@@ -191,8 +231,8 @@ impl Agent {
     }
 
     /// Start from the values of `q` (learned elsewhere, e.g. on another map):
-    /// every table takes them; visits start again from zero. `false` when the
-    /// shapes differ.
+    /// every table takes them; visits, per-pair step counts, statistics and the
+    /// model start again from nothing. `false` when the shapes differ.
     pub fn seed_values(&mut self, q: &QTable) -> bool {
         let (ns, na) = (self.q.n_states(), self.q.n_actions());
         if (q.n_states(), q.n_actions()) != (ns, na) {
@@ -206,12 +246,25 @@ impl Agent {
             **pair = (table.clone(), table.clone());
         }
         self.q = table;
+        self.steps.fill(0);
+        self.moments.fill(Moments::default());
+        if let Some(model) = &mut self.model {
+            **model = Model::new(ns, na);
+        }
+        if let Some(queue) = &mut self.queue {
+            **queue = Queue::new(ns * na);
+        }
         true
+    }
+
+    /// The parameters it was made with.
+    pub fn params(&self) -> &AgentParams {
+        &self.params
     }
 
     /// The method.
     pub fn method(&self) -> Method {
-        self.method
+        self.params.method
     }
 
     /// The exploration parameter (ε or τ) in force this episode.
@@ -222,6 +275,46 @@ impl Agent {
     /// The first update that made a value NaN or infinite, if any.
     pub fn divergence(&self) -> Option<Divergence> {
         self.divergence
+    }
+
+    /// Model-based learners: their model of the transitions.
+    pub fn model(&self) -> Option<&Model> {
+        self.model.as_deref()
+    }
+
+    /// What is known of Q(s, a)'s noise: for model-free learners from its
+    /// targets (see [`crate::stats`]), for model-based ones from the model's
+    /// backed-up value (see [`crate::Model`]). `None` for a model-free learner
+    /// that does not track statistics ([`AgentParams::track_stats`], or
+    /// restored from a state without them).
+    pub fn pair_stats(&self, s: usize, a: usize) -> Option<PairStats> {
+        let i = s * self.q.n_actions() + a;
+        if let Some(model) = &self.model {
+            return Some(model.stats(i, &self.q, self.params.gamma));
+        }
+        let m = self.moments.get(i)?;
+        Some(PairStats::of(self.q.visits(s, a), m))
+    }
+
+    /// Whether the greedy action of `s` is decided: its margin over the
+    /// runner-up (both read from Q, lowest index on ties) exceeds twice the
+    /// standard error of their difference, 2 √(se_greedy² + se_runner_up²).
+    /// `None` without statistics or with fewer than two actions.
+    pub fn decision(&self, s: usize) -> Option<Decision> {
+        let row = self.q.row(s);
+        let greedy = self.q.greedy(s);
+        let mut runner_up: Option<usize> = None;
+        for (a, &v) in row.iter().enumerate() {
+            if a != greedy && runner_up.is_none_or(|b| v > row[b]) {
+                runner_up = Some(a);
+            }
+        }
+        let runner_up = runner_up?;
+        let se = |a| self.pair_stats(s, a).map(|st| st.se);
+        Some(Decision::of(
+            (greedy, row[greedy], se(greedy)?),
+            (runner_up, row[runner_up], se(runner_up)?),
+        ))
     }
 
     /// All it has learned.
@@ -240,34 +333,53 @@ impl Agent {
             traces: self.traces.clone(),
             next: self.next,
             updates: self.updates,
+            step_counts: self.steps.clone(),
+            moments: self.moments.clone(),
+            model: self.model.as_ref().map(|m| ModelState {
+                queue: self.queue.as_ref().map(|q| q.entries()).unwrap_or_default(),
+                ..m.to_state()
+            }),
         }
     }
 
-    /// Continue from a stored state; the error says what does not fit.
-    pub fn restore(mut self, st: AgentState) -> Result<Agent, String> {
+    /// Continue from a stored state, after checking that it fits this agent
+    /// and is sound: shapes, finite numbers, indices in range, and counts that
+    /// agree (per-pair step counts, target statistics and the model's
+    /// transitions against the visits). A state without target statistics
+    /// (written before they existed) restores with statistics off.
+    pub fn restore(mut self, st: AgentState) -> Result<Agent, LearnError> {
         let (ns, na) = (self.q.n_states(), self.q.n_actions());
+        let method = self.params.method;
         if (st.n_states, st.n_actions) != (ns, na) {
-            return Err(format!(
-                "its tables are {} × {}, this agent's {ns} × {na}",
-                st.n_states, st.n_actions
-            ));
+            return Err(LearnError::StateShape {
+                stored_states: st.n_states,
+                stored_actions: st.n_actions,
+                n_states: ns,
+                n_actions: na,
+            });
         }
+        let parts = |what: String, needs: &str| LearnError::StateParts {
+            what,
+            method,
+            needs: needs.to_string(),
+        };
         let want = if self.pair.is_some() { 3 } else { 1 };
         if st.tables.len() != want {
-            return Err(format!(
-                "it holds {} tables; this method needs {want}",
-                st.tables.len()
+            return Err(parts(
+                format!("holds {} tables", st.tables.len()),
+                &format!("needs {want}"),
             ));
         }
         let mut tables = Vec::new();
         for (values, visits) in st.tables {
             if values.iter().any(|v| !v.is_finite()) {
-                return Err("it holds a value that is not finite".into());
+                return Err(LearnError::StateValue(
+                    "it holds a value that is not finite".into(),
+                ));
             }
-            tables.push(
-                QTable::from_parts(ns, na, values, visits)
-                    .ok_or("a table does not match its shape")?,
-            );
+            tables.push(QTable::from_parts(ns, na, values, visits).ok_or_else(|| {
+                LearnError::StateValue("a table does not match its shape".into())
+            })?);
         }
         if st
             .traces
@@ -275,24 +387,165 @@ impl Agent {
             .any(|(i, e)| *i >= ns * na || !e.is_finite())
             || st.next.is_some_and(|(s, a)| s >= ns || a >= na)
         {
-            return Err("its traces or its next action are out of range".into());
+            return Err(LearnError::StateValue(
+                "its traces or its next action are out of range".into(),
+            ));
         }
-        self.q = tables.pop().ok_or("no table")?;
+        let Some(q) = tables.pop() else {
+            return Err(parts("holds no table".into(), "needs one"));
+        };
+        let visits = q.all_visits();
+
+        // Per-pair step counts: every update of a pair is counted, and planning adds to the real ones.
+        match (self.omega.is_some(), st.step_counts.is_empty()) {
+            (true, true) => {
+                return Err(parts(
+                    "holds no per-pair step counts".into(),
+                    "with a per-pair step size needs them",
+                ));
+            }
+            (false, false) => {
+                return Err(parts(
+                    "holds per-pair step counts".into(),
+                    "with one step size for every pair has none",
+                ));
+            }
+            _ => {}
+        }
+        if !st.step_counts.is_empty() {
+            if st.step_counts.len() != ns * na {
+                return Err(LearnError::StateCounts(format!(
+                    "it holds {} per-pair step counts for {} pairs",
+                    st.step_counts.len(),
+                    ns * na
+                )));
+            }
+            let planned = method.is_model_based();
+            if let Some(i) = (0..ns * na).find(|&i| {
+                let (c, v) = (st.step_counts[i], visits[i]);
+                if planned { c < v } else { c != v }
+            }) {
+                return Err(LearnError::StateCounts(format!(
+                    "pair {i} (state {}, action {}) counts {} updates but {} visits",
+                    i / na,
+                    i % na,
+                    st.step_counts[i],
+                    visits[i]
+                )));
+            }
+        }
+
+        // Target statistics.
+        let tracks = !self.moments.is_empty();
+        if !tracks && !st.moments.is_empty() {
+            return Err(parts(
+                "holds target statistics".into(),
+                "tracks none here (track_stats is off, or the method keeps a model)",
+            ));
+        }
+        if !st.moments.is_empty() {
+            if st.moments.len() != ns * na {
+                return Err(LearnError::StateCounts(format!(
+                    "it holds target statistics for {} pairs; the agent has {}",
+                    st.moments.len(),
+                    ns * na
+                )));
+            }
+            for (i, m) in st.moments.iter().enumerate() {
+                let at = format!("pair {i} (state {}, action {})", i / na, i % na);
+                if !(m.mean.is_finite()
+                    && m.m2.is_finite()
+                    && m.m2 >= 0.0
+                    && (0.0..=1.0 + 1e-9).contains(&m.w2))
+                {
+                    return Err(LearnError::StateValue(format!(
+                        "the target statistics of {at} are mean {}, M₂ {}, Σw² {}: they must be finite, M₂ ≥ 0 and Σw² in [0, 1]",
+                        m.mean, m.m2, m.w2
+                    )));
+                }
+                if visits[i] == 0 && *m != Moments::default() {
+                    return Err(LearnError::StateCounts(format!(
+                        "{at} has target statistics but no visits"
+                    )));
+                }
+            }
+        }
+
+        // The model and the queue.
+        let model = match (&self.model, st.model) {
+            (Some(_), None) => return Err(parts("holds no model".into(), "needs one")),
+            (None, Some(_)) => return Err(parts("holds a model".into(), "keeps none")),
+            (None, None) => None,
+            (Some(_), Some(ms)) => {
+                let model = Model::from_state(ns, na, &ms)?;
+                if let Some(i) = (0..ns * na).find(|&i| model.count(i / na, i % na) != visits[i]) {
+                    return Err(LearnError::StateCounts(format!(
+                        "its model counts {} transitions of pair {i} (state {}, action {}), its table {} visits",
+                        model.count(i / na, i % na),
+                        i / na,
+                        i % na,
+                        visits[i]
+                    )));
+                }
+                let mut queue = Queue::new(ns * na);
+                let threshold = match method {
+                    Method::PrioritizedSweeping { threshold, .. } => Some(threshold),
+                    _ => None,
+                };
+                if threshold.is_none() && !ms.queue.is_empty() {
+                    return Err(parts("holds a priority queue".into(), "has none"));
+                }
+                let mut last = None;
+                for &(i, p) in &ms.queue {
+                    if i >= ns * na || model.count(i / na, i % na) == 0 {
+                        return Err(LearnError::StateValue(format!(
+                            "its queue holds pair {i}, which its model has never seen"
+                        )));
+                    }
+                    if last.is_some_and(|l| l >= i) {
+                        return Err(LearnError::StateCounts(format!(
+                            "its queue lists pair {i} out of order or twice"
+                        )));
+                    }
+                    last = Some(i);
+                    if !(p.is_finite() && threshold.is_some_and(|t| p > t)) {
+                        return Err(LearnError::StateValue(format!(
+                            "its queue gives pair {i} priority {p}; priorities are finite and above the threshold {}",
+                            threshold.unwrap_or(0.0)
+                        )));
+                    }
+                    queue.raise(i, p);
+                }
+                Some((model, queue))
+            }
+        };
+
+        self.q = q;
         if let Some(pair) = &mut self.pair {
-            let b = tables.pop().ok_or("no second table")?;
-            let a = tables.pop().ok_or("no first table")?;
+            let (Some(b), Some(a)) = (tables.pop(), tables.pop()) else {
+                return Err(parts("holds too few tables".into(), "needs three"));
+            };
             **pair = (a, b);
         }
         self.traces = st.traces;
         self.next = st.next;
         self.updates = st.updates;
+        self.steps = st.step_counts;
+        // A state from before statistics existed leaves them off: zeros would lie.
+        self.moments = st.moments;
+        if let Some((model, queue)) = model {
+            self.model = Some(Box::new(model));
+            if self.queue.is_some() {
+                self.queue = Some(Box::new(queue));
+            }
+        }
         Ok(self)
     }
 
     /// The policy's expectation of Q(s′, ·).
     fn expected(&self, s: usize) -> f64 {
         let row = self.q.row(s);
-        match self.policy {
+        match self.params.policy {
             Policy::EpsilonGreedy(_) => {
                 let mean = row.iter().sum::<f64>() / row.len() as f64;
                 (1.0 - self.param) * self.q.max(s) + self.param * mean
@@ -321,18 +574,55 @@ impl Agent {
         }
     }
 
-    /// Move Q(s, a) toward `target` by α.
+    /// Move Q(s, a) toward `target` by `alpha`.
     #[inline(always)]
-    fn step_toward(&mut self, s: usize, a: usize, target: f64) {
-        let v = (1.0 - self.alpha) * self.q.get(s, a) + self.alpha * target;
+    fn step_toward(&mut self, s: usize, a: usize, target: f64, alpha: f64) {
+        let v = (1.0 - alpha) * self.q.get(s, a) + alpha * target;
         self.record(s, a, v);
         self.q.set(s, a, v);
+    }
+
+    /// The α of the next update of `pair`, counting it under [`StepSize::PerPair`].
+    #[inline]
+    fn next_alpha(&mut self, pair: usize) -> f64 {
+        match self.omega {
+            None => self.alpha,
+            Some(omega) => {
+                let n = &mut self.steps[pair];
+                *n = n.saturating_add(1);
+                StepSize::nth(omega, *n)
+            }
+        }
+    }
+
+    /// The α a traced pair moves by (its current one; no update is counted).
+    #[inline]
+    fn current_alpha(&self, pair: usize) -> f64 {
+        match self.omega {
+            None => self.alpha,
+            Some(omega) => StepSize::nth(omega, self.steps[pair]),
+        }
+    }
+
+    /// Count the real update of (s, a) toward `target` with `alpha`: visits,
+    /// updates, and the target statistics when tracked.
+    #[inline(always)]
+    fn count_update(&mut self, s: usize, a: usize, target: f64, alpha: f64) {
+        self.q.visit(s, a);
+        self.updates += 1;
+        if !self.moments.is_empty() {
+            let n = self.q.visits(s, a);
+            self.moments[s * self.q.n_actions() + a].push(n, target, alpha);
+        }
     }
 }
 
 impl Learner for Agent {
     fn begin_episode(&mut self, episode: usize, episodes: usize) {
-        self.param = self.policy.schedule().value(episode, episodes);
+        self.param = self.params.policy.schedule().value(episode, episodes);
+        if let Some(alpha) = self.params.step_size.episode_value(episode, episodes) {
+            self.alpha = alpha;
+        }
         self.traces.clear();
         self.next = None;
     }
@@ -340,7 +630,7 @@ impl Learner for Agent {
     #[inline(always)]
     fn act<R: Rng>(&mut self, s: usize, rng: &mut R) -> usize {
         if self.forced.is_none() && self.next.is_none() {
-            return self.policy.select(&self.q, s, self.param, rng);
+            return self.params.policy.select(&self.q, s, self.param, rng);
         }
         self.act_other(s, rng)
     }
@@ -349,11 +639,11 @@ impl Learner for Agent {
     fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
         // The paper's Q-learning is the hot path of every benchmark: keep it small
         // enough to inline into the episode loop; every other method goes out of line.
-        if self.method == Method::QLearning && self.forced.is_none() {
-            let target = r + self.gamma * self.q.max(s_next);
-            self.step_toward(s, a, target);
-            self.q.visit(s, a);
-            self.updates += 1;
+        if self.plain {
+            let target = r + self.params.gamma * self.q.max(s_next);
+            let alpha = self.alpha;
+            self.step_toward(s, a, target, alpha);
+            self.count_update(s, a, target, alpha);
         } else {
             self.learn_other(s, a, r, s_next, rng);
         }
@@ -380,33 +670,43 @@ impl Agent {
         }
         match self.next.take() {
             Some((ns, a)) if ns == s => a,
-            _ => self.policy.select(&self.q, s, self.param, rng),
+            _ => self.params.policy.select(&self.q, s, self.param, rng),
         }
     }
 
-    /// [`Learner::learn`] for every method but plain Q-learning.
+    /// [`Learner::learn`] for every method and step size but plain Q-learning with one α.
     #[inline(never)]
     fn learn_other<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R) {
-        match self.method {
-            Method::QLearning => {
+        let gamma = self.params.gamma;
+        let here = s * self.q.n_actions() + a;
+        let max_before = self.q.max(s);
+        let (target, alpha) = match self.params.method {
+            Method::QLearning | Method::DynaQ { .. } | Method::PrioritizedSweeping { .. } => {
                 let next = match &self.forced {
                     Some(groups) => self.forced_value(s_next, groups),
                     None => self.q.max(s_next),
                 };
-                let target = r + self.gamma * next;
-                self.step_toward(s, a, target);
+                let target = r + gamma * next;
+                let alpha = self.next_alpha(here);
+                self.step_toward(s, a, target, alpha);
+                (target, alpha)
             }
             Method::Sarsa => {
-                let a_next = self.policy.select(&self.q, s_next, self.param, rng);
-                let target = r + self.gamma * self.q.get(s_next, a_next);
-                self.step_toward(s, a, target);
+                let a_next = self.params.policy.select(&self.q, s_next, self.param, rng);
+                let target = r + gamma * self.q.get(s_next, a_next);
+                let alpha = self.next_alpha(here);
+                self.step_toward(s, a, target, alpha);
                 self.next = Some((s_next, a_next));
+                (target, alpha)
             }
             Method::ExpectedSarsa => {
-                let target = r + self.gamma * self.expected(s_next);
-                self.step_toward(s, a, target);
+                let target = r + gamma * self.expected(s_next);
+                let alpha = self.next_alpha(here);
+                self.step_toward(s, a, target, alpha);
+                (target, alpha)
             }
             Method::DoubleQ => {
+                let alpha = self.next_alpha(here);
                 let Some(pair) = self.pair.as_deref_mut() else {
                     return;
                 };
@@ -417,33 +717,31 @@ impl Agent {
                     (&mut pair.1, &pair.0)
                 };
                 let chosen = upd.greedy(s_next);
-                let target = r + self.gamma * other.get(s_next, chosen);
-                let v = (1.0 - self.alpha) * upd.get(s, a) + self.alpha * target;
+                let target = r + gamma * other.get(s_next, chosen);
+                let v = (1.0 - alpha) * upd.get(s, a) + alpha * target;
                 upd.set(s, a, v);
                 let mean = 0.5 * (pair.0.get(s, a) + pair.1.get(s, a));
                 self.record(s, a, v);
                 self.q.set(s, a, mean);
+                (target, alpha)
             }
             Method::QLambda { lambda } => {
-                let a_next = self.policy.select(&self.q, s_next, self.param, rng);
+                let a_next = self.params.policy.select(&self.q, s_next, self.param, rng);
                 let greedy_next = self.q.get(s_next, a_next) == self.q.max(s_next);
-                let delta = r + self.gamma * self.q.max(s_next) - self.q.get(s, a);
+                let target = r + gamma * self.q.max(s_next);
+                let delta = target - self.q.get(s, a);
                 let n = self.q.n_actions();
-                let here = s * n + a;
+                let alpha = self.next_alpha(here);
                 match self.traces.iter_mut().find(|(i, _)| *i == here) {
                     Some(t) => t.1 = 1.0,
                     None => self.traces.push((here, 1.0)),
                 }
-                let decay = if greedy_next {
-                    self.gamma * lambda
-                } else {
-                    0.0
-                };
+                let decay = if greedy_next { gamma * lambda } else { 0.0 };
                 let traces = std::mem::take(&mut self.traces);
                 let mut kept = Vec::with_capacity(traces.len());
                 for (i, e) in traces {
                     let (ts, ta) = (i / n, i % n);
-                    let v = self.q.get(ts, ta) + self.alpha * delta * e;
+                    let v = self.q.get(ts, ta) + self.current_alpha(i) * delta * e;
                     self.record(ts, ta, v);
                     self.q.set(ts, ta, v);
                     if e * decay >= TRACE_FLOOR {
@@ -452,17 +750,125 @@ impl Agent {
                 }
                 self.traces = kept;
                 self.next = Some((s_next, a_next));
+                (target, alpha)
+            }
+        };
+        self.count_update(s, a, target, alpha);
+        match self.params.method {
+            Method::DynaQ { planning_steps } => {
+                self.plan_dyna(here, r, s_next, planning_steps, rng)
+            }
+            Method::PrioritizedSweeping {
+                planning_steps,
+                threshold,
+            } => self.sweep(here, r, s_next, max_before, planning_steps, threshold),
+            _ => {}
+        }
+    }
+
+    /// Dyna-Q after the real update of `here`: learn the transition, then
+    /// `steps` sample updates of pairs drawn uniformly among those seen.
+    fn plan_dyna<R: Rng>(&mut self, here: usize, r: f64, s_next: usize, steps: u32, rng: &mut R) {
+        let Some(mut model) = self.model.take() else {
+            return;
+        };
+        model.observe(here, r, s_next);
+        let (gamma, n) = (self.params.gamma, self.q.n_actions());
+        for _ in 0..steps {
+            let seen = model.seen();
+            let k = if seen.len() == 1 {
+                0
+            } else {
+                rng.random_range(0..seen.len())
+            };
+            let pair = seen[k] as usize;
+            let next = model.sample_next(pair, rng);
+            let target = model.reward_mean(pair / n, pair % n) + gamma * self.q.max(next);
+            let alpha = self.next_alpha(pair);
+            self.step_toward(pair / n, pair % n, target, alpha);
+        }
+        self.model = Some(model);
+    }
+
+    /// Prioritized sweeping after the real update of `here` (whose state's
+    /// maximum was `max_before`): learn the transition, queue what it changed,
+    /// then up to `steps` expected updates of the pairs of highest priority.
+    /// Without planning the queue would never be read, so it is not kept.
+    fn sweep(
+        &mut self,
+        here: usize,
+        r: f64,
+        s_next: usize,
+        max_before: f64,
+        steps: u32,
+        threshold: f64,
+    ) {
+        let (Some(mut model), Some(mut queue)) = (self.model.take(), self.queue.take()) else {
+            return;
+        };
+        model.observe(here, r, s_next);
+        if steps > 0 {
+            let (gamma, n) = (self.params.gamma, self.q.n_actions());
+            self.requeue(&model, &mut queue, here, max_before, threshold);
+            for _ in 0..steps {
+                let Some(pair) = queue.pop() else {
+                    break;
+                };
+                let (s, a) = (pair / n, pair % n);
+                let before = self.q.max(s);
+                let target = model.backup(pair, &self.q, gamma);
+                let alpha = self.next_alpha(pair);
+                self.step_toward(s, a, target, alpha);
+                self.requeue(&model, &mut queue, pair, before, threshold);
             }
         }
-        self.q.visit(s, a);
-        self.updates += 1;
+        self.model = Some(model);
+        self.queue = Some(queue);
+    }
+
+    /// After an update of `pair`: queue it if |B − Q| still exceeds the
+    /// threshold, and, when its state's maximum moved from `max_before`,
+    /// every predecessor of its state whose |B − Q| does.
+    fn requeue(
+        &self,
+        model: &Model,
+        queue: &mut Queue,
+        pair: usize,
+        max_before: f64,
+        threshold: f64,
+    ) {
+        let (gamma, n) = (self.params.gamma, self.q.n_actions());
+        let error = |p: usize| (model.backup(p, &self.q, gamma) - self.q.get(p / n, p % n)).abs();
+        let e = error(pair);
+        if e > threshold {
+            queue.raise(pair, e);
+        }
+        let s = pair / n;
+        if self.q.max(s) != max_before {
+            for &p in model.predecessors(s) {
+                let e = error(p as usize);
+                if e > threshold {
+                    queue.raise(p as usize, e);
+                }
+            }
+        }
     }
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::Schedule;
+
+    fn make(method: Method, ns: usize, na: usize, alpha: f64, policy: Policy) -> Agent {
+        let params = AgentParams {
+            method,
+            step_size: StepSize::Constant(alpha),
+            gamma: 0.9,
+            policy,
+            ..AgentParams::default()
+        };
+        Agent::new(&params, ns, na).unwrap()
+    }
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -472,7 +878,7 @@ mod tests {
     fn noisy_estimates(method: Method) -> f64 {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
         let policy = Policy::EpsilonGreedy(Schedule::Constant(1.0));
-        let mut agent = Agent::new(method, 2, 10, 0.1, 0.9, policy);
+        let mut agent = make(method, 2, 10, 0.1, policy);
         agent.begin_episode(0, 1);
         for _ in 0..20_000 {
             let a = agent.act(1, &mut rng);
@@ -507,7 +913,7 @@ mod tests {
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.2));
-            let mut agent = Agent::new(method, 6, 2, 0.3, 0.9, policy);
+            let mut agent = make(method, 6, 2, 0.3, policy);
             for ep in 0..300 {
                 agent.begin_episode(ep, 300);
                 let mut s = 0;
@@ -539,7 +945,7 @@ mod tests {
     fn forced_groups_restrict_choice_and_learning() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
         let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
-        let mut agent = Agent::new(Method::QLearning, 1, 4, 0.3, 0.9, policy)
+        let mut agent = make(Method::QLearning, 1, 4, 0.3, policy)
             .with_forced(vec![vec![1, 3]])
             .unwrap();
         agent.begin_episode(0, 1);
@@ -555,10 +961,27 @@ mod tests {
             "forbidden actions stay below learned ones"
         );
         assert_eq!(agent.q().get(0, 0), FORBIDDEN);
-        assert!(
-            Agent::new(Method::Sarsa, 1, 4, 0.3, 0.9, policy)
-                .with_forced(vec![vec![1]])
-                .is_none()
+        let refused = |method, groups: Vec<Vec<usize>>| {
+            make(method, 1, 4, 0.3, policy)
+                .with_forced(groups)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            refused(Method::Sarsa, vec![vec![1]]),
+            "forced action groups need the Q-learning method; this agent's is Sarsa"
+        );
+        assert_eq!(
+            refused(Method::QLearning, vec![]),
+            "no forced action groups were given; give at least one"
+        );
+        assert_eq!(
+            refused(Method::QLearning, vec![vec![1], vec![]]),
+            "forced action group 1 is empty; every group needs an action"
+        );
+        assert_eq!(
+            refused(Method::QLearning, vec![vec![1, 4]]),
+            "forced action group 0 holds action 4; this agent has actions 0..4"
         );
     }
 
@@ -572,13 +995,13 @@ mod tests {
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.5));
-            let mut agent = Agent::new(method, 3, 4, 0.3, 0.9, policy);
+            let mut agent = make(method, 3, 4, 0.3, policy);
             agent.begin_episode(0, 1);
             for i in 0..100 {
                 let a = agent.act(i % 3, &mut rng);
                 agent.learn(i % 3, a, 1.0, (i + 1) % 3, &mut rng);
             }
-            let fresh = Agent::new(method, 3, 4, 0.3, 0.9, policy);
+            let fresh = super::Agent::new(agent.params(), 3, 4).unwrap();
             let restored = fresh.restore(agent.state()).unwrap();
             assert_eq!(restored.state(), agent.state());
             assert!(restored.q() == agent.q());

@@ -4,14 +4,30 @@
 //! knows nothing of driving, cells or pixels: the caller turns its world into a
 //! state number and an action number, and a critic's reward into an `f64`.
 //!
+//! An [`Agent`] is made from one [`AgentParams`] (method, step size, discount,
+//! exploration, initial values), checked once by [`Agent::new`]. The episode
+//! loop drives it through the [`Learner`] trait. Beside learning it can say how
+//! sure it is: [`Agent::pair_stats`] gives the standard error of each Q(s, a),
+//! [`Agent::decision`] whether a state's greedy action is decided or noise.
+//!
 //! ```
-//! use glance_learn::{Agent, Learner, Method, Policy, Schedule};
+//! use glance_learn::{Agent, AgentParams, Learner, Method, Policy, Schedule, StepSize};
 //! use rand::SeedableRng;
 //!
 //! let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
-//! let policy = Policy::EpsilonGreedy(Schedule::Constant(0.1));
-//! for method in [Method::QLearning, Method::Sarsa, Method::DoubleQ] {
-//!     let mut agent = Agent::new(method, 2, 2, 0.5, 0.9, policy);
+//! for method in [
+//!     Method::QLearning,
+//!     Method::Sarsa,
+//!     Method::DoubleQ,
+//!     Method::DynaQ { planning_steps: 5 },
+//! ] {
+//!     let params = AgentParams {
+//!         method,
+//!         step_size: StepSize::Constant(0.5),
+//!         policy: Policy::EpsilonGreedy(Schedule::Constant(0.1)),
+//!         ..AgentParams::default()
+//!     };
+//!     let mut agent = Agent::new(&params, 2, 2)?;
 //!     agent.begin_episode(0, 1);
 //!     for _ in 0..200 {
 //!         let a = agent.act(0, &mut rng);
@@ -19,19 +35,28 @@
 //!         agent.learn(0, a, r, 1, &mut rng);
 //!     }
 //!     assert_eq!(agent.q().greedy(0), 1);
+//!     assert!(agent.decision(0).is_some_and(|d| d.decided));
 //! }
+//! # Ok::<(), glance_learn::LearnError>(())
 //! ```
 
 // Nothing that comes from a file, a flag or an image may panic the library.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod agent;
+mod model;
+mod params;
 mod policy;
 mod qtable;
+mod queue;
+mod stats;
 
-pub use agent::{Agent, AgentState, Divergence, FORBIDDEN, Method};
+pub use agent::{Agent, AgentState, Divergence, FORBIDDEN};
+pub use model::{Model, ModelState, PairState, Successor};
+pub use params::{AgentParams, LearnError, Method, Param, StepSize};
 pub use policy::{Policy, Schedule};
 pub use qtable::{QTable, Scan};
+pub use stats::{Decision, Moments, PairStats};
 
 use rand::Rng;
 
@@ -45,7 +70,8 @@ pub trait Learner {
     /// Choose an action in state `s` with the exploration policy.
     fn act<R: Rng>(&mut self, s: usize, rng: &mut R) -> usize;
     /// Learn from the transition (s, a, r, s′). On-policy methods choose the
-    /// next action here, with `rng`, and [`Learner::act`] returns it.
+    /// next action here, with `rng`, and [`Learner::act`] returns it;
+    /// model-based methods plan here, with `rng`.
     fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R);
     /// The greedy action in `s` (evaluation): ties toward the lowest index.
     /// Agents that do not choose every part of their action draw the rest with `rng`.
