@@ -1,7 +1,7 @@
 //! Tabular agents: Q-learning (the paper's), SARSA, Expected SARSA, Double
 //! Q-learning, Watkins's Q(λ), and the model-based Dyna-Q and prioritized
 //! sweeping, with the step-size schedules of [`StepSize`] and the decision
-//! statistics of [`crate::stats`].
+//! statistics of [`PairStats`] and [`Decision`].
 
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -283,7 +283,7 @@ impl Agent {
     }
 
     /// What is known of Q(s, a)'s noise: for model-free learners from its
-    /// targets (see [`crate::stats`]), for model-based ones from the model's
+    /// targets (see [`PairStats`]), for model-based ones from the model's
     /// backed-up value (see [`crate::Model`]). `None` for a model-free learner
     /// that does not track statistics ([`AgentParams::track_stats`], or
     /// restored from a state without them).

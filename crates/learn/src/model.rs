@@ -51,6 +51,17 @@ struct PairModel {
 /// the reward's variance, the multinomial spread of the next states' values,
 /// and their covariance. It is conditional on Q(s′, ·): the noise of the
 /// model's estimate, not of the values it bootstraps from.
+///
+/// Q(s, a) itself need not sit at B yet (planning has not reached it, or the
+/// last real step's sample update moved it away), so the standard error
+/// reported for Q(s, a) adds that gap:
+///
+/// ```text
+/// se(s, a)² = sd(y)² / n + (Q(s, a) − B)²
+/// ```
+///
+/// With this, a margin between two actions that is only made of their gaps
+/// to B can never count as decided (|g₁ − g₂| ≤ √2 √(g₁² + g₂²) < 2 √(se₁² + se₂²)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     n_states: usize,
@@ -209,14 +220,18 @@ impl Model {
             cov += c * (j.reward_mean - p.reward_mean) * dv;
         }
         let ss = p.reward_m2 + gamma * gamma * spread + 2.0 * gamma * cov;
-        PairStats::of(
+        let backup = p.reward_mean + gamma * v_bar;
+        let mut st = PairStats::of(
             p.n,
             &Moments {
-                mean: p.reward_mean + gamma * v_bar,
+                mean: backup,
                 m2: ss,
                 w2: 1.0 / n,
             },
-        )
+        );
+        let gap = q.get(pair / self.n_actions, pair % self.n_actions) - backup;
+        st.se = (st.se * st.se + gap * gap).sqrt();
+        st
     }
 
     /// The model as stored in a checkpoint (without a queue).
@@ -272,7 +287,7 @@ impl Model {
                 )));
             }
             last = Some(p.pair);
-            if !p.reward_mean.is_finite() || !(p.reward_m2.is_finite() && p.reward_m2 >= 0.0) {
+            if !(p.reward_mean.is_finite() && p.reward_m2.is_finite() && p.reward_m2 >= 0.0) {
                 return Err(LearnError::StateValue(format!(
                     "{} has reward mean {} and M₂ {}: they must be finite, M₂ ≥ 0",
                     at(),
@@ -399,7 +414,7 @@ mod tests {
         q.set(1, 0, 4.0);
         q.set(2, 0, -2.0);
         let gamma = 0.9;
-        let transitions = [(1.0, 1), (2.0, 1), (0.0, 2), (5.0, 1), (-1.0, 2), (0.5, 0)];
+        let transitions = [(1.0, 1), (2.0, 1), (0.0, 2), (5.0, 1), (-1.0, 2), (0.5, 2)];
         let mut m = Model::new(3, 1);
         for &(r, s) in &transitions {
             m.observe(0, r, s);
@@ -415,6 +430,9 @@ mod tests {
         assert!((st.mean - mean).abs() < 1e-12, "{st:?} {mean}");
         assert!((m.backup(0, &q, gamma) - mean).abs() < 1e-12);
         assert!((st.sd - sd).abs() < 1e-12, "{st:?} {sd}");
-        assert!((st.se - sd / n.sqrt()).abs() < 1e-12);
+        // Q(0, 0) = 0 is `mean` away from the backed-up value: that gap counts too.
+        assert!((st.se - (sd * sd / n + mean * mean).sqrt()).abs() < 1e-12);
+        q.set(0, 0, m.backup(0, &q, gamma));
+        assert!((m.stats(0, &q, gamma).se - sd / n.sqrt()).abs() < 1e-12);
     }
 }

@@ -319,6 +319,9 @@ pub enum LearnError {
     StateCounts(String),
 }
 
+/// A check of one parameter against its range.
+type Check = fn(Param, f64) -> Result<(), LearnError>;
+
 fn check(param: Param, value: f64, ok: bool, allowed: &'static str) -> Result<(), LearnError> {
     if ok {
         Ok(())
@@ -383,16 +386,15 @@ impl AgentParams {
             self.q_init.is_finite(),
             "the finite numbers",
         )?;
-        let (start, end, decay, range): (_, _, _, fn(Param, f64) -> Result<(), LearnError>) =
-            match self.policy {
-                Policy::EpsilonGreedy(_) => (
-                    Param::EpsilonStart,
-                    Param::EpsilonEnd,
-                    Param::EpsilonDecay,
-                    unit_closed,
-                ),
-                Policy::Softmax(_) => (Param::TauStart, Param::TauEnd, Param::TauDecay, positive),
-            };
+        let (start, end, decay, range): (_, _, _, Check) = match self.policy {
+            Policy::EpsilonGreedy(_) => (
+                Param::EpsilonStart,
+                Param::EpsilonEnd,
+                Param::EpsilonDecay,
+                unit_closed,
+            ),
+            Policy::Softmax(_) => (Param::TauStart, Param::TauEnd, Param::TauDecay, positive),
+        };
         match *self.policy.schedule() {
             Schedule::Constant(v) => range(start, v)?,
             Schedule::Linear {

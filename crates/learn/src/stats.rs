@@ -64,7 +64,8 @@ pub struct PairStats {
     pub sd: f64,
     /// Σ wᵢ² of the targets' weights (model-based: 1/n, the weights of a mean).
     pub sum_w2: f64,
-    /// The standard error sd × √(Σ wᵢ²); infinite when n < 2.
+    /// The standard error of Q(s, a): model-free, sd × √(Σ wᵢ²); model-based,
+    /// √(sd² / n + (Q(s, a) − B(s, a))²) (see [`crate::Model`]). Infinite when n < 2.
     pub se: f64,
 }
 
