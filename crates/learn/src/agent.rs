@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::{Model, ModelState};
 use crate::queue::Queue;
-use crate::stats::{Decision, Moments, PairStats};
+use crate::stats::{Decision, Moments, PairStats, squares};
 use crate::{AgentParams, LearnError, Learner, Method, Policy, QTable, StepSize};
 
 /// The first update that made a Q-value NaN or infinite.
@@ -30,6 +30,8 @@ pub struct Agent {
     params: AgentParams,
     /// α of every update this episode ([`StepSize::PerPair`] ignores it).
     alpha: f64,
+    /// ((1 − α)², α²) of `alpha`, for the target statistics.
+    squares: (f64, f64),
     /// [`StepSize::PerPair`]'s ω.
     omega: Option<f64>,
     /// The policy's parameter (ε or τ) in force this episode.
@@ -113,10 +115,12 @@ impl Agent {
             StepSize::PerPair { omega } => Some(omega),
             _ => None,
         };
+        let alpha = params.step_size.episode_value(0, 1).unwrap_or(1.0);
         Ok(Agent {
             pair: (method == Method::DoubleQ).then(|| Box::new((table.clone(), table.clone()))),
             q: table,
-            alpha: params.step_size.episode_value(0, 1).unwrap_or(1.0),
+            alpha,
+            squares: squares(alpha),
             omega,
             param: params.policy.schedule().value(0, 1),
             traces: Vec::new(),
@@ -604,15 +608,15 @@ impl Agent {
         }
     }
 
-    /// Count the real update of (s, a) toward `target` with `alpha`: visits,
-    /// updates, and the target statistics when tracked.
+    /// Count the real update of (s, a) toward `target` with the step size
+    /// whose [`squares`] are `sq`: visits, updates, and the target statistics
+    /// when tracked.
     #[inline(always)]
-    fn count_update(&mut self, s: usize, a: usize, target: f64, alpha: f64) {
-        self.q.visit(s, a);
+    fn count_update(&mut self, s: usize, a: usize, target: f64, sq: (f64, f64)) {
+        let n = self.q.visit(s, a);
         self.updates += 1;
         if !self.moments.is_empty() {
-            let n = self.q.visits(s, a);
-            self.moments[s * self.q.n_actions() + a].push(n, target, alpha);
+            self.moments[s * self.q.n_actions() + a].push(n, target, sq);
         }
     }
 }
@@ -622,6 +626,7 @@ impl Learner for Agent {
         self.param = self.params.policy.schedule().value(episode, episodes);
         if let Some(alpha) = self.params.step_size.episode_value(episode, episodes) {
             self.alpha = alpha;
+            self.squares = squares(alpha);
         }
         self.traces.clear();
         self.next = None;
@@ -643,7 +648,7 @@ impl Learner for Agent {
             let target = r + self.params.gamma * self.q.max(s_next);
             let alpha = self.alpha;
             self.step_toward(s, a, target, alpha);
-            self.count_update(s, a, target, alpha);
+            self.count_update(s, a, target, self.squares);
         } else {
             self.learn_other(s, a, r, s_next, rng);
         }
@@ -753,7 +758,7 @@ impl Agent {
                 (target, alpha)
             }
         };
-        self.count_update(s, a, target, alpha);
+        self.count_update(s, a, target, squares(alpha));
         match self.params.method {
             Method::DynaQ { planning_steps } => {
                 self.plan_dyna(here, r, s_next, planning_steps, rng)

@@ -25,6 +25,7 @@
 //!         method,
 //!         step_size: StepSize::Constant(0.5),
 //!         policy: Policy::EpsilonGreedy(Schedule::Constant(0.1)),
+//!         track_stats: true,
 //!         ..AgentParams::default()
 //!     };
 //!     let mut agent = Agent::new(&params, 2, 2)?;

@@ -144,7 +144,8 @@ impl StepSize {
 
 /// Everything an agent needs to know before it learns. [`Default`] is the
 /// paper's setting (SPEC §6): Q-learning, α = 0.3, γ = 0.9, ε-greedy with ε
-/// falling linearly from 1.0 to 0.02 over the first 80% of the episodes, Q = 0.
+/// falling linearly from 1.0 to 0.02 over the first 80% of the episodes, Q = 0;
+/// and no target statistics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AgentParams {
     /// How transitions become updates (and, for model-based methods, planning).
@@ -164,6 +165,11 @@ pub struct AgentParams {
     /// whether a greedy choice is decided or noise. Bookkeeping only: no value
     /// and no random draw changes. Model-based methods always can (their model
     /// holds what is needed), whatever this says.
+    ///
+    /// Off by default: in the paper's loop it costs about 5% of the steps per
+    /// second (`cargo bench -p glance --bench steps`, fastest of 5–6
+    /// interleaved runs at load 2–5: rule critic 28.1–28.6 → 26.5–27.0 M steps/s,
+    /// traffic critic 25.8–26.1 → 24.7–24.9), more than the 5% it was allowed.
     pub track_stats: bool,
 }
 
@@ -179,7 +185,7 @@ impl Default for AgentParams {
                 fraction: 0.8,
             }),
             q_init: 0.0,
-            track_stats: true,
+            track_stats: false,
         }
     }
 }

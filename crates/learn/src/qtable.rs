@@ -232,11 +232,12 @@ impl QTable {
         }
     }
 
-    /// Count one update of (s, a).
+    /// Count one update of (s, a); returns the new count.
     #[inline]
-    pub fn visit(&mut self, s: usize, a: usize) {
+    pub fn visit(&mut self, s: usize, a: usize) -> u32 {
         let v = &mut self.visits[s * self.n_actions + a];
         *v = v.saturating_add(1);
+        *v
     }
 
     /// How often (s, a) was updated.

@@ -17,15 +17,22 @@ pub struct Moments {
 }
 
 impl Moments {
-    /// Add the `n`-th target `y` (n ≥ 1), given step size `alpha`.
+    /// Add the `n`-th target `y` (n ≥ 1), given the squares ((1 − α)², α²) of
+    /// its step size's complement and of the step size.
     #[inline(always)]
-    pub(crate) fn push(&mut self, n: u32, y: f64, alpha: f64) {
+    pub(crate) fn push(&mut self, n: u32, y: f64, (keep2, alpha2): (f64, f64)) {
         let d = y - self.mean;
         self.mean += d / f64::from(n);
         self.m2 += d * (y - self.mean);
-        let keep = 1.0 - alpha;
-        self.w2 = keep * keep * self.w2 + alpha * alpha;
+        self.w2 = keep2 * self.w2 + alpha2;
     }
+}
+
+/// ((1 − α)², α²), what [`Moments::push`] takes of a step size.
+#[inline(always)]
+pub(crate) fn squares(alpha: f64) -> (f64, f64) {
+    let keep = 1.0 - alpha;
+    (keep * keep, alpha * alpha)
 }
 
 /// What is known of one Q(s, a): from its targets (model-free learners) or from
@@ -134,7 +141,7 @@ mod tests {
         let ys = [3.0, -1.5, 2.25, 8.0, 0.0, 4.5, -2.0];
         let mut m = Moments::default();
         for (i, &y) in ys.iter().enumerate() {
-            m.push(i as u32 + 1, y, 0.3);
+            m.push(i as u32 + 1, y, squares(0.3));
         }
         let n = ys.len() as f64;
         let mean = ys.iter().sum::<f64>() / n;

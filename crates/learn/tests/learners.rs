@@ -69,6 +69,7 @@ fn params(method: Method, step_size: StepSize, epsilon: f64) -> AgentParams {
         step_size,
         gamma: GAMMA,
         policy: Policy::EpsilonGreedy(Schedule::Constant(epsilon)),
+        track_stats: true,
         ..AgentParams::default()
     }
 }
@@ -472,8 +473,14 @@ fn through_json(params: &AgentParams, st: &AgentState) -> Agent {
 /// more: the same actions and the same state, to the bit, as never stopping.
 #[test]
 fn checkpoints_continue_bit_identically_for_every_learner() {
-    for (method, step) in every_learner() {
-        let p = params(method, step, 0.3);
+    for ((method, step), track_stats) in every_learner()
+        .into_iter()
+        .flat_map(|l| [(l, true), (l, false)])
+    {
+        let p = AgentParams {
+            track_stats,
+            ..params(method, step, 0.3)
+        };
         let mut agent = Agent::new(&p, CHAIN, 2).unwrap();
         let (mut world, mut rng) = (R::seed_from_u64(21), R::seed_from_u64(22));
         learn_chain(&mut agent, NOISY, 30, &mut world, &mut rng);
@@ -501,16 +508,17 @@ fn checkpoints_continue_bit_identically_for_every_learner() {
         let json = |a: &Agent| serde_json::to_string(&a.state()).unwrap();
         assert_eq!(json(&agent), json(&restored), "{method:?} {step:?}");
         assert_eq!(rng.next_u64(), rng2.next_u64());
+        let has_stats = track_stats || method.is_model_based();
+        assert_eq!(
+            agent.state().moments.is_empty(),
+            !track_stats || method.is_model_based()
+        );
         if method.is_model_based() {
             assert!(agent.state().model.is_some_and(|m| !m.pairs.is_empty()));
         }
-        if matches!(method, Method::PrioritizedSweeping { .. }) {
-            // The stored queue is part of what continues.
-            assert!(
-                (0..CHAIN).any(|s| agent.decision(s).is_some()),
-                "{method:?}: no statistics"
-            );
-        }
+        let decisions = |a: &Agent| (0..CHAIN).map(|s| a.decision(s)).collect::<Vec<_>>();
+        assert_eq!(decisions(&agent), decisions(&restored));
+        assert_eq!(decisions(&agent)[0].is_some(), has_stats, "{method:?}");
     }
 }
 
@@ -650,8 +658,10 @@ fn malformed_states_are_refused_with_a_message() {
 fn a_state_from_before_statistics_restores_with_them_off() {
     let old = r#"{"n_states":2,"n_actions":2,"tables":[[[0.5,0.0,0.0,1.0],[3,0,0,1]]],"traces":[],"next":null,"updates":4}"#;
     let st: AgentState = serde_json::from_str(old).unwrap();
-    let p = AgentParams::default();
-    assert!(p.track_stats);
+    let p = AgentParams {
+        track_stats: true,
+        ..AgentParams::default()
+    };
     let agent = Agent::new(&p, 2, 2).unwrap().restore(st).unwrap();
     assert_eq!(agent.q().get(0, 0), 0.5);
     assert_eq!(agent.pair_stats(0, 0), None);
