@@ -303,7 +303,9 @@ impl Agent {
     /// Whether the greedy action of `s` is decided: its margin over the
     /// runner-up (both read from Q, lowest index on ties) exceeds twice the
     /// standard error of their difference, 2 √(se_greedy² + se_runner_up²).
-    /// `None` without statistics or with fewer than two actions.
+    /// A pair updated fewer than twice has an infinite se, so a state whose
+    /// runner-up was barely tried is undecided. `None` without statistics or
+    /// with fewer than two actions.
     pub fn decision(&self, s: usize) -> Option<Decision> {
         let row = self.q.row(s);
         let greedy = self.q.greedy(s);
@@ -758,7 +760,7 @@ impl Agent {
                 (target, alpha)
             }
         };
-        self.count_update(s, a, target, squares(alpha));
+        // Planning before counting, so that a divergence it causes is dated to this step.
         match self.params.method {
             Method::DynaQ { planning_steps } => {
                 self.plan_dyna(here, r, s_next, planning_steps, rng)
@@ -769,6 +771,7 @@ impl Agent {
             } => self.sweep(here, r, s_next, max_before, planning_steps, threshold),
             _ => {}
         }
+        self.count_update(s, a, target, squares(alpha));
     }
 
     /// Dyna-Q after the real update of `here`: learn the transition, then

@@ -81,6 +81,9 @@ pub enum StepSize {
     /// has αₙ = 1 / n^ω, ω ∈ (0.5, 1] (so α₁ = 1; ω = 1 makes Q(s, a) the
     /// running mean of its targets). Q(λ)'s traces move each traced pair with
     /// that pair's current αₙ; Double Q counts the updates of a pair in either table.
+    /// With bootstrapping ω = 1 is slow (Q-learning's error can fall as slowly
+    /// as n^−(1−γ): Szepesvári 1997, Even-Dar and Mansour 2003); ω around
+    /// 0.7–0.8 learns this crate's test chain far faster.
     PerPair {
         /// The exponent ω, in (0.5, 1]: the range where Σ αₙ diverges and Σ αₙ² converges.
         omega: f64,

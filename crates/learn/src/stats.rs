@@ -89,7 +89,12 @@ impl PairStats {
             mean: m.mean,
             sd,
             sum_w2: m.w2,
-            se: sd * m.w2.sqrt(),
+            // Not ∞ × 0 for a pair never updated.
+            se: if n >= 2 {
+                sd * m.w2.sqrt()
+            } else {
+                f64::INFINITY
+            },
         }
     }
 }
@@ -151,6 +156,7 @@ mod tests {
         assert!((st.sd - var.sqrt()).abs() < 1e-12);
         assert!((st.se - st.sd * st.sum_w2.sqrt()).abs() < 1e-15);
         assert_eq!(PairStats::of(1, &m).se, f64::INFINITY);
+        assert_eq!(PairStats::of(0, &Moments::default()).se, f64::INFINITY);
     }
 
     #[test]
