@@ -722,3 +722,36 @@ fn prioritized_sweeping_carries_a_new_reward_back_along_the_predecessors_at_once
     assert_eq!(short, vec![0.0, GAMMA * GAMMA, GAMMA, 1.0]);
     assert_eq!(walk(Method::QLearning), vec![0.0, 0.0, 0.0, 1.0]);
 }
+
+/// Target statistics are bookkeeping: with them on or off every model-free
+/// learner takes the same actions, learns the same values to the bit and
+/// leaves its generator in the same place.
+#[test]
+fn statistics_change_no_value_and_no_draw() {
+    for (method, step) in every_learner()
+        .into_iter()
+        .filter(|(m, _)| !m.is_model_based())
+    {
+        let run = |track_stats| {
+            let p = AgentParams {
+                track_stats,
+                ..params(method, step, 0.3)
+            };
+            let mut agent = Agent::new(&p, CHAIN, 2).unwrap();
+            let (mut world, mut rng) = (R::seed_from_u64(41), R::seed_from_u64(42));
+            let trace = learn_chain(&mut agent, NOISY, 40, &mut world, &mut rng);
+            let bits: Vec<u64> = agent.q().values().iter().map(|v| v.to_bits()).collect();
+            (
+                trace,
+                bits,
+                rng.next_u64(),
+                agent.pair_stats(0, 1).is_some(),
+            )
+        };
+        let (on, off) = (run(true), run(false));
+        assert!(on.3 && !off.3);
+        assert_eq!(on.0, off.0, "{method:?} {step:?}");
+        assert_eq!(on.1, off.1, "{method:?} {step:?}");
+        assert_eq!(on.2, off.2, "{method:?} {step:?}");
+    }
+}
