@@ -171,7 +171,7 @@ pub struct AgentParams {
     ///
     /// Off by default: in the paper's loop it costs about 5% of the steps per
     /// second (`cargo bench -p glance --bench steps`, fastest of 5–6
-    /// interleaved runs at load 2–5: rule critic 28.1–28.6 → 26.5–27.0 M steps/s,
+    /// interleaved runs at load 2–9: rule critic 28.1–28.6 → 26.4–27.0 M steps/s,
     /// traffic critic 25.8–26.1 → 24.7–24.9), more than the 5% it was allowed.
     pub track_stats: bool,
 }
