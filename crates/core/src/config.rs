@@ -47,10 +47,15 @@ pub enum LearnerKind {
     DoubleQ,
     /// Watkins's Q(λ), with `lambda`.
     QLambda,
+    /// Dyna-Q: Q-learning plus `planning_steps` updates drawn from a learned model per step.
+    DynaQ,
+    /// Prioritized sweeping: Q-learning plus up to `planning_steps` expected
+    /// updates of the pairs whose model-backed error exceeds `sweep_threshold`.
+    PrioritizedSweeping,
 }
 
 impl LearnerKind {
-    /// Every learner, in the order reports list them.
+    /// The model-free learners of the learners experiment, in the order reports list them.
     pub const ALL: [LearnerKind; 5] = [
         LearnerKind::QLearning,
         LearnerKind::Sarsa,
@@ -58,6 +63,10 @@ impl LearnerKind {
         LearnerKind::DoubleQ,
         LearnerKind::QLambda,
     ];
+
+    /// The model-based learners (they learn a model of the agent's own states and plan with it).
+    pub const MODEL_BASED: [LearnerKind; 2] =
+        [LearnerKind::DynaQ, LearnerKind::PrioritizedSweeping];
 
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -67,6 +76,8 @@ impl LearnerKind {
             LearnerKind::ExpectedSarsa => "expected-sarsa",
             LearnerKind::DoubleQ => "double-q",
             LearnerKind::QLambda => "q-lambda",
+            LearnerKind::DynaQ => "dyna-q",
+            LearnerKind::PrioritizedSweeping => "prioritized-sweeping",
         }
     }
 }
@@ -172,6 +183,20 @@ impl PerceptionKind {
     }
 }
 
+/// How the step size α changes over a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AlphaSchedule {
+    /// `alpha` in every update (the paper's).
+    Constant,
+    /// Per (state, action): the n-th update of a pair has α = 1 / n^`omega`.
+    PerPair,
+    /// Per episode, linearly from `alpha` to `alpha_end`.
+    Linear,
+    /// Per episode, geometrically from `alpha` to `alpha_end`.
+    Exponential,
+}
+
 /// Every key of a run. A configuration file is TOML with any subset of these
 /// keys; unknown keys are refused.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -219,8 +244,23 @@ pub struct Config {
     pub classifier_seed: Option<u64>,
     /// Initial value of every Q(s, a); above what can be earned, it is optimistic.
     pub q_init: f64,
-    /// Learning rate α, in (0, 1].
+    /// Learning rate α, in (0, 1] (the first episode's, for a decaying schedule).
     pub alpha: f64,
+    /// `constant` (the paper's), `per-pair` (1/n^ω per state and action),
+    /// `linear` or `exponential` (per episode, from `alpha` to `alpha_end`).
+    pub alpha_schedule: AlphaSchedule,
+    /// The step size of the last episode of a `linear` or `exponential` schedule, in (0, 1].
+    pub alpha_end: f64,
+    /// The exponent ω of the `per-pair` schedule, in (0.5, 1].
+    pub omega: f64,
+    /// `dyna-q` and `prioritized-sweeping`: model updates per real step.
+    pub planning_steps: u32,
+    /// `prioritized-sweeping`: the smallest model-backed error that queues a pair, ≥ 0.
+    pub sweep_threshold: f64,
+    /// Keep, per state and action, the mean and variance of the TD targets,
+    /// so that the read-out can say whether a greedy choice is decided or noise
+    /// (model-based learners can always say). Costs about 5% of the loop's speed.
+    pub decision_stats: bool,
     /// Discount factor γ, in [0, 1).
     pub gamma: f64,
     /// `epsilon-greedy` or `softmax`.
@@ -279,6 +319,12 @@ impl Default for Config {
             classifier_seed: None,
             q_init: 0.0,
             alpha: 0.3,
+            alpha_schedule: AlphaSchedule::Constant,
+            alpha_end: 0.01,
+            omega: 0.8,
+            planning_steps: 10,
+            sweep_threshold: 1e-4,
+            decision_stats: false,
             gamma: 0.9,
             policy: PolicyKind::EpsilonGreedy,
             epsilon_schedule: ScheduleKind::Linear,
@@ -521,6 +567,10 @@ impl Config {
                 "map is empty: give a built-in name (a, b, c, d) or a map file".into(),
             ));
         }
+        // What only the learner knows how to check: the schedules' and methods' ranges.
+        self.agent_params()
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
         Ok(())
     }
 
@@ -577,6 +627,42 @@ impl Config {
             LearnerKind::QLambda => Method::QLambda {
                 lambda: self.lambda,
             },
+            LearnerKind::DynaQ => Method::DynaQ {
+                planning_steps: self.planning_steps,
+            },
+            LearnerKind::PrioritizedSweeping => Method::PrioritizedSweeping {
+                planning_steps: self.planning_steps,
+                threshold: self.sweep_threshold,
+            },
+        }
+    }
+
+    /// The step-size schedule.
+    pub fn step_size(&self) -> glance_learn::StepSize {
+        use glance_learn::StepSize;
+        match self.alpha_schedule {
+            AlphaSchedule::Constant => StepSize::Constant(self.alpha),
+            AlphaSchedule::PerPair => StepSize::PerPair { omega: self.omega },
+            AlphaSchedule::Linear => StepSize::Linear {
+                start: self.alpha,
+                end: self.alpha_end,
+            },
+            AlphaSchedule::Exponential => StepSize::Exponential {
+                start: self.alpha,
+                end: self.alpha_end,
+            },
+        }
+    }
+
+    /// Everything the learner is made from.
+    pub fn agent_params(&self) -> glance_learn::AgentParams {
+        glance_learn::AgentParams {
+            method: self.method(),
+            step_size: self.step_size(),
+            gamma: self.gamma,
+            policy: self.exploration(),
+            q_init: self.q_init,
+            track_stats: self.decision_stats,
         }
     }
 

@@ -298,7 +298,7 @@ impl Setup {
     /// exploration, the carried values of [`Setup::initial`], and the
     /// attention baseline's restriction.
     pub fn learner(&self) -> Result<Agent, SetupError> {
-        let mut agent = self.agent(self.n_states(), self.n_actions());
+        let mut agent = self.agent(self.n_states(), self.n_actions())?;
         if let Some(q) = &self.initial
             && !agent.seed_values(q)
         {
@@ -311,29 +311,18 @@ impl Setup {
             )));
         }
         match self.config.forced_groups() {
-            Some(groups) => agent.with_forced(groups).ok_or_else(|| {
-                SetupError::Learner(format!(
-                    "attention = \"{}\" cannot restrict a {} agent; use learner = \"q-learning\"",
-                    self.config.attention,
-                    self.config.learner.name()
-                ))
+            Some(groups) => agent.with_forced(groups).map_err(|e| {
+                SetupError::Learner(format!("attention = \"{}\": {e}", self.config.attention))
             }),
             None => Ok(agent),
         }
     }
 
-    /// A fresh agent of this configuration's method, rates, exploration and
-    /// `q_init` over `n_states × n_actions` (no baseline, no carried values).
-    pub fn agent(&self, n_states: usize, n_actions: usize) -> Agent {
-        Agent::with_initial(
-            self.config.method(),
-            n_states,
-            n_actions,
-            self.config.alpha,
-            self.config.gamma,
-            self.config.exploration(),
-            self.config.q_init,
-        )
+    /// A fresh agent of this configuration's method, step sizes, exploration
+    /// and `q_init` over `n_states × n_actions` (no baseline, no carried values).
+    pub fn agent(&self, n_states: usize, n_actions: usize) -> Result<Agent, SetupError> {
+        Agent::new(&self.config.agent_params(), n_states, n_actions)
+            .map_err(|e| SetupError::Learner(e.to_string()))
     }
 }
 

@@ -6,7 +6,7 @@ use glance_core::config::{AttentionChoice, Config, CriticKind};
 use glance_core::env::{Env, Mode, run_episode};
 use glance_core::metrics::{EpisodeMetrics, Evaluation};
 use glance_core::perception::{Perception, Signs, Symbolic};
-use glance_core::setup::{STREAM_AGENT, STREAM_EVAL, STREAM_WORLD, Setup, stream};
+use glance_core::setup::{Preset, STREAM_AGENT, STREAM_EVAL, STREAM_WORLD, Setup, stream};
 use glance_core::state;
 use glance_core::trainer::{RunResult, train};
 use glance_learn::{Learner, QTable};
@@ -38,7 +38,9 @@ fn learn_with<P: Perception + Clone, A: ActionSpace>(
     actions: A,
 ) -> (Vec<EpisodeMetrics>, Evaluation, QTable) {
     let cfg = &setup.config;
-    let mut learner = setup.agent(perception.n_states(), actions.n_actions());
+    let mut learner = setup
+        .agent(perception.n_states(), actions.n_actions())
+        .unwrap();
     let mut env = Env::new(
         &setup.world,
         perception.clone(),
@@ -110,13 +112,12 @@ fn k1_is_the_papers_state_action_space_and_gives_the_same_numbers() {
         assert_eq!(episodes, paper.episodes, "seed {seed}: learning");
         assert_eq!(eval, paper.eval, "seed {seed}: evaluation");
         assert!(q == paper.q, "seed {seed}: the Q-tables differ");
-        // A configuration that asks for k = 1 is the paper's run.
-        let asked = trained(Config {
+        // A configuration that asks for k = 1 runs the paper's preset.
+        let asked = Config {
             attention_cells: 1,
             ..config
-        });
-        assert_eq!(asked.episodes, paper.episodes);
-        assert!(asked.q == paper.q);
+        };
+        assert_eq!(Setup::new(asked).unwrap().preset(), Preset::Paper);
     }
 }
 
