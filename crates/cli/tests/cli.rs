@@ -25,7 +25,7 @@ fn map_show_draws_text_and_png() {
         "{out}"
     );
     let img = image::open(&png).unwrap();
-    let t = glance::mapview::FRAME_TILE;
+    let t = glance_core::mapview::FRAME_TILE;
     assert_eq!((img.width(), img.height()), (17 * t, 11 * t));
 }
 

@@ -3,10 +3,14 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use glance::config::Config;
-use glance::output::{metrics_csv, qtable_json, read_qtable, write_run};
-use glance::reproduce::{self, Options};
-use glance::run::{Setup, train};
+use glance_core::config::Config;
+use glance_core::qtable_file::{qtable_json, read_qtable};
+use glance_core::setup::Setup;
+use glance_core::trainer::{RunResult, train};
+use glance_lab::experiment::Options;
+use glance_lab::files::{RunFiles, episodes_csv};
+use glance_lab::pool::Ended;
+use glance_lab::reproduce;
 
 mod common;
 
@@ -31,9 +35,21 @@ fn files(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
         .collect()
 }
 
+/// `metrics.csv` of a run.
+fn metrics_csv(run: &RunResult) -> String {
+    episodes_csv(&run.episodes)
+}
+
+/// Every file of a run folder: the lab's data, then the report's `rules.md` and curve.
+fn write_run(dir: &Path, setup: &Setup, run: &RunResult) {
+    glance_lab::files::write_run(dir, setup, run, RunFiles::Table).unwrap();
+    glance_report::run::write_run(dir, run, &setup.rules).unwrap();
+}
+
 #[test]
 fn same_seed_same_files_different_seed_different_curve() {
-    let one = train(&Setup::new(small(7)).unwrap(), &|| {}).unwrap();
+    let setup = Setup::new(small(7)).unwrap();
+    let one = train(&setup, &|| {}).unwrap();
     let two = train(&Setup::new(small(7)).unwrap(), &|| {}).unwrap();
     let other = train(&Setup::new(small(8)).unwrap(), &|| {}).unwrap();
     assert_eq!(metrics_csv(&one), metrics_csv(&two));
@@ -42,8 +58,8 @@ fn same_seed_same_files_different_seed_different_curve() {
 
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    write_run(a.path(), &one).unwrap();
-    write_run(b.path(), &two).unwrap();
+    write_run(a.path(), &setup, &one);
+    write_run(b.path(), &setup, &two);
     assert_eq!(files(a.path()), files(b.path()));
     // The Q-table file reads back to the same table.
     assert!(
@@ -74,8 +90,8 @@ fn reproduce_gives_the_same_files_on_one_thread_and_on_two() {
             resume: false,
         };
         match reproduce::run(options, &AtomicBool::new(false), &|_| {}).unwrap() {
-            reproduce::Ended::Done(r) => r.write().unwrap(),
-            reproduce::Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
+            Ended::Done(r) => common::write_reproduction(&r),
+            Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
         }
         let f = files(dir.path());
         assert!(f.len() > 10);

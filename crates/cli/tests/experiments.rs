@@ -4,10 +4,14 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use glance::config::{Config, CriticKind, LearnerKind};
-use glance::experiment::{self, Ended, Options};
-use glance::readout::check_table2;
-use glance::reproduce::{Arm, run_arms};
+use glance_core::config::{AttentionChoice, Config, CriticKind, LearnerKind};
+use glance_core::critic::table2;
+use glance_core::readout::check_rules;
+use glance_core::setup::Setup;
+use glance_core::trainer::{RunResult, train};
+use glance_lab::experiment::Options;
+use glance_lab::pool::{Arm, Ended, run_arms};
+use glance_lab::{aliasing, learners, transfer};
 
 #[test]
 fn every_learner_recovers_the_table2_motor_rules_on_a_small_map() {
@@ -40,7 +44,11 @@ fn every_learner_recovers_the_table2_motor_rules_on_a_small_map() {
     };
     for (arm, runs) in arms.iter().zip(runs) {
         for seed_run in &runs {
-            for (row, m) in check_table2(&seed_run.q).iter().enumerate() {
+            for (row, m) in check_rules(&table2(), &seed_run.q)
+                .unwrap()
+                .iter()
+                .enumerate()
+            {
                 assert!(
                     m.motor,
                     "{}, seed {}: Table 2 row {row} motor not learned",
@@ -57,7 +65,7 @@ fn transfer_from_simple_maps_jump_starts_the_complex_one() {
     let options = Options {
         base: Config {
             eval_episodes: 2,
-            ..experiment::defaults("transfer")
+            ..transfer::defaults()
         },
         seeds: 10,
         jobs: None,
@@ -66,7 +74,7 @@ fn transfer_from_simple_maps_jump_starts_the_complex_one() {
     };
     let maps = ["a", "b", "c", "d"].map(String::from).to_vec();
     let Ended::Done(t) =
-        experiment::transfer(options, maps, &AtomicBool::new(false), &|_| {}).unwrap()
+        transfer::transfer(options, maps, &AtomicBool::new(false), &|_| {}).unwrap()
     else {
         panic!("nothing asked it to stop");
     };
@@ -91,7 +99,7 @@ fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention(
         label: attention.into(),
         config: Config {
             critic: CriticKind::Traffic,
-            attention: attention.into(),
+            attention: AttentionChoice::parse(attention).unwrap(),
             eval_episodes: 50,
             ..Config::default()
         },
@@ -109,8 +117,7 @@ fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention(
     .unwrap() else {
         panic!("nothing asked it to stop");
     };
-    let reds =
-        |runs: &[glance::run::RunResult]| runs.iter().map(|r| r.eval.red_lights).sum::<u64>();
+    let reds = |runs: &[RunResult]| runs.iter().map(|r| r.eval.red_lights).sum::<u64>();
     let (learned, blind) = (reds(&runs[0]), reds(&runs[1]));
     // Stated margin: at least twice as many, and at least 100 more over 5 seeds × 50 episodes.
     assert!(
@@ -121,7 +128,7 @@ fn without_attention_the_agent_runs_more_red_lights_than_with_learned_attention(
 
 #[test]
 fn a_sweep_stopped_half_way_and_resumed_gives_the_csv_of_one_run_straight_through() {
-    use glance::sweep::{self, Sweep};
+    use glance_lab::sweep::{self, Sweep};
     use std::sync::atomic::{AtomicU64, Ordering};
     let text = "seeds = 2\n[base]\nepisodes = 200\neval_episodes = 2\n[grid]\nalpha = [0.2, 0.4]\ncritic = [\"rules\", \"traffic\"]\n";
     let plan = || Sweep::parse("s.toml", text).unwrap();
@@ -159,16 +166,16 @@ fn a_sweep_stopped_half_way_and_resumed_gives_the_csv_of_one_run_straight_throug
 fn an_agent_that_never_looks_aliases_red_and_green_and_fr_tells_them_apart() {
     let config = Config {
         critic: CriticKind::Traffic,
-        attention: "N".into(),
+        attention: AttentionChoice::Fixed(glance_world::Attention::NULL),
         episodes: 300,
         ..Config::default()
     };
-    let setup = glance::run::Setup::new(config).unwrap();
-    let run = glance::run::train(&setup, &|| {}).unwrap();
-    let rows = glance::aliasing::aliasing(&setup, &run.q, 50);
+    let setup = Setup::new(config).unwrap();
+    let run = train(&setup, &|| {}).unwrap();
+    let rows = aliasing::aliasing(&setup, &run.q, 50).unwrap();
     let one_before = rows
         .iter()
-        .find(|r| glance::state::format(r.state) == "1010009")
+        .find(|r| glance_core::state::format(r.state) == "1010009")
         .expect("one cell before a cross is aliased");
     assert!(
         one_before.situations.iter().any(|(s, _)| s == "992999"),
@@ -185,8 +192,7 @@ fn an_agent_that_never_looks_aliases_red_and_green_and_fr_tells_them_apart() {
 #[test]
 fn the_visual_arms_join_learners_csv_and_bottom_up_attention_does_worse() {
     use common::bottom_up_does_worse;
-    use glance::visual::VisualParams;
-    use glance::visual_report::Budget;
+    use glance_lab::learners::Budget;
     let dir = tempfile::tempdir().unwrap();
     // Map c as the experiment runs it (100 steps an episode, a distractor on a
     // plain building with probability 0.5), a small budget: the symbolic arms
@@ -205,25 +211,30 @@ fn the_visual_arms_join_learners_csv_and_bottom_up_attention_does_worse() {
         resume: false,
     };
     let never = AtomicBool::new(false);
-    let Ended::Done(mut learners) = experiment::learners(options, &never, &|_| {}).unwrap() else {
+    let Ended::Done(mut learners) = learners::learners(options, &never, &|_| {}).unwrap() else {
         panic!("nothing asked it to stop");
     };
     let budget = Budget {
         seeds: VISUAL_SEEDS,
         episodes: 300,
     };
-    let Ended::Done(visual) = experiment::visual_arms(
-        &learners.options,
-        budget,
-        VisualParams::default(),
-        &never,
-        &|| {},
-    )
-    .unwrap() else {
+    // The visual arms' perception as `VisualParams::default()`: distractors
+    // with probability 0.5, classifiers trained on 1500 scenes.
+    assert_eq!(
+        (
+            learners.options.base.distractor_p,
+            learners.options.base.train_images
+        ),
+        (0.5, 1500)
+    );
+    let Ended::Done(visual) =
+        learners::visual_arms(&learners.options, budget, &never, &|_| {}).unwrap()
+    else {
         panic!("nothing asked it to stop");
     };
     learners.visual = Some(visual);
     learners.write().unwrap();
+    glance_report::experiments::learners::write(&learners).unwrap();
     let csv = std::fs::read_to_string(dir.path().join("learners.csv")).unwrap();
     let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert_eq!(head.last(), Some(&"looks_with_light"), "{csv}");

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use glance::harness::TARGETS;
+use glance_lab::harness::TARGETS;
 
 #[test]
 fn every_saved_fuzz_input_is_handled_without_a_panic() {

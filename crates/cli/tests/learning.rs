@@ -2,10 +2,13 @@
 
 use std::sync::atomic::AtomicBool;
 
-use glance::config::Config;
-use glance::reproduce::{self, Options, at_least_90_percent};
+use glance_core::config::Config;
+use glance_lab::experiment::Options;
+use glance_lab::pool::Ended;
+use glance_lab::reproduce::{self, Reproduction};
+use glance_lab::stats::at_least_90_percent;
 
-fn paper_experiment() -> reproduce::Reproduction {
+fn paper_experiment() -> Reproduction {
     let dir = tempfile::tempdir().unwrap();
     let options = Options {
         base: Config::default(),
@@ -15,8 +18,8 @@ fn paper_experiment() -> reproduce::Reproduction {
         resume: false,
     };
     match reproduce::run(options, &AtomicBool::new(false), &|_| {}).unwrap() {
-        reproduce::Ended::Done(r) => *r,
-        reproduce::Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
+        Ended::Done(r) => *r,
+        Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
     }
 }
 

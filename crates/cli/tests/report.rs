@@ -289,8 +289,8 @@ fn the_replay_gif_has_one_frame_per_step_and_the_start() {
         .collect_frames()
         .unwrap();
     assert_eq!(frames.len(), 31);
-    let map = glance::run::load_map("a").unwrap();
-    let t = glance::mapview::FRAME_TILE;
+    let map = glance_core::setup::load_map("a").unwrap();
+    let t = glance_core::mapview::FRAME_TILE;
     let (w, h) = frames[0].buffer().dimensions();
     assert_eq!(w, map.width() as u32 * t);
     assert!(h > map.height() as u32 * t, "a caption strip under the map");

@@ -6,9 +6,13 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use glance::checkpoint::{CHECKPOINT_FILE, Checkpoint, VERSION};
-use glance::config::Config;
-use glance::reproduce::{self, Ended, Options};
+use glance_core::checkpoint::{CHECKPOINT_FILE, Checkpoint, VERSION};
+use glance_core::config::Config;
+use glance_core::setup::Setup;
+use glance_lab::experiment::Options;
+use glance_lab::pool::Ended;
+use glance_lab::reproduce;
+use glance_lab::session::{Outcome, SessionOptions, run_in_dir};
 
 mod common;
 use common::{files, glance, s};
@@ -103,7 +107,7 @@ fn interrupted_run(dir: &Path) -> Checkpoint {
         eval_episodes: 2,
         ..Config::default()
     };
-    let setup = glance::run::Setup::new(config).unwrap();
+    let setup = Setup::new(config).unwrap();
     let stop = AtomicBool::new(false);
     let count = AtomicU64::new(0);
     let progress = |n: u64| {
@@ -111,10 +115,10 @@ fn interrupted_run(dir: &Path) -> Checkpoint {
             stop.store(true, Ordering::SeqCst);
         }
     };
-    let options = glance::session::SessionOptions::default();
-    match glance::session::run_in_dir(&setup, dir, options, &stop, &progress).unwrap() {
-        glance::session::Outcome::Interrupted { done, .. } => assert_eq!(done, 20),
-        glance::session::Outcome::Finished(_) => panic!("it was asked to stop"),
+    let options = SessionOptions::default();
+    match run_in_dir(&setup, dir, options, &stop, &progress).unwrap() {
+        Outcome::Interrupted { done, .. } => assert_eq!(done, 20),
+        Outcome::Finished(_) => panic!("it was asked to stop"),
     }
     Checkpoint::read(dir).unwrap().unwrap()
 }
@@ -265,7 +269,7 @@ fn an_interrupted_reproduction_resumes_to_the_same_files() {
     let Ended::Done(resumed) = reproduce::run(options(&cut, true), &never, &|_| {}).unwrap() else {
         panic!("resuming finishes");
     };
-    resumed.write().unwrap();
+    common::write_reproduction(&resumed);
     for (p, t) in &finished {
         assert_eq!(
             std::fs::metadata(p).unwrap().modified().unwrap(),
@@ -278,7 +282,7 @@ fn an_interrupted_reproduction_resumes_to_the_same_files() {
     else {
         panic!("an uninterrupted run finishes");
     };
-    straight.write().unwrap();
+    common::write_reproduction(&straight);
     assert_same_files(&cut, &whole);
 }
 

@@ -5,10 +5,12 @@ mod common;
 
 use std::sync::{Arc, OnceLock};
 
-use glance::config::Config;
-use glance::readout::check_table2;
-use glance::run::Setup;
-use glance::visual::{AttentionMode, Classifiers, VisualParams, train};
+use glance_core::config::{Config, PerceptionKind};
+use glance_core::critic::{Rule, table2};
+use glance_core::perception::visual::{AttentionMode, Classifiers, VisualParams};
+use glance_core::readout::{RowMatch, check_rules};
+use glance_core::setup::Setup;
+use glance_core::trainer::{RunResult, VisionStats, train};
 use glance_vision::render::RenderParams;
 use rayon::prelude::*;
 
@@ -36,30 +38,55 @@ const EPISODES: usize = 400;
 const STEPS: usize = 60;
 const SEEDS: u64 = 10;
 /// Probability that a plain building carries a billboard or a car.
-const DISTRACTORS: f32 = 1.0;
+const DISTRACTORS: f64 = 1.0;
 
-fn runs(mode: AttentionMode, seeds: u64) -> Vec<glance::visual::VisualRun> {
+/// A visual run and what its attention did.
+struct VisualRun {
+    run: RunResult,
+    stats: VisionStats,
+}
+
+fn check_table2(q: &glance_learn::QTable) -> Vec<RowMatch> {
+    let rules: Vec<Rule> = table2();
+    check_rules(&rules, q).unwrap()
+}
+
+fn runs(mode: AttentionMode, seeds: u64) -> Vec<VisualRun> {
     let c = classifiers();
-    // Every plain building carries a distractor, so that the unbiased
-    // winner is often not the light.
-    let vp = VisualParams {
-        mode,
-        distractor_p: DISTRACTORS,
-        ..VisualParams::default()
+    let perception = match mode {
+        AttentionMode::TopDown => PerceptionKind::Visual,
+        AttentionMode::BottomUp => PerceptionKind::VisualBottomUp,
     };
     (1..=seeds)
         .into_par_iter()
         .map(|seed| {
+            // Every plain building carries a distractor, so that the unbiased
+            // winner is often not the light.
             let config = Config {
                 map: "a".into(),
                 episodes: EPISODES,
                 episode_steps: STEPS,
                 eval_episodes: 20,
                 seed,
+                perception,
+                distractor_p: DISTRACTORS,
                 ..Config::default()
             };
-            let setup = Setup::new(config).unwrap();
-            train(&setup, &vp, &c, &|| {}).unwrap()
+            let setup = Setup::with_classifiers(config, c.clone()).unwrap();
+            let vp = setup.visual_params();
+            assert_eq!(
+                vp,
+                VisualParams {
+                    mode,
+                    distractor_p: DISTRACTORS as f32,
+                    ..VisualParams::default()
+                }
+            );
+            let run = train(&setup, &|| {}).unwrap();
+            let stats = run
+                .vision
+                .expect("a visual run keeps its attention's statistics");
+            VisualRun { run, stats }
         })
         .collect()
 }
@@ -74,18 +101,18 @@ fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
             "top-down seed {}: {:?} stats {:?}",
             r.run.config.seed,
             m.iter().map(|m| m.full()).collect::<Vec<_>>(),
-            r.stats
+            r.stats.learning
         );
         full += m.iter().all(|m| m.full()) as usize;
     }
     assert!(full >= 8, "all Table 2 rows on {full} of {SEEDS} seeds");
     let bottom = runs(AttentionMode::BottomUp, 5);
-    let rows = |rs: &[glance::visual::VisualRun]| -> usize {
+    let rows = |rs: &[VisualRun]| -> usize {
         rs.iter()
             .map(|r| check_table2(&r.run.q).iter().filter(|m| m.full()).count())
             .sum()
     };
-    let reds = |rs: &[glance::visual::VisualRun]| -> f64 {
+    let reds = |rs: &[VisualRun]| -> f64 {
         rs.iter().map(|r| r.run.eval.red_lights as f64).sum::<f64>() / rs.len() as f64
     };
     let (rt, rb) = (
@@ -93,12 +120,12 @@ fn the_visual_agent_learns_table2_and_bottom_up_attention_does_worse() {
         rows(&bottom) as f64 / bottom.len() as f64,
     );
     // Of the greedy looks with a readable light in view, the fraction whose AOI held it.
-    let aoi = |rs: &[glance::visual::VisualRun]| -> f64 {
-        let on: u64 = rs.iter().map(|r| r.eval_stats.aoi_on_light).sum();
-        let looks: u64 = rs.iter().map(|r| r.eval_stats.looks_with_light).sum();
+    let aoi = |rs: &[VisualRun]| -> f64 {
+        let on: u64 = rs.iter().map(|r| r.stats.evaluation.aoi_on_light).sum();
+        let looks: u64 = rs.iter().map(|r| r.stats.evaluation.looks_with_light).sum();
         on as f64 / looks.max(1) as f64
     };
-    let reward = |rs: &[glance::visual::VisualRun]| -> f64 {
+    let reward = |rs: &[VisualRun]| -> f64 {
         rs.iter().map(|r| r.run.eval.avg_reward).sum::<f64>() / rs.len() as f64
     };
     println!(

@@ -72,3 +72,13 @@ pub fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 pub fn bottom_up_does_worse(top: (f64, f64), bottom: (f64, f64)) -> bool {
     bottom.0 <= top.0 - 1.0 || bottom.1 >= top.1 + 1.0
 }
+
+/// Write every file of a finished reproduction as `glance reproduce` does:
+/// the lab's CSV files, each run's `rules.md` and curve, the report, the page.
+pub fn write_reproduction(r: &glance_lab::reproduce::Reproduction) {
+    let out = &r.options.out;
+    r.write().unwrap();
+    glance_report::run::render_runs(out).unwrap();
+    glance_report::experiments::reproduce::write(r).unwrap();
+    glance_report::html::write(out, None).unwrap();
+}
