@@ -495,10 +495,35 @@ fn learners_visual_adds_its_rows_refuses_bad_flags_and_changes_nothing_without_i
         text.contains("visual-top-down") && text.contains("visual-bottom-up"),
         "{text}"
     );
-    // The same files; the symbolic rows are those of the run without
-    // --visual, with the two AOI columns empty; the visual rows follow.
+    // The same files, and the visual arms' run folders (each a Q-table run
+    // with what its attention did); the symbolic rows are those of the run
+    // without --visual, with the two AOI columns empty; the visual rows follow.
     let names = |d: &std::path::Path| files(d).into_iter().map(|(p, _)| p).collect::<Vec<_>>();
-    assert_eq!(names(&plain), names(&visual));
+    let (arms, others): (Vec<_>, Vec<_>) = names(&visual)
+        .into_iter()
+        .partition(|p| p.to_string_lossy().starts_with("visual-"));
+    assert_eq!(names(&plain), others);
+    let run_files = [
+        "attention.csv",
+        "config.toml",
+        "curve.png",
+        "curve.svg",
+        "evaluation.csv",
+        "metrics.csv",
+        "qtable.json",
+        "rules.md",
+    ];
+    let mut expected = Vec::new();
+    for arm in ["visual-bottom-up", "visual-top-down"] {
+        for critic in ["rules", "traffic"] {
+            for f in run_files {
+                expected.push(std::path::PathBuf::from(format!(
+                    "{arm}-{critic}/seed-001/{f}"
+                )));
+            }
+        }
+    }
+    assert_eq!(arms, expected);
     let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
     let (a, b) = (read(&plain, "learners.csv"), read(&visual, "learners.csv"));
     assert!(!a.contains("aoi_on_light"));
@@ -517,7 +542,7 @@ fn learners_visual_adds_its_rows_refuses_bad_flags_and_changes_nothing_without_i
     assert!(rest[3].starts_with("visual-bottom-up,traffic,1,"), "{b}");
     assert!(!read(&plain, "experiment.toml").contains("visual"));
     assert!(read(&visual, "experiment.toml").contains("visual_episodes = 3"));
-    // A resumed run computes the visual arms again, to the same numbers.
+    // A resumed run reads the visual arms back, to the same numbers.
     ok(&["experiment", "learners", "--resume", s(&visual), "-q"]);
     assert_eq!(read(&visual, "learners.csv"), b);
     let err = fails(&[
