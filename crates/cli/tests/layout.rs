@@ -9,9 +9,25 @@ use std::process::Command;
 
 use serde_json::Value;
 
+/// The platform cargo builds for here, from `cargo -vV`.
+fn host() -> String {
+    let out = Command::new(env!("CARGO"))
+        .arg("-vV")
+        .output()
+        .expect("cargo -vV runs");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find_map(|l| l.strip_prefix("host: "))
+        .expect("cargo -vV names its host")
+        .to_string()
+}
+
 fn metadata() -> Value {
+    // Only this platform's dependencies: offline, the registry cache holds no
+    // others (no Windows-only crate's manifest, for one).
     let out = Command::new(env!("CARGO"))
         .args(["metadata", "--format-version", "1", "--offline"])
+        .args(["--filter-platform", &host()])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("cargo metadata runs");
