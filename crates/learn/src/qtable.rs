@@ -144,21 +144,27 @@ impl QTable {
         Some(q)
     }
 
+    /// Recompute the state's maximum, first greedy action, ties and bound in
+    /// one pass over its row (the bound exact: the largest value of the others).
     fn rescan(&mut self, s: usize) {
-        let row = self.row(s);
-        let scan = Scan::of(row);
-        let bound = if scan.ties > 1 {
-            scan.best
-        } else {
-            row.iter()
-                .enumerate()
-                .filter(|(j, _)| *j != scan.first)
-                .fold(f64::NEG_INFINITY, |m, (_, &v)| if v > m { v } else { m })
-        };
-        self.best[s] = scan.best;
-        self.first[s] = scan.first as u32;
-        self.ties[s] = scan.ties;
-        self.bound[s] = bound;
+        let row = &self.values[s * self.n_actions..(s + 1) * self.n_actions];
+        let (mut best, mut first, mut ties, mut second) = (f64::NEG_INFINITY, 0usize, 0u32, f64::NEG_INFINITY);
+        for (j, &v) in row.iter().enumerate() {
+            if v > best {
+                second = best;
+                best = v;
+                first = j;
+                ties = 1;
+            } else if v == best {
+                ties += 1;
+            } else if v > second {
+                second = v;
+            }
+        }
+        self.best[s] = best;
+        self.first[s] = first as u32;
+        self.ties[s] = ties;
+        self.bound[s] = if ties > 1 { best } else { second };
     }
 
     /// Number of states.
