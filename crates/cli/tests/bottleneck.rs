@@ -35,7 +35,7 @@ fn traffic(episodes: usize) -> Config {
 fn trained(config: &Config, sight: Sight) -> (SightRun, RunResult) {
     let setup = Setup::new(with_sight(config, sight)).unwrap();
     let run = train(&setup, &|| {}).unwrap();
-    (SightRun::of(&setup, &run).unwrap(), run)
+    (SightRun::of(&run).unwrap(), run)
 }
 
 #[test]

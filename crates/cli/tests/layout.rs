@@ -164,7 +164,7 @@ fn crates_depend_one_way() {
             );
         }
     }
-    for heavy in ["clap", "plotters", "pulldown-cmark", "indicatif", "image"] {
+    for heavy in ["clap", "plotters", "pulldown-cmark", "image", "anyhow"] {
         assert!(
             !of("glance-py").contains(heavy),
             "the Python extension depends on {heavy}: it must build from the core and the leaves only"

@@ -226,8 +226,7 @@ pub fn bottleneck(
     let runs = match run_jobs(&todo, options.jobs, session, stop, progress)? {
         Ended::Done(runs) => runs
             .into_iter()
-            .zip(&todo)
-            .map(|(f, job)| sight_run(f, &job.setup))
+            .map(sight_run)
             .collect::<Result<Vec<_>>>()?,
         Ended::Interrupted { finished, total } => {
             return Ok(Ended::Interrupted { finished, total });

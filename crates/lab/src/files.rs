@@ -8,6 +8,7 @@ use std::path::Path;
 
 use glance_core::action::Sight;
 use glance_core::config::Config;
+use glance_core::critic::table2;
 use glance_core::metrics::{EpisodeMetrics, Evaluation};
 use glance_core::perception::visual::AttentionStats;
 use glance_core::qtable_file::{qtable_json, read_qtable};
@@ -176,7 +177,7 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
         RunFiles::Sight => {
             write_file(dir, "policy.csv", policy_csv(setup, &run.q).as_bytes())?;
             write_file(dir, EVALUATION_FILE, evaluation_csv(&run.eval).as_bytes())?;
-            let sight = SightRun::of(setup, run)?;
+            let sight = SightRun::of(run)?;
             write_file(dir, SIGHT_FILE, sight_csv(setup, &sight).as_bytes())?;
         }
     }
@@ -264,13 +265,14 @@ pub struct SightRun {
     pub states_visited: usize,
     /// Distinct states the greedy policy acted in during evaluation.
     pub eval_states: usize,
-    /// On the paper's states only: the rules (Table 2) its greedy policy matches.
+    /// On the paper's states only: the rows of Table 2 its greedy policy
+    /// matches (the bottleneck compares with Table 2 itself, whatever `rules` says).
     pub table2: Option<Vec<RowMatch>>,
 }
 
 impl SightRun {
-    /// The summary of a run just trained.
-    pub fn of(setup: &Setup, run: &RunResult) -> Result<SightRun> {
+    /// The summary of a run just trained (Table 2 compared, whatever the run's rules file).
+    pub fn of(run: &RunResult) -> Result<SightRun> {
         let q = &run.q;
         Ok(SightRun {
             sight: run.config.sight(),
@@ -280,7 +282,7 @@ impl SightRun {
             states_visited: (0..q.n_states()).filter(|&s| q.state_visits(s) > 0).count(),
             eval_states: run.eval_states,
             table2: if paper_shaped(q) {
-                Some(check_rules(&setup.rules, q)?)
+                Some(check_rules(&table2(), q)?)
             } else {
                 None
             },

@@ -323,22 +323,19 @@ fn oracle_runs(
     };
     Ok(
         match run_jobs(&todo, options.jobs, session, stop, progress)? {
-            Ended::Done(runs) => Ended::Done(
-                runs.into_iter()
-                    .zip(&todo)
-                    .map(|(f, job)| sight_run(f, &job.setup))
-                    .collect::<Result<_>>()?,
-            ),
+            Ended::Done(runs) => {
+                Ended::Done(runs.into_iter().map(sight_run).collect::<Result<_>>()?)
+            }
             Ended::Interrupted { finished, total } => Ended::Interrupted { finished, total },
         },
     )
 }
 
 /// The summary of a finished sight run, trained now or read back.
-pub fn sight_run(f: Finished, setup: &Setup) -> Result<SightRun> {
+pub fn sight_run(f: Finished) -> Result<SightRun> {
     match f {
         Finished::ReadSight(s) => Ok(*s),
-        Finished::Trained(r) | Finished::Read(r) => SightRun::of(setup, &r),
+        Finished::Trained(r) | Finished::Read(r) => SightRun::of(&r),
     }
 }
 

@@ -148,7 +148,8 @@ impl QTable {
     /// one pass over its row (the bound exact: the largest value of the others).
     fn rescan(&mut self, s: usize) {
         let row = &self.values[s * self.n_actions..(s + 1) * self.n_actions];
-        let (mut best, mut first, mut ties, mut second) = (f64::NEG_INFINITY, 0usize, 0u32, f64::NEG_INFINITY);
+        let (mut best, mut first, mut ties, mut second) =
+            (f64::NEG_INFINITY, 0usize, 0u32, f64::NEG_INFINITY);
         for (j, &v) in row.iter().enumerate() {
             if v > best {
                 second = best;

@@ -8,7 +8,7 @@ use glance_core::config::{Config, CriticKind};
 use glance_core::qtable_file::read_qtable;
 use glance_core::readout::check_rules;
 use glance_core::setup::load_rules;
-use glance_report::render::{Document, Renderer, Terminal};
+use glance_report::render::{Document, Markdown, Renderer};
 use glance_report::run::rule_table_of;
 
 #[derive(ClapArgs)]
@@ -39,7 +39,8 @@ pub fn run(args: Args) -> Result<()> {
     let rules = load_rules(config.as_ref().map_or("", |c| c.rules.as_str()))?;
     let mut doc = Document::new();
     doc.table(rule_table_of(&q, &rules)?);
-    print!("{}", Terminal::default().render(&doc));
+    // The paper's format: a Markdown table a person can paste into notes.
+    print!("{}", Markdown.render(&doc));
     let matches = check_rules(&rules, &q)?;
     println!(
         "\nTable 2 rows matched: {} of {} (motor {}, attention {})",
