@@ -30,5 +30,7 @@ mod world;
 
 pub use builtin::{BUILTIN, builtin, builtin_names};
 pub use geom::{Action, Attention, Heading, Location, Motor};
-pub use map::{Landing, MAX_CELLS, Map, MapError, MapErrors, Pos, Tile, line_col, step};
+pub use map::{
+    Landing, MAX_CELLS, MAX_ERRORS, Map, MapError, MapErrors, Pos, Tile, line_col, step,
+};
 pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};

@@ -37,7 +37,11 @@ fn digest(name: &str, p: f64, seed: u64) -> u64 {
                 h.eat(&n.to_le_bytes());
             }
             h.eat(&ws.t.to_le_bytes());
-            h.eat(&[out.off_road as u8, out.red_light as u8, out.signal_entry as u8]);
+            h.eat(&[
+                out.off_road as u8,
+                out.red_light as u8,
+                out.signal_entry as u8,
+            ]);
             h.eat(&[world.occupancy(ws.pose)]);
             for loc in Location::ALL {
                 h.eat(&[world.sign(&ws, loc).map_or(9, |v| v as u8)]);
