@@ -1,14 +1,16 @@
-//! The four paper maps of Fig. 3 (`a`–`d`), built into the binary. The same
-//! files live under `maps/` in the repository for people to copy.
+//! The four paper maps of Fig. 3 (`a`–`d`) and the city with traffic of issue
+//! #15 (`e`), built into the binary. The same files live under `maps/` in the
+//! repository for people to copy.
 
 use crate::map::{Map, MapErrors};
 
 /// (name, file text) of every built-in map.
-pub const BUILTIN: [(&str, &str); 4] = [
+pub const BUILTIN: [(&str, &str); 5] = [
     ("a", include_str!("../../../maps/a.toml")),
     ("b", include_str!("../../../maps/b.toml")),
     ("c", include_str!("../../../maps/c.toml")),
     ("d", include_str!("../../../maps/d.toml")),
+    ("e", include_str!("../../../maps/e.toml")),
 ];
 
 /// The names of the built-in maps.

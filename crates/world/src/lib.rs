@@ -26,6 +26,7 @@
 mod builtin;
 mod geom;
 mod map;
+pub mod roads;
 mod world;
 
 pub use builtin::{BUILTIN, builtin, builtin_names};
@@ -33,4 +34,5 @@ pub use geom::{Action, Attention, Heading, Location, Motor};
 pub use map::{
     Landing, MAX_CELLS, MAX_ERRORS, Map, MapError, MapErrors, Pos, Tile, line_col, step,
 };
+pub use roads::{CAR_PATIENCE, Car, Content, PEDESTRIAN_STAY, Traffic, TrafficError};
 pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};

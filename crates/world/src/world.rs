@@ -1,17 +1,21 @@
 //! The compiled world: a map turned into lookup tables for the step loop, and
-//! the dynamic state that one episode changes (pose, light phases).
+//! the dynamic state that one episode changes (pose, light phases, and the other
+//! road users of [`crate::roads`]).
 //!
 //! [`World`] never changes while an agent drives; [`WorldState`] holds all that
 //! does, so a state can be cloned, snapshotted and restored.
+
+use std::collections::HashMap;
 
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::geom::{Heading, Location, Motor};
 use crate::map::{Map, Pos, Tile, step};
+use crate::roads::{Car, Roads, Traffic, TrafficError};
 
-/// No light at this place.
-const NONE: u16 = u16::MAX;
+/// No light (or no slot) at this place.
+pub(crate) const NONE: u32 = u32::MAX;
 /// Index of a pose: `cell × 4 + heading`.
 pub type PoseId = u32;
 
@@ -25,18 +29,18 @@ pub enum SignValue {
 /// A traffic light: the signalised intersection it belongs to and the axis
 /// (0 = N–S, 1 = E–W) of the approach it governs and faces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Light {
-    signal: u16,
+pub(crate) struct Light {
+    signal: u32,
     axis: u8,
 }
 
 /// One precomputed move from a pose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Move {
+pub(crate) struct Move {
     /// Landing pose, or `u32::MAX` when the move is off-road.
-    to: PoseId,
+    pub(crate) to: PoseId,
     /// Lights governing the entries of this move (at most two), `NONE`-padded.
-    lights: [u16; 2],
+    pub(crate) lights: [u32; 2],
 }
 
 /// What one motor action did.
@@ -48,6 +52,11 @@ pub struct StepOutcome {
     pub red_light: bool,
     /// The move entered a signalised intersection through an approach with a light.
     pub signal_entry: bool,
+    /// The agent collided with a road user: its move would have entered a lane
+    /// or junction cell holding a car or a pedestrian (it stayed where it was,
+    /// entering nothing), or a car running a red light drove into the junction
+    /// cell it stands in. Always false on maps without road users.
+    pub collision: bool,
 }
 
 /// A map compiled into tables for fast stepping.
@@ -59,17 +68,24 @@ pub struct World {
     ln_keep: f64,
     valid: Vec<bool>,
     occupancy: Vec<u8>,
-    signs: Vec<[u16; 6]>,
-    moves: Vec<[Move; 3]>,
+    signs: Vec<[u32; 6]>,
+    pub(crate) moves: Vec<[Move; 3]>,
     lights: Vec<Light>,
     light_cells: Vec<Pos>,
+    /// Light cell → index into `lights`.
+    light_index: HashMap<Pos, u32>,
     signals: Vec<Pos>,
     starts: Vec<PoseId>,
     start_cells: Vec<Vec<PoseId>>,
+    /// The tables of the other road users; `None` when the world has none, so
+    /// that a step on the paper's maps costs one branch more than before.
+    pub(crate) roads: Option<Box<Roads>>,
 }
 
 /// All that changes while an agent drives: its pose, the light phases and the
-/// step at which each phase next flips.
+/// step at which each phase next flips, and the other road users. The road
+/// users' fields are empty on a world without any, and absent from checkpoints
+/// written before they existed (they read as empty).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct WorldState {
     /// The agent's pose.
@@ -80,12 +96,51 @@ pub struct WorldState {
     pub next_flip: Vec<u64>,
     /// Steps taken so far in this episode.
     pub t: u64,
+    /// The other cars, in the order they move.
+    #[serde(default)]
+    pub cars: Vec<Car>,
+    /// Per crossing ([`World::crossing_cells`]): the step during which its
+    /// pedestrian leaves, or 0 when no pedestrian is on it.
+    #[serde(default)]
+    pub pedestrians: Vec<u64>,
+    /// The crossings that have a pedestrian, in the order they leave (every
+    /// pedestrian stays as long, so that is the order they came).
+    #[serde(default)]
+    pub leaving: std::collections::VecDeque<u32>,
+    /// The step at which pedestrians next try to step onto crossings.
+    #[serde(default)]
+    pub next_pedestrian: u64,
+    /// Per slot (a lane, or a junction cell): who holds it, [`crate::roads::FREE`],
+    /// [`crate::roads::CAR`] or [`crate::roads::PEDESTRIAN`]. The agent is not
+    /// marked here: its slot follows from its pose.
+    #[serde(default)]
+    pub slots: Vec<u8>,
 }
 
 impl World {
     /// Compile a checked map. `light_flip_p` is the probability that each phase
-    /// flips after each motor action.
+    /// flips after each motor action. The road users are the map's own (its
+    /// `cars`, `car_red_run_p` and `pedestrian_p`), which its checks accepted.
     pub fn new(map: Map, light_flip_p: f64) -> World {
+        let traffic = Traffic::of(&map);
+        World::compile(map, light_flip_p, traffic)
+    }
+
+    /// Compile a checked map with road users other than the map's own (a
+    /// configuration or the command line may set them), refused when the map
+    /// cannot hold them.
+    pub fn with_traffic(
+        map: Map,
+        light_flip_p: f64,
+        traffic: Traffic,
+    ) -> Result<World, TrafficError> {
+        traffic.check(&map)?;
+        Ok(World::compile(map, light_flip_p, traffic))
+    }
+
+    /// Build every table. Linear in the map's size: lights are found through
+    /// hash maps, never by scanning the list of lights.
+    fn compile(map: Map, light_flip_p: f64, traffic: Traffic) -> World {
         let (h, w) = (map.height() as i32, map.width() as i32);
         let n_poses = (h * w * 4) as usize;
         let pose_id = |(r, c): Pos, hd: Heading| ((r * w + c) * 4 + hd as i32) as PoseId;
@@ -96,27 +151,27 @@ impl World {
 
         // Signalised intersections and their lights.
         let mut signals: Vec<Pos> = Vec::new();
+        let mut signal_index: HashMap<Pos, u32> = HashMap::new();
         let mut lights = Vec::new();
         let mut light_cells = Vec::new();
-        let mut governs = std::collections::HashMap::new(); // (X, heading) -> light index
+        let mut light_index: HashMap<Pos, u32> = HashMap::new();
+        let mut governs: HashMap<(Pos, Heading), u32> = HashMap::new();
         for cell in map.lights() {
             if let Some(&(x, hd)) = map.governed_by(cell).first() {
-                let signal = match signals.iter().position(|s| *s == x) {
-                    Some(i) => i,
-                    None => {
-                        signals.push(x);
-                        signals.len() - 1
-                    }
-                };
-                governs.insert((x, hd), lights.len() as u16);
+                let signal = *signal_index.entry(x).or_insert_with(|| {
+                    signals.push(x);
+                    signals.len() as u32 - 1
+                });
+                let li = lights.len() as u32;
+                governs.insert((x, hd), li);
+                light_index.insert(cell, li);
                 lights.push(Light {
-                    signal: signal as u16,
+                    signal,
                     axis: hd.axis(),
                 });
                 light_cells.push(cell);
             }
         }
-        let light_at = |p: Pos| light_cells.iter().position(|c| *c == p);
 
         let mut valid = vec![false; n_poses];
         let mut occupancy = vec![0u8; n_poses];
@@ -140,12 +195,11 @@ impl World {
                     occupancy[id as usize] |= 1 << (5 - loc as u8);
                 }
                 if map.tile(cell) == Tile::Light
-                    && let Some(li) = light_at(cell)
-                    && lights[li].axis == hd.axis()
-                    && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd))
-                        == Some(&(li as u16))
+                    && let Some(&li) = light_index.get(&cell)
+                    && lights[li as usize].axis == hd.axis()
+                    && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd)) == Some(&li)
                 {
-                    signs[id as usize][loc as usize] = li as u16;
+                    signs[id as usize][loc as usize] = li;
                 }
             }
             for (k, m) in [Motor::F, Motor::TR, Motor::TL].into_iter().enumerate() {
@@ -181,6 +235,8 @@ impl World {
             .collect();
         let starts = start_cells.iter().flatten().copied().collect();
         let p = light_flip_p.clamp(0.0, 1.0);
+        let signal_of: Vec<(u32, u8)> = lights.iter().map(|l| (l.signal, l.axis)).collect();
+        let roads = Roads::build(&map, traffic, p, &signal_of, &valid, &moves).map(Box::new);
         World {
             map,
             light_flip_p: p,
@@ -191,9 +247,11 @@ impl World {
             moves,
             lights,
             light_cells,
+            light_index,
             signals,
             starts,
             start_cells,
+            roads,
         }
     }
 
@@ -255,7 +313,7 @@ impl World {
     }
 
     #[inline]
-    fn light_value(&self, state: &WorldState, li: u16) -> SignValue {
+    pub(crate) fn light_value(&self, state: &WorldState, li: u32) -> SignValue {
         let light = self.lights[li as usize];
         if state.phase[light.signal as usize] == light.axis {
             SignValue::Green
@@ -281,35 +339,68 @@ impl World {
             phase: Vec::with_capacity(self.signals.len()),
             next_flip: Vec::with_capacity(self.signals.len()),
             t: 0,
+            cars: Vec::new(),
+            pedestrians: Vec::new(),
+            leaving: Default::default(),
+            next_pedestrian: u64::MAX,
+            slots: Vec::new(),
         };
         for _ in 0..self.signals.len() {
             state.phase.push(rng.random_range(0..2u8));
             let wait = self.flip_wait(rng);
             state.next_flip.push(wait - 1);
         }
+        // Road users are drawn after everything the paper's maps draw, so that
+        // a map without them consumes the same numbers as before they existed.
+        if let Some(roads) = &self.roads {
+            roads.reset(&mut state, rng);
+        }
         state
     }
 
     /// A state with the agent on the first start pose and every N–S light green,
     /// drawing no randomness (a placeholder until [`World::reset`]).
+    /// A state with the agent on the first start pose and every N–S light green,
+    /// and no road user, drawing no randomness (a placeholder until
+    /// [`World::reset`]).
     pub fn initial_state(&self) -> WorldState {
-        WorldState {
+        let mut state = WorldState {
             pose: self.starts[0],
             phase: vec![0; self.signals.len()],
             next_flip: vec![u64::MAX; self.signals.len()],
             t: 0,
+            cars: Vec::new(),
+            pedestrians: Vec::new(),
+            leaving: Default::default(),
+            next_pedestrian: u64::MAX,
+            slots: Vec::new(),
+        };
+        if let Some(roads) = &self.roads {
+            roads.empty(&mut state);
         }
+        state
     }
 
-    /// Place the agent at a pose (for tests and replays); the phases are kept.
+    /// Place the agent at a pose (for tests and replays); the phases and the
+    /// road users are kept (a road user on that lane stays: place the agent
+    /// where there is none, or move road users with [`World::clear_road_users`]
+    /// and [`World::add_car`]).
     pub fn place(&self, state: &mut WorldState, pose: PoseId) {
         state.pose = pose;
     }
 
     /// Apply one motor action, judging red lights against the current phases,
     /// then flip the phases (SPEC §3 timing). Returns what the move did.
+    ///
+    /// With road users (see [`crate::roads`] and `docs/road-users.md`), a move
+    /// into a lane or junction cell that holds one is a collision instead; then
+    /// the cars move in their fixed order and the pedestrians come and go, both
+    /// judged against the same phases, before the phases flip.
     #[inline(always)]
     pub fn step<R: Rng>(&self, state: &mut WorldState, motor: Motor, rng: &mut R) -> StepOutcome {
+        if let Some(roads) = &self.roads {
+            return self.step_with_road_users(roads, state, motor, rng);
+        }
         let mut out = StepOutcome::default();
         if motor != Motor::N {
             let mv = self.moves[state.pose as usize][motor as usize];
@@ -333,7 +424,7 @@ impl World {
     /// intersection with probability `p` per step, drawn as geometric waiting
     /// times so that a step with no flip costs no random draw.
     #[inline(always)]
-    fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
+    pub(crate) fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
         let t = state.t;
         for i in 0..state.next_flip.len() {
             if state.next_flip[i] == t {
@@ -346,40 +437,50 @@ impl World {
 
     /// Steps until the next flip: geometric on {1, 2, …} with parameter p.
     fn flip_wait<R: Rng>(&self, rng: &mut R) -> u64 {
-        if self.light_flip_p <= 0.0 {
-            return u64::MAX;
-        }
-        if self.light_flip_p >= 1.0 {
-            return 1;
-        }
-        // u in (0, 1]: 53 random bits, never zero.
-        let u = ((rng.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
-        let k = libm::floor(libm::log(u) / self.ln_keep);
-        if k >= 1e18 { u64::MAX } else { k as u64 + 1 }
+        geometric_wait(self.light_flip_p, self.ln_keep, rng)
     }
 
     /// The value the light at `light` shows to the approach it governs, if there is a light there.
     pub fn light_value_at(&self, state: &WorldState, light: Pos) -> Option<SignValue> {
-        let li = self.light_cells.iter().position(|c| *c == light)?;
-        Some(self.light_value(state, li as u16))
+        let li = *self.light_index.get(&light)?;
+        Some(self.light_value(state, li))
     }
 
     /// Set the phase of the intersection governing `light` so that it shows `value`
     /// to the approach it faces (for tests and demonstrations).
     pub fn set_light(&self, state: &mut WorldState, light: Pos, value: SignValue) -> bool {
-        let Some(li) = self.light_cells.iter().position(|c| *c == light) else {
+        let Some(&li) = self.light_index.get(&light) else {
             return false;
         };
-        let l = self.lights[li];
+        let l = self.lights[li as usize];
         state.phase[l.signal as usize] = match value {
             SignValue::Green => l.axis,
             SignValue::Red => l.axis ^ 1,
         };
+        // Cars asleep at a red light wake to look again.
+        state.cars.iter_mut().for_each(|c| c.wake = 0);
         true
     }
 
     /// Stop every light from flipping in this episode (for tests).
     pub fn freeze_lights(&self, state: &mut WorldState) {
         state.next_flip.iter_mut().for_each(|n| *n = u64::MAX);
+        state.cars.iter_mut().for_each(|c| c.wake = 0);
     }
+}
+
+/// Steps until the next event of a Bernoulli(p) process: geometric on {1, 2, …},
+/// `u64::MAX` for p = 0. `ln_keep` is ln(1 − p). One random number per event,
+/// none per step without one.
+pub(crate) fn geometric_wait<R: Rng>(p: f64, ln_keep: f64, rng: &mut R) -> u64 {
+    if p <= 0.0 {
+        return u64::MAX;
+    }
+    if p >= 1.0 {
+        return 1;
+    }
+    // u in (0, 1]: 53 random bits, never zero.
+    let u = ((rng.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
+    let k = libm::floor(libm::log(u) / ln_keep);
+    if k >= 1e18 { u64::MAX } else { k as u64 + 1 }
 }
