@@ -2,8 +2,10 @@
 //!
 //! The first box of the paper's loop (Fig. 1): the **World** the agent drives in.
 //! It knows maps, traffic lights, poses, motor actions and the six-cell field of
-//! view; it knows nothing of learning, states or images. Perception (in the
-//! `glance` crate) reads it; the learner never sees it.
+//! view, and the other road users of [`roads`] (cars, pedestrians) on maps that
+//! have them; it knows nothing of learning, states or images. Perception (in the
+//! `glance` crate) reads it, what is on a cell through [`World::content`]; the
+//! learner never sees it.
 //!
 //! ```
 //! use glance_world::{builtin, Heading, Location, Motor, World};
@@ -18,6 +20,14 @@
 //! let outcome = world.step(&mut state, Motor::N, &mut rng);
 //! assert!(!outcome.off_road);
 //! # let _ = (Heading::N, Location::FR);
+//!
+//! // Map `e` has cars and pedestrians; what is on a cell is seen by attending it.
+//! let city = World::new(builtin("e").unwrap().unwrap(), 0.1);
+//! assert!(city.has_road_users() && !world.has_road_users());
+//! let mut state = city.reset(&mut rng);
+//! let outcome = city.step(&mut state, Motor::F, &mut rng);
+//! let _seen: glance_world::Content = city.content(&state, Location::F);
+//! # let _ = outcome.collision;
 //! ```
 
 // Nothing that comes from a file, a flag or an image may panic the library.

@@ -14,7 +14,7 @@
 //!   lights flip, in the fixed order of [`WorldState::cars`].
 //! - A **pedestrian** holds both lanes of a crossing cell for [`PEDESTRIAN_STAY`] steps.
 //!
-//! A world without road users has no [`Roads`] at all: its step is the paper's,
+//! A world without road users has no road-user tables at all: its step is the paper's,
 //! after one branch, and draws the same random numbers as before road users existed.
 
 use rand::{Rng, RngExt};

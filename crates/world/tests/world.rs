@@ -181,3 +181,62 @@ fn every_start_pose_has_road_ahead_and_starts_cover_all_road() {
         }
     }
 }
+
+/// Issue #13: light indices were `u16` while a 512 × 512 map holds over
+/// 100,000 lights; index 65,535 was read as "no light" and later ones as
+/// other lights. A lattice of crosses three cells apart, every approach lit.
+#[test]
+fn lights_beyond_index_65535_are_read_as_themselves() {
+    let n = 510;
+    let mut grid = vec![vec!['#'; n]; n];
+    let lines: Vec<usize> = (1..n - 1).step_by(3).collect();
+    let (first, last) = (lines[0], lines[lines.len() - 1]);
+    for &a in &lines {
+        for b in first..=last {
+            grid[a][b] = '.';
+            grid[b][a] = '.';
+        }
+    }
+    let file = |grid: &Vec<Vec<char>>| {
+        let text: String = grid
+            .iter()
+            .map(|r| r.iter().collect::<String>() + "\n")
+            .collect();
+        format!(
+            "name = \"lattice\"\ndescription = \"lights everywhere\"\ngrid = \"\"\"\n{text}\"\"\"\n"
+        )
+    };
+    let plain = glance_world::Map::parse("lattice.toml", &file(&grid)).unwrap();
+    for x in plain
+        .roads()
+        .into_iter()
+        .filter(|p| plain.is_intersection(*p))
+    {
+        for h in Heading::ALL {
+            let (f, r) = (h.forward(), h.right());
+            if plain.is_road((x.0 - f.0, x.1 - f.1)) {
+                grid[(x.0 + f.0 + r.0) as usize][(x.1 + f.1 + r.1) as usize] = 'T';
+            }
+        }
+    }
+    let map = glance_world::Map::parse("lattice.toml", &file(&grid)).unwrap();
+    let w = World::new(map, 0.0);
+    let lights = w.light_cells().to_vec();
+    assert!(lights.len() > 100_000, "{} lights", lights.len());
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mut ws = w.reset(&mut rng);
+    for &cell in lights
+        .iter()
+        .skip(65_530)
+        .step_by(97)
+        .chain(&lights[65_535..65_537])
+    {
+        let (x, h) = w.map().governed_by(cell)[0];
+        let f = h.forward();
+        w.place(&mut ws, w.pose_id((x.0 - f.0, x.1 - f.1), h).unwrap());
+        for value in [SignValue::Red, SignValue::Green] {
+            assert!(w.set_light(&mut ws, cell, value));
+            assert_eq!(w.sign(&ws, Location::FR), Some(value), "light at {cell:?}");
+        }
+    }
+}
