@@ -192,9 +192,9 @@ fn lights_beyond_index_65535_are_read_as_themselves() {
     let lines: Vec<usize> = (1..n - 1).step_by(3).collect();
     let (first, last) = (lines[0], lines[lines.len() - 1]);
     for &a in &lines {
-        for b in first..=last {
-            grid[a][b] = '.';
-            grid[b][a] = '.';
+        grid[a][first..=last].fill('.');
+        for row in &mut grid[first..=last] {
+            row[a] = '.';
         }
     }
     let file = |grid: &Vec<Vec<char>>| {
