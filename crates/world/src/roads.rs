@@ -1092,7 +1092,8 @@ impl World {
 
     /// [`World::step`] on a world with road users: the agent's move (a
     /// collision if it enters a held slot), the cars in order, the pedestrians,
-    /// then the lights.
+    /// then the lights. Not inlined, so that the paper's step, which branches
+    /// around it, stays small.
     #[inline(never)]
     pub(crate) fn step_with_road_users<R: Rng>(
         &self,

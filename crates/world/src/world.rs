@@ -401,6 +401,17 @@ impl World {
         if let Some(roads) = &self.roads {
             return self.step_with_road_users(roads, state, motor, rng);
         }
+        self.step_without_road_users(state, motor, rng)
+    }
+
+    /// [`World::step`] on a world without road users: the paper's step.
+    #[inline(always)]
+    fn step_without_road_users<R: Rng>(
+        &self,
+        state: &mut WorldState,
+        motor: Motor,
+        rng: &mut R,
+    ) -> StepOutcome {
         let mut out = StepOutcome::default();
         if motor != Motor::N {
             let mv = self.moves[state.pose as usize][motor as usize];
