@@ -42,7 +42,7 @@ mod world;
 pub use builtin::{BUILTIN, builtin, builtin_names};
 pub use geom::{Action, Attention, Heading, Location, Motor};
 pub use map::{
-    Landing, MAX_CELLS, MAX_ERRORS, Map, MapError, MapErrors, Pos, Tile, line_col, step,
+    Landing, MAX_CELLS, MAX_ERRORS, MAX_LIGHTS, Map, MapError, MapErrors, Pos, Tile, line_col, step,
 };
-pub use roads::{CAR_PATIENCE, Car, Content, PEDESTRIAN_STAY, Traffic, TrafficError};
+pub use roads::{CAR_PATIENCE, Car, Content, PEDESTRIAN_STAY, RoadUsers, Traffic, TrafficError};
 pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};

@@ -11,8 +11,13 @@ use crate::geom::{Heading, Motor};
 pub type Pos = (i32, i32);
 
 /// The largest map accepted, in cells (512 × 512), so that a typo cannot ask
-/// for gigabytes: a compiled world takes about 250 bytes a cell.
+/// for gigabytes: a compiled world takes about 160 bytes a cell.
 pub const MAX_CELLS: usize = 1 << 18;
+
+/// The most traffic lights a map may hold: the world's per-pose tables index
+/// lights with 16 bits (one value meaning "no light"), which keeps them small
+/// enough for the first-level cache. A 512 × 512 grid could hold about 113,000.
+pub const MAX_LIGHTS: usize = u16::MAX as usize;
 
 /// At most this many problems of one map file are listed, the first in file
 /// order; a last line counts the rest (a broken 500-row grid would otherwise
@@ -684,7 +689,21 @@ impl Map {
                 "join the pieces with road or remove one",
             );
         }
-        for light in self.lights() {
+        let lights = self.lights();
+        if let Some(&first_over) = lights.get(MAX_LIGHTS) {
+            let n = lights.len();
+            report(
+                first_over,
+                &|| {
+                    format!(
+                        "the map has {n} traffic lights, more than the {MAX_LIGHTS} allowed; this is light {}",
+                        MAX_LIGHTS + 1
+                    )
+                },
+                "make some `T` cells `#`, or split the map",
+            );
+        }
+        for light in lights {
             let governed = self.governed_by(light);
             match governed.len() {
                 1 => {}

@@ -11,7 +11,7 @@
 //!   neighbour it drives toward.
 //! - A **car** makes the agent's own moves (`F`, `TR`, `TL`, with the same
 //!   legality), one per step, after the agent's motor action and before the
-//!   lights flip, in the fixed order of [`WorldState::cars`].
+//!   lights flip, in the fixed order of [`RoadUsers::cars`].
 //! - A **pedestrian** holds both lanes of a crossing cell for [`PEDESTRIAN_STAY`] steps.
 //!
 //! A world without road users has no road-user tables at all: its step is the paper's,
@@ -22,7 +22,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::geom::{Heading, Location, Motor};
 use crate::map::{Map, Pos, step};
-use crate::world::{Move, NONE, PoseId, SignValue, StepOutcome, World, WorldState, geometric_wait};
+use crate::world::{
+    Move, NO_LIGHT, NONE, PoseId, SignValue, StepOutcome, World, WorldState, geometric_wait,
+};
 
 /// A slot nobody holds.
 pub const FREE: u8 = 0;
@@ -163,6 +165,39 @@ impl Car {
             red: UNDECIDED,
         }
     }
+}
+
+/// The road users of one episode: part of [`WorldState`].
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RoadUsers {
+    /// The cars, in the order they move.
+    #[serde(default)]
+    pub cars: Vec<Car>,
+    /// Per crossing ([`World::crossing_cells`]): the step during which its
+    /// pedestrian leaves, or 0 when no pedestrian is on it.
+    #[serde(default)]
+    pub pedestrians: Vec<u64>,
+    /// The crossings that have a pedestrian, in the order they leave (every
+    /// pedestrian stays as long, so that is the order they came).
+    #[serde(default)]
+    pub leaving: std::collections::VecDeque<u32>,
+    /// The step at which pedestrians next try to step onto crossings.
+    #[serde(default)]
+    pub next_pedestrian: u64,
+    /// Per slot (a lane, or a junction cell): who holds it, [`FREE`], [`CAR`]
+    /// or [`PEDESTRIAN`]. The agent is not marked here: its slot follows from
+    /// its pose.
+    #[serde(default)]
+    pub slots: Vec<u8>,
+}
+
+/// The road users of a state, created empty if it has none. A macro, not a
+/// function, so that it borrows the one field and the rest of the state stays
+/// readable beside it.
+macro_rules! users {
+    ($state:expr) => {
+        &mut **$state.road_users.get_or_insert_with(Default::default)
+    };
 }
 
 /// What is on a field-of-view cell, as the agent would see it when attending it.
@@ -537,6 +572,9 @@ impl Roads {
                     green: [0; 2],
                 };
                 for (j, &li) in mv.lights.iter().enumerate() {
+                    if li == NO_LIGHT {
+                        continue;
+                    }
                     if let Some(&(signal, axis)) = lights.get(li as usize) {
                         hop.signals[j] = signal;
                         hop.green[j] = axis;
@@ -604,29 +642,32 @@ impl Roads {
 
     /// No road user at all, with every table of the state sized for this world.
     pub(crate) fn empty(&self, state: &mut WorldState) {
-        state.cars.clear();
-        state.slots.clear();
-        state.slots.resize(self.n_slots, FREE);
-        state.pedestrians.clear();
-        state.pedestrians.resize(self.crossings.len(), 0);
-        state.leaving.clear();
-        state.next_pedestrian = u64::MAX;
+        let u = users!(state);
+        u.cars.clear();
+        u.slots.clear();
+        u.slots.resize(self.n_slots, FREE);
+        u.pedestrians.clear();
+        u.pedestrians.resize(self.crossings.len(), 0);
+        u.leaving.clear();
+        u.next_pedestrian = u64::MAX;
     }
 
     /// A fresh episode's road users: every car on a free lane drawn uniformly
     /// (never the agent's), no pedestrian, and each crossing's first arrival.
     pub(crate) fn reset<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
         self.empty(state);
+        let agent = self.slot(state.pose);
+        let u = users!(state);
         for _ in 0..self.traffic.cars {
-            if let Some(pose) = self.free_lane(&state.slots, self.slot(state.pose), NONE, rng) {
-                state.slots[self.slot(pose) as usize] = CAR;
-                state.cars.push(Car {
+            if let Some(pose) = self.free_lane(&u.slots, agent, NONE, rng) {
+                u.slots[self.slot(pose) as usize] = CAR;
+                u.cars.push(Car {
                     since: 0,
                     ..Car::fresh(pose, 0)
                 });
             }
         }
-        state.next_pedestrian = self.arrivals.gaps.sample(rng) - 1;
+        u.next_pedestrian = self.arrivals.gaps.sample(rng) - 1;
     }
 
     /// A pose on a free lane drawn uniformly, never the agent's slot nor
@@ -664,38 +705,40 @@ impl Roads {
     /// another world, or read from an old checkpoint, is not).
     #[inline(always)]
     fn fits(&self, state: &WorldState) -> bool {
-        state.slots.len() == self.n_slots && state.pedestrians.len() == self.crossings.len()
+        state.road_users.as_deref().is_some_and(|u| {
+            u.slots.len() == self.n_slots && u.pedestrians.len() == self.crossings.len()
+        })
     }
 
     /// Size the state's tables for this world and mark its road users again,
     /// dropping any that stand where no road user can.
     #[cold]
     fn repair(&self, state: &mut WorldState) {
-        let cars = std::mem::take(&mut state.cars);
-        let pedestrians = std::mem::take(&mut state.pedestrians);
-        let next = state.next_pedestrian;
+        let old = state.road_users.take().map(|b| *b).unwrap_or_default();
+        let (cars, pedestrians) = (old.cars, old.pedestrians);
         self.empty(state);
-        state.next_pedestrian = next;
+        let u = users!(state);
+        u.next_pedestrian = old.next_pedestrian;
         for car in cars {
             let s = self.slot(car.pose);
-            if s != NONE && state.slots[s as usize] == FREE {
-                state.slots[s as usize] = CAR;
-                state.cars.push(car);
+            if s != NONE && u.slots[s as usize] == FREE {
+                u.slots[s as usize] = CAR;
+                u.cars.push(car);
             }
         }
         let mut present: Vec<(u64, u32)> = Vec::new();
         for i in 0..self.crossings.len() {
             let leaves = pedestrians.get(i).copied().unwrap_or(0);
             let s = self.crossings[i] as usize;
-            if leaves != 0 && state.slots[s] == FREE && state.slots[s + 1] == FREE {
-                state.pedestrians[i] = leaves;
-                state.slots[s] = PEDESTRIAN;
-                state.slots[s + 1] = PEDESTRIAN;
+            if leaves != 0 && u.slots[s] == FREE && u.slots[s + 1] == FREE {
+                u.pedestrians[i] = leaves;
+                u.slots[s] = PEDESTRIAN;
+                u.slots[s + 1] = PEDESTRIAN;
                 present.push((leaves, i as u32));
             }
         }
         present.sort_unstable();
-        state.leaving.extend(present.into_iter().map(|(_, i)| i));
+        u.leaving.extend(present.into_iter().map(|(_, i)| i));
     }
 
     /// Whether a car meeting red runs it: one draw, none when the rate is 0 or 1.
@@ -720,14 +763,14 @@ impl Roads {
         let mut hit = false;
         let agent = self.slot(state.pose);
         let WorldState {
-            cars,
-            slots,
             phase,
             next_flip,
             t,
+            road_users,
             ..
         } = state;
         let t = *t;
+        let RoadUsers { cars, slots, .. } = &mut **road_users.get_or_insert_with(Default::default);
         let mut road = Road {
             slots: slots.as_mut_slice(),
             phase: phase.as_slice(),
@@ -860,31 +903,29 @@ impl Roads {
     /// each crossing drawn for an arrival gets a pedestrian if nobody (agent,
     /// car, pedestrian) is on it. A step with neither costs two comparisons.
     #[inline(always)]
-    fn move_pedestrians<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
-        let t = state.t;
-        while let Some(&i) = state.leaving.front() {
-            let Some(&leaves) = state.pedestrians.get(i as usize) else {
-                state.leaving.pop_front();
+    fn move_pedestrians<R: Rng>(&self, u: &mut RoadUsers, agent: u32, t: u64, rng: &mut R) {
+        while let Some(&i) = u.leaving.front() {
+            let Some(&leaves) = u.pedestrians.get(i as usize) else {
+                u.leaving.pop_front();
                 continue;
             };
             if leaves > t {
                 break;
             }
-            state.leaving.pop_front();
+            u.leaving.pop_front();
             let s = self.crossings[i as usize] as usize;
-            state.pedestrians[i as usize] = 0;
-            state.slots[s] = FREE;
-            state.slots[s + 1] = FREE;
+            u.pedestrians[i as usize] = 0;
+            u.slots[s] = FREE;
+            u.slots[s + 1] = FREE;
         }
-        if t < state.next_pedestrian {
+        if t < u.next_pedestrian {
             return;
         }
         let n = self.crossings.len();
-        let agent = self.slot(state.pose);
         let k = self.arrivals.count(rng);
         if k >= n {
             for i in 0..n {
-                self.arrive(state, i, t, agent);
+                self.arrive(u, i, t, agent);
             }
         } else if k <= 4 {
             // A uniform set of k crossings, by rejecting repeats.
@@ -897,7 +938,7 @@ impl Roads {
                     }
                 };
                 chosen[j] = i;
-                self.arrive(state, i, t, agent);
+                self.arrive(u, i, t, agent);
             }
         } else {
             // Selection sampling (Knuth's algorithm S): each crossing in turn,
@@ -906,27 +947,27 @@ impl Roads {
             for i in 0..n {
                 if (uniform((n - i) as u64, rng) as usize) < needed {
                     needed -= 1;
-                    self.arrive(state, i, t, agent);
+                    self.arrive(u, i, t, agent);
                 }
             }
         }
-        state.next_pedestrian = t.saturating_add(self.arrivals.gaps.sample(rng));
+        u.next_pedestrian = t.saturating_add(self.arrivals.gaps.sample(rng));
     }
 
     /// A pedestrian steps onto crossing `i` at step `t` if nobody is on it.
     #[inline]
-    fn arrive(&self, state: &mut WorldState, i: usize, t: u64, agent: u32) {
+    fn arrive(&self, u: &mut RoadUsers, i: usize, t: u64, agent: u32) {
         let s = self.crossings[i];
-        if state.pedestrians[i] == 0
-            && state.slots[s as usize] == FREE
-            && state.slots[s as usize + 1] == FREE
+        if u.pedestrians[i] == 0
+            && u.slots[s as usize] == FREE
+            && u.slots[s as usize + 1] == FREE
             && agent != s
             && agent != s + 1
         {
-            state.pedestrians[i] = t + PEDESTRIAN_STAY;
-            state.leaving.push_back(i as u32);
-            state.slots[s as usize] = PEDESTRIAN;
-            state.slots[s as usize + 1] = PEDESTRIAN;
+            u.pedestrians[i] = t + PEDESTRIAN_STAY;
+            u.leaving.push_back(i as u32);
+            u.slots[s as usize] = PEDESTRIAN;
+            u.slots[s as usize + 1] = PEDESTRIAN;
         }
     }
 }
@@ -988,7 +1029,10 @@ impl World {
 
     #[inline]
     fn user_in(state: &WorldState, first: u32) -> Content {
-        let lane = |s: u32| state.slots.get(s as usize).copied().unwrap_or(FREE);
+        let Some(u) = state.road_users.as_deref() else {
+            return Content::Nothing;
+        };
+        let lane = |s: u32| u.slots.get(s as usize).copied().unwrap_or(FREE);
         match lane(first).max(lane(first + 1)) {
             PEDESTRIAN => Content::Pedestrian,
             CAR => Content::Car,
@@ -1004,7 +1048,7 @@ impl World {
         (s != NONE).then_some(s)
     }
 
-    /// The crossing cells, in the order of [`WorldState::pedestrians`] (empty
+    /// The crossing cells, in the order of [`RoadUsers::pedestrians`] (empty
     /// when the world has no road users).
     pub fn crossing_cells(&self) -> &[Pos] {
         self.roads.as_ref().map_or(&[], |r| &r.crossing_cells)
@@ -1015,14 +1059,18 @@ impl World {
         &'a self,
         state: &'a WorldState,
     ) -> impl Iterator<Item = (Pos, Heading)> + 'a {
-        state.cars.iter().map(|c| self.pose(c.pose))
+        state
+            .road_users
+            .iter()
+            .flat_map(|u| u.cars.iter())
+            .map(|c| self.pose(c.pose))
     }
 
     /// Every cell a pedestrian stands on.
     pub fn pedestrian_cells<'a>(&'a self, state: &'a WorldState) -> impl Iterator<Item = Pos> + 'a {
         self.crossing_cells()
             .iter()
-            .zip(&state.pedestrians)
+            .zip(state.road_users.iter().flat_map(|u| u.pedestrians.iter()))
             .filter(|(_, leaves)| **leaves != 0)
             .map(|(p, _)| *p)
     }
@@ -1048,13 +1096,15 @@ impl World {
         let Some(s) = self.slot_of(pose) else {
             return false;
         };
-        if state.slots[s as usize] != FREE || roads.slot(state.pose) == s {
+        let (agent, t) = (roads.slot(state.pose), state.t);
+        let u = users!(state);
+        if u.slots[s as usize] != FREE || agent == s {
             return false;
         }
-        state.slots[s as usize] = CAR;
-        state.cars.push(Car {
-            since: state.t,
-            ..Car::fresh(pose, state.t)
+        u.slots[s as usize] = CAR;
+        u.cars.push(Car {
+            since: t,
+            ..Car::fresh(pose, t)
         });
         true
     }
@@ -1075,18 +1125,19 @@ impl World {
             return false;
         };
         let s = roads.crossings[i];
-        let agent = roads.slot(state.pose);
-        if state.slots[s as usize] != FREE
-            || state.slots[s as usize + 1] != FREE
+        let (agent, t) = (roads.slot(state.pose), state.t);
+        let u = users!(state);
+        if u.slots[s as usize] != FREE
+            || u.slots[s as usize + 1] != FREE
             || agent == s
             || agent == s + 1
         {
             return false;
         }
-        state.pedestrians[i] = (state.t + PEDESTRIAN_STAY).saturating_sub(1).max(1);
-        state.leaving.push_back(i as u32);
-        state.slots[s as usize] = PEDESTRIAN;
-        state.slots[s as usize + 1] = PEDESTRIAN;
+        u.pedestrians[i] = (t + PEDESTRIAN_STAY).saturating_sub(1).max(1);
+        u.leaving.push_back(i as u32);
+        u.slots[s as usize] = PEDESTRIAN;
+        u.slots[s as usize + 1] = PEDESTRIAN;
         true
     }
 
@@ -1112,23 +1163,24 @@ impl World {
                 out.off_road = true;
             } else if roads.rec(state.pose).is_some_and(|rec| {
                 let hop = &rec.hops[motor as usize];
-                (hop.pass != NONE && state.slots[hop.pass as usize] != FREE)
-                    || state.slots[hop.land as usize] != FREE
+                let slots = state.road_users.as_deref().map_or(&[][..], |u| &u.slots);
+                let held = |s: u32| slots.get(s as usize).is_some_and(|&h| h != FREE);
+                (hop.pass != NONE && held(hop.pass)) || held(hop.land)
             }) {
                 // Like an off-road move: the agent stays and enters nothing.
                 out.collision = true;
             } else {
-                out.signal_entry = mv.lights[0] != NONE || mv.lights[1] != NONE;
+                out.signal_entry = mv.lights[0] != NO_LIGHT || mv.lights[1] != NO_LIGHT;
                 out.red_light = out.signal_entry
-                    && mv
-                        .lights
-                        .iter()
-                        .any(|&li| li != NONE && self.light_value(state, li) == SignValue::Red);
+                    && mv.lights.iter().any(|&li| {
+                        li != NO_LIGHT && self.light_value(state, li as u32) == SignValue::Red
+                    });
                 state.pose = mv.to;
             }
         }
         out.collision |= roads.move_cars(state, rng);
-        roads.move_pedestrians(state, rng);
+        let (agent, t) = (roads.slot(state.pose), state.t);
+        roads.move_pedestrians(users!(state), agent, t, rng);
         roads.flip_lights(state, rng);
         out
     }

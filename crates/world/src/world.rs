@@ -12,10 +12,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::geom::{Heading, Location, Motor};
 use crate::map::{Map, Pos, Tile, step};
-use crate::roads::{Car, Roads, Traffic, TrafficError};
+use crate::roads::{RoadUsers, Roads, Traffic, TrafficError};
 
-/// No light (or no slot) at this place.
+/// No slot at this place (and, in wide tables, no light).
 pub(crate) const NONE: u32 = u32::MAX;
+/// No light at this place, in the per-pose tables: light indices are 16 bits
+/// there, so that the tables of a paper map stay in the first-level cache
+/// beside the Q-table (32-bit indices cost 7% of the training loop's speed on
+/// map `c`); a map may hold at most [`crate::MAX_LIGHTS`] lights.
+pub(crate) const NO_LIGHT: u16 = u16::MAX;
 /// Index of a pose: `cell × 4 + heading`.
 pub type PoseId = u32;
 
@@ -39,8 +44,8 @@ pub(crate) struct Light {
 pub(crate) struct Move {
     /// Landing pose, or `u32::MAX` when the move is off-road.
     pub(crate) to: PoseId,
-    /// Lights governing the entries of this move (at most two), `NONE`-padded.
-    pub(crate) lights: [u32; 2],
+    /// Lights governing the entries of this move (at most two), `NO_LIGHT`-padded.
+    pub(crate) lights: [u16; 2],
 }
 
 /// What one motor action did.
@@ -68,7 +73,7 @@ pub struct World {
     ln_keep: f64,
     valid: Vec<bool>,
     occupancy: Vec<u8>,
-    signs: Vec<[u32; 6]>,
+    signs: Vec<[u16; 6]>,
     pub(crate) moves: Vec<[Move; 3]>,
     lights: Vec<Light>,
     light_cells: Vec<Pos>,
@@ -83,9 +88,8 @@ pub struct World {
 }
 
 /// All that changes while an agent drives: its pose, the light phases and the
-/// step at which each phase next flips, and the other road users. The road
-/// users' fields are empty on a world without any, and absent from checkpoints
-/// written before they existed (they read as empty).
+/// step at which each phase next flips, and the other road users (none on a
+/// world without any).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct WorldState {
     /// The agent's pose.
@@ -96,25 +100,11 @@ pub struct WorldState {
     pub next_flip: Vec<u64>,
     /// Steps taken so far in this episode.
     pub t: u64,
-    /// The other cars, in the order they move.
+    /// The other road users (cars, pedestrians) on a world that has them,
+    /// boxed so that the state of a paper map stays small to move and clone;
+    /// absent from checkpoints written before they existed.
     #[serde(default)]
-    pub cars: Vec<Car>,
-    /// Per crossing ([`World::crossing_cells`]): the step during which its
-    /// pedestrian leaves, or 0 when no pedestrian is on it.
-    #[serde(default)]
-    pub pedestrians: Vec<u64>,
-    /// The crossings that have a pedestrian, in the order they leave (every
-    /// pedestrian stays as long, so that is the order they came).
-    #[serde(default)]
-    pub leaving: std::collections::VecDeque<u32>,
-    /// The step at which pedestrians next try to step onto crossings.
-    #[serde(default)]
-    pub next_pedestrian: u64,
-    /// Per slot (a lane, or a junction cell): who holds it, [`crate::roads::FREE`],
-    /// [`crate::roads::CAR`] or [`crate::roads::PEDESTRIAN`]. The agent is not
-    /// marked here: its slot follows from its pose.
-    #[serde(default)]
-    pub slots: Vec<u8>,
+    pub road_users: Option<Box<RoadUsers>>,
 }
 
 impl World {
@@ -175,10 +165,10 @@ impl World {
 
         let mut valid = vec![false; n_poses];
         let mut occupancy = vec![0u8; n_poses];
-        let mut signs = vec![[NONE; 6]; n_poses];
+        let mut signs = vec![[NO_LIGHT; 6]; n_poses];
         let off = Move {
             to: u32::MAX,
-            lights: [NONE; 2],
+            lights: [NO_LIGHT; 2],
         };
         let mut moves = vec![[off; 3]; n_poses];
         for id in 0..n_poses as PoseId {
@@ -199,15 +189,15 @@ impl World {
                     && lights[li as usize].axis == hd.axis()
                     && governs.get(&(step(cell, (-f.0 - r.0, -f.1 - r.1), 1), hd)) == Some(&li)
                 {
-                    signs[id as usize][loc as usize] = li;
+                    signs[id as usize][loc as usize] = narrow(li);
                 }
             }
             for (k, m) in [Motor::F, Motor::TR, Motor::TL].into_iter().enumerate() {
                 if let Some(landing) = map.landing(pos, hd, m) {
-                    let mut ls = [NONE; 2];
+                    let mut ls = [NO_LIGHT; 2];
                     for (j, entry) in landing.entered.iter().enumerate() {
                         if let Some(&li) = governs.get(entry) {
-                            ls[j] = li;
+                            ls[j] = narrow(li);
                         }
                     }
                     moves[id as usize][k] = Move {
@@ -309,7 +299,7 @@ impl World {
     #[inline]
     pub fn sign(&self, state: &WorldState, loc: Location) -> Option<SignValue> {
         let li = self.signs[state.pose as usize][loc as usize];
-        (li != NONE).then(|| self.light_value(state, li))
+        (li != NO_LIGHT).then(|| self.light_value(state, li as u32))
     }
 
     #[inline]
@@ -339,11 +329,7 @@ impl World {
             phase: Vec::with_capacity(self.signals.len()),
             next_flip: Vec::with_capacity(self.signals.len()),
             t: 0,
-            cars: Vec::new(),
-            pedestrians: Vec::new(),
-            leaving: Default::default(),
-            next_pedestrian: u64::MAX,
-            slots: Vec::new(),
+            road_users: None,
         };
         for _ in 0..self.signals.len() {
             state.phase.push(rng.random_range(0..2u8));
@@ -369,11 +355,7 @@ impl World {
             phase: vec![0; self.signals.len()],
             next_flip: vec![u64::MAX; self.signals.len()],
             t: 0,
-            cars: Vec::new(),
-            pedestrians: Vec::new(),
-            leaving: Default::default(),
-            next_pedestrian: u64::MAX,
-            slots: Vec::new(),
+            road_users: None,
         };
         if let Some(roads) = &self.roads {
             roads.empty(&mut state);
@@ -418,12 +400,11 @@ impl World {
             if mv.to == u32::MAX {
                 out.off_road = true;
             } else {
-                out.signal_entry = mv.lights[0] != NONE || mv.lights[1] != NONE;
+                out.signal_entry = mv.lights[0] != NO_LIGHT || mv.lights[1] != NO_LIGHT;
                 out.red_light = out.signal_entry
-                    && mv
-                        .lights
-                        .iter()
-                        .any(|&li| li != NONE && self.light_value(state, li) == SignValue::Red);
+                    && mv.lights.iter().any(|&li| {
+                        li != NO_LIGHT && self.light_value(state, li as u32) == SignValue::Red
+                    });
                 state.pose = mv.to;
             }
         }
@@ -469,15 +450,29 @@ impl World {
             SignValue::Red => l.axis ^ 1,
         };
         // Cars asleep at a red light wake to look again.
-        state.cars.iter_mut().for_each(|c| c.wake = 0);
+        if let Some(users) = state.road_users.as_deref_mut() {
+            users.cars.iter_mut().for_each(|c| c.wake = 0);
+        }
         true
     }
 
     /// Stop every light from flipping in this episode (for tests).
     pub fn freeze_lights(&self, state: &mut WorldState) {
         state.next_flip.iter_mut().for_each(|n| *n = u64::MAX);
-        state.cars.iter_mut().for_each(|c| c.wake = 0);
+        if let Some(users) = state.road_users.as_deref_mut() {
+            users.cars.iter_mut().for_each(|c| c.wake = 0);
+        }
     }
+}
+
+/// A light index in a per-pose table. A checked map has at most
+/// [`crate::MAX_LIGHTS`] lights, so every index fits; one that did not would read
+/// as no light rather than as another light.
+fn narrow(li: u32) -> u16 {
+    u16::try_from(li)
+        .ok()
+        .filter(|&l| l != NO_LIGHT)
+        .unwrap_or(NO_LIGHT)
 }
 
 /// Steps until the next event of a Bernoulli(p) process: geometric on {1, 2, …},

@@ -5,8 +5,8 @@
 use std::collections::BTreeSet;
 
 use glance_world::{
-    CAR_PATIENCE, Content, Heading, Location, Map, Motor, PEDESTRIAN_STAY, SignValue, World,
-    WorldState, builtin,
+    CAR_PATIENCE, Content, Heading, Location, Map, Motor, PEDESTRIAN_STAY, RoadUsers, SignValue,
+    World, WorldState, builtin,
 };
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -55,6 +55,11 @@ fn pose(world: &World, pos: (i32, i32), h: Heading) -> u32 {
     world
         .pose_id(pos, h)
         .unwrap_or_else(|| panic!("{pos:?} {h} is a pose"))
+}
+
+/// The road users of a state of a world that has them.
+fn users(ws: &WorldState) -> &RoadUsers {
+    ws.road_users.as_deref().expect("a world with road users")
 }
 
 fn cars(world: &World, ws: &WorldState) -> Vec<((i32, i32), Heading)> {
@@ -210,9 +215,9 @@ fn cars_move_only_by_legal_moves_and_never_turn_back() {
     for _ in 0..50 {
         let mut ws = w.reset(&mut rng);
         for _ in 0..200 {
-            let before = ws.cars.clone();
+            let before = users(&ws).cars.clone();
             w.step(&mut ws, Motor::ALL[policy.random_range(0..4)], &mut rng);
-            for (old, new) in before.iter().zip(&ws.cars) {
+            for (old, new) in before.iter().zip(&users(&ws).cars) {
                 let (a, b) = (w.pose(old.pose), w.pose(new.pose));
                 if a == b {
                     continue;
@@ -297,9 +302,9 @@ fn pedestrians_step_onto_free_crossings_at_the_set_rate() {
     w.place(&mut ws, pose(&w, (7, 3), Heading::W));
     let (mut chances, mut arrivals) = (0u32, 0u32);
     for _ in 0..20_000 {
-        let free: Vec<bool> = ws.pedestrians.iter().map(|&l| l == 0).collect();
+        let free: Vec<bool> = users(&ws).pedestrians.iter().map(|&l| l == 0).collect();
         w.step(&mut ws, Motor::N, &mut rng);
-        for (was_free, now) in free.iter().zip(&ws.pedestrians) {
+        for (was_free, now) in free.iter().zip(&users(&ws).pedestrians) {
             if *was_free {
                 chances += 1;
                 arrivals += (*now != 0) as u32;
@@ -425,25 +430,29 @@ fn cars_start_on_distinct_free_lanes_never_the_agents() {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
     for _ in 0..500 {
         let ws = w.reset(&mut rng);
-        assert_eq!(ws.cars.len(), 8);
-        let slots: BTreeSet<u32> = ws.cars.iter().map(|c| w.slot_of(c.pose).unwrap()).collect();
+        assert_eq!(users(&ws).cars.len(), 8);
+        let slots: BTreeSet<u32> = users(&ws)
+            .cars
+            .iter()
+            .map(|c| w.slot_of(c.pose).unwrap())
+            .collect();
         assert_eq!(slots.len(), 8, "distinct lanes");
         assert!(
             !slots.contains(&w.slot_of(ws.pose).unwrap()),
             "not the agent's"
         );
-        for c in &ws.cars {
+        for c in &users(&ws).cars {
             assert!(!w.map().is_intersection(w.pose(c.pose).0));
         }
-        assert!(ws.pedestrians.iter().all(|&l| l == 0));
+        assert!(users(&ws).pedestrians.iter().all(|&l| l == 0));
     }
 }
 
 /// Every slot holds what the cars and pedestrians say, nobody shares a slot,
 /// and the agent's slot is nobody else's.
 fn assert_consistent(w: &World, ws: &WorldState) {
-    let mut expect = vec![0u8; ws.slots.len()];
-    for c in &ws.cars {
+    let mut expect = vec![0u8; users(ws).slots.len()];
+    for c in &users(ws).cars {
         let s = w.slot_of(c.pose).unwrap() as usize;
         assert_eq!(expect[s], 0, "two road users in slot {s}");
         expect[s] = glance_world::roads::CAR;
@@ -458,9 +467,9 @@ fn assert_consistent(w: &World, ws: &WorldState) {
             expect[lane] = glance_world::roads::PEDESTRIAN;
         }
     }
-    assert_eq!(expect, ws.slots);
+    assert_eq!(expect, users(ws).slots);
     let agent = w.slot_of(ws.pose).unwrap() as usize;
-    assert_eq!(ws.slots[agent], 0, "a road user in the agent's slot");
+    assert_eq!(users(ws).slots[agent], 0, "a road user in the agent's slot");
 }
 
 /// A heading with road ahead on `cell` (a crossing is on a straight arm).
@@ -481,12 +490,12 @@ fn drive(w: &World, seed: u64, episodes: usize, steps: usize) -> (u64, usize) {
         let mut ws = w.reset(&mut rng);
         let mut since = 0;
         for _ in 0..steps {
-            let before = ws.cars.clone();
+            let before = users(&ws).cars.clone();
             w.step(&mut ws, Motor::ALL[policy.random_range(0..4)], &mut rng);
             assert_consistent(w, &ws);
             let moved = before
                 .iter()
-                .zip(&ws.cars)
+                .zip(&users(&ws).cars)
                 .filter(|(a, b)| legal_move(w.map(), w.pose(a.pose), w.pose(b.pose)))
                 .count();
             moves += moved as u64;
@@ -537,7 +546,7 @@ fn a_state_without_road_users_reads_and_a_state_with_them_round_trips() {
     // A checkpoint written before road users existed.
     let old = r#"{"pose":12,"phase":[1],"next_flip":[40],"t":3}"#;
     let ws: WorldState = serde_json::from_str(old).unwrap();
-    assert!(ws.cars.is_empty() && ws.slots.is_empty() && ws.pedestrians.is_empty());
+    assert!(ws.road_users.is_none());
     // Stepped on a world with road users, such a state is sized and drives on.
     let w = World::new(map_a("cars = 1\npedestrian_p = 0.5"), 0.1);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);

@@ -182,12 +182,9 @@ fn every_start_pose_has_road_ahead_and_starts_cover_all_road() {
     }
 }
 
-/// Issue #13: light indices were `u16` while a 512 × 512 map holds over
-/// 100,000 lights; index 65,535 was read as "no light" and later ones as
-/// other lights. A lattice of crosses three cells apart, every approach lit.
-#[test]
-fn lights_beyond_index_65535_are_read_as_themselves() {
-    let n = 510;
+/// A square lattice of crosses three cells apart on an `n` × `n` grid, a light
+/// on every approach: the map file's text.
+fn lattice(n: usize) -> String {
     let mut grid = vec![vec!['#'; n]; n];
     let lines: Vec<usize> = (1..n - 1).step_by(3).collect();
     let (first, last) = (lines[0], lines[lines.len() - 1]);
@@ -219,18 +216,38 @@ fn lights_beyond_index_65535_are_read_as_themselves() {
             }
         }
     }
-    let map = glance_world::Map::parse("lattice.toml", &file(&grid)).unwrap();
+    file(&grid)
+}
+
+/// Issue #13: light indices were `u16` while a 512 × 512 map can hold over
+/// 100,000 lights, so index 65,535 read as "no light" and later ones as other
+/// lights. The tables keep 16-bit indices (wider ones cost 7% of the training
+/// loop's speed on map `c`), so a map may hold at most `MAX_LIGHTS` lights:
+/// one with more is refused where its first light too many stands, and one
+/// just under the limit reads its last lights as themselves.
+#[test]
+fn issue_13_light_indices_never_overflow() {
+    let src = lattice(510);
+    let errors = glance_world::Map::parse("lattice.toml", &src)
+        .unwrap_err()
+        .0;
+    assert_eq!(errors.len(), 1, "{}", errors[0]);
+    let e = errors[0].to_string();
+    assert!(
+        e.contains("traffic lights, more than the 65535 allowed; this is light 65536; make some `T` cells `#`"),
+        "{e}"
+    );
+    let map = glance_world::Map::parse("lattice.toml", &lattice(384)).unwrap();
     let w = World::new(map, 0.0);
     let lights = w.light_cells().to_vec();
-    assert!(lights.len() > 100_000, "{} lights", lights.len());
+    assert!(
+        (60_000..=glance_world::MAX_LIGHTS).contains(&lights.len()),
+        "{} lights",
+        lights.len()
+    );
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
     let mut ws = w.reset(&mut rng);
-    for &cell in lights
-        .iter()
-        .skip(65_530)
-        .step_by(97)
-        .chain(&lights[65_535..65_537])
-    {
+    for &cell in lights.iter().rev().take(500).chain(&lights[..3]) {
         let (x, h) = w.map().governed_by(cell)[0];
         let f = h.forward();
         w.place(&mut ws, w.pose_id((x.0 - f.0, x.1 - f.1), h).unwrap());
