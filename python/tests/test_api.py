@@ -81,7 +81,7 @@ def test_maps_lists_the_builtins():
     lambda cfg: glance.DriveEnv(**cfg),
 ])
 def test_a_missing_map_file_is_file_not_found_with_the_rust_message(call):
-    with pytest.raises(FileNotFoundError, match=r'map "no/such/map.toml" is neither a built-in map \(a, b, c, d\) nor a readable file'):
+    with pytest.raises(FileNotFoundError, match=r'map "no/such/map.toml" is neither a built-in map \(a, b, c, d, e\) nor a readable file'):
         call({"map": "no/such/map.toml"})
 
 

@@ -15,7 +15,7 @@ VISUAL = {"train_images": 60}
 
 
 def test_the_presets_are_the_papers_four_maps():
-    assert PRESETS == ["a", "b", "c", "d"]
+    assert PRESETS == ["a", "b", "c", "d", "e"]
 
 
 @pytest.mark.parametrize("map_name", PRESETS)

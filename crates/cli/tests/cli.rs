@@ -50,7 +50,7 @@ fn map_check_accepts_the_shipped_files_and_refuses_a_bad_one() {
     let err = fails(&["map", "show", "nowhere.toml"]);
     assert!(
         err.contains(
-            "map \"nowhere.toml\" is neither a built-in map (a, b, c, d) nor a readable file"
+            "map \"nowhere.toml\" is neither a built-in map (a, b, c, d, e) nor a readable file"
         ),
         "{err}"
     );

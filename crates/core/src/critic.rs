@@ -299,7 +299,7 @@ impl<'a> Payoff<'a> {
                     let outcome = StepOutcome {
                         red_light: red,
                         signal_entry: red,
-                        off_road: false,
+                        ..StepOutcome::default()
                     };
                     out.push(critic.reward(s, motor, look, outcome));
                 }
@@ -395,6 +395,7 @@ mod tests {
                             off_road,
                             red_light,
                             signal_entry: red_light,
+                            ..StepOutcome::default()
                         };
                         let want = critic.reward(s, m, l, out);
                         assert_eq!(paper.reward(s, a, out).to_bits(), want.to_bits());
@@ -408,7 +409,7 @@ mod tests {
             let out = StepOutcome {
                 red_light: true,
                 signal_entry: true,
-                off_road: false,
+                ..StepOutcome::default()
             };
             assert_eq!(on_sets.reward(7, a, out), traffic.reward(7, m, l, out));
         }
