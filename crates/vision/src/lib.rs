@@ -11,6 +11,7 @@
 //! - [`render`]: the visual sensor: a 2 × 3-tile field of view as an RGB image,
 //!   with its ground truth;
 //! - [`saliency`]: the Itti–Koch–Niebur model with the top-down [`saliency::Bias`];
+//! - [`gabor`]: the Gabor pyramids of its orientation channel;
 //! - [`gist`]: the 544-number GIST vector from the same feature maps;
 //! - [`recognise`]: what an AOI holds (no sign, red, green) and the layout from GIST;
 //! - [`search`]: search displays for pop-out and conjunction search.
@@ -34,6 +35,7 @@
 // Nothing that comes from a file, a flag or an image may panic the library.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod gabor;
 pub mod gist;
 pub mod image;
 pub mod pyramid;

@@ -7,10 +7,11 @@
 //! saliency map → winner-take-all with inhibition of return → fixations.
 //!
 //! Choices made here, each said where it is made:
-//! - orientation is an *oriented pyramid*: the rectified steerable second
-//!   derivative of each Gaussian-pyramid level of I (even phase only) at 0°, 45°,
-//!   90° and 135°, sharpened by subtracting half of the two neighbouring
-//!   angles, rather than Gabor pairs;
+//! - orientation comes from Gabor pyramids as in the 1998 paper: each
+//!   Gaussian-pyramid level of I filtered by a quadrature pair of Gabor
+//!   filters at 0°, 45°, 90° and 135°, reduced to its energy (see
+//!   [`crate::gabor`] for the filters and the choices made there), then
+//!   centre–surround and N(·) as for the other features;
 //! - colour opponency uses chromaticity (r, g, b divided by r + g + b), so that
 //!   R, G, B, Y stay in a fixed range; pixels darker than a tenth of the image's
 //!   brightest intensity get no colour;
@@ -196,14 +197,14 @@ pub struct Analysis {
     /// Centre–surround maps, six per feature, at their centre levels:
     /// intensity, red–green, blue–yellow, then 0°, 45°, 90°, 135° (42 maps).
     pub feature_maps: Vec<Map>,
-    /// Oriented responses at the four GIST levels: `[level][orientation]`.
+    /// Gabor energies at the four GIST levels: `[level][orientation]`.
     pub orientation_maps: Vec<[Map; 4]>,
     /// Signed colour centre–surround maps (red–green, then blue–yellow).
     colour_signed: Vec<Map>,
     /// Gaussian pyramids of intensity, red–green and blue–yellow, by level
     /// (level 0 is kept only when it is a centre).
     pyramids: [Vec<Map>; 3],
-    /// Oriented responses below the GIST levels (surrounds only).
+    /// Gabor energies below the GIST levels (surrounds only).
     deep_orientation: Vec<[Map; 4]>,
     /// Row buffers of the pyramid steps.
     scratch: Vec<f32>,
@@ -425,7 +426,7 @@ impl Analysis {
                 blur_down_into(&lo[l - 1], &mut hi[0], &mut self.scratch);
             }
         }
-        // The oriented pyramid, from the centres down (levels ≥ c0 + 4 always exist).
+        // The Gabor pyramids, from the centres down (levels ≥ c0 + 4 always exist).
         self.orientation_maps.resize_with(4, Default::default);
         self.deep_orientation
             .resize_with(levels - c0 - 4, Default::default);
@@ -435,7 +436,7 @@ impl Analysis {
             } else {
                 &mut self.deep_orientation[l - c0 - 4]
             };
-            oriented_into(&self.pyramids[0][l], out);
+            crate::gabor::oriented_into(&self.pyramids[0][l], out, &mut self.scratch);
         }
         let pairs: Vec<(usize, usize)> = scales
             .centres
@@ -707,98 +708,6 @@ fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
     out.reshape(m.width, m.height);
     for (o, v) in out.data.iter_mut().zip(&m.data) {
         *o = relu(*v * sign);
-    }
-}
-
-/// The four oriented responses at one pixel from its 3 × 3 neighbourhood:
-/// rectified steerable second derivatives at 0°, 45°, 90° and 135° (the bar's
-/// long axis, angles counter-clockwise with y up), sharpened by subtracting
-/// the neighbouring angles.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn orient_px(
-    c: f32,
-    l: f32,
-    r: f32,
-    u: f32,
-    d: f32,
-    ul: f32,
-    ur: f32,
-    dl: f32,
-    dr: f32,
-) -> [f32; 4] {
-    let ixx = l - 2.0 * c + r;
-    let iyy = u - 2.0 * c + d;
-    let ixy = 0.25 * (dr + ul - ur - dl);
-    let mean = 0.5 * (ixx + iyy);
-    // A bar along θ curves most across it, along θ + 90°. With y down, the
-    // direction across a 45° bar is (1, 1)/√2.
-    let e = [iyy.abs(), (mean + ixy).abs(), ixx.abs(), (mean - ixy).abs()];
-    // The second derivative is tuned as cos²: a bar 45° off still gives half
-    // the response. Subtracting half the two neighbouring angles leaves each
-    // channel to bars within about 22° of its own angle.
-    [
-        relu(e[0] - 0.5 * (e[1] + e[3])),
-        relu(e[1] - 0.5 * (e[2] + e[0])),
-        relu(e[2] - 0.5 * (e[3] + e[1])),
-        relu(e[3] - 0.5 * (e[0] + e[2])),
-    ]
-}
-
-/// The oriented responses of a pyramid level into `out` (borders replicated).
-fn oriented_into(m: &Map, out: &mut [Map; 4]) {
-    let (w, h) = (m.width, m.height);
-    for o in out.iter_mut() {
-        o.reshape(w, h);
-    }
-    let [o0, o1, o2, o3] = out;
-    let d = &m.data;
-    for y in 0..h {
-        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        let (rm, r0, rp) = (
-            &d[ym * w..ym * w + w],
-            &d[y * w..y * w + w],
-            &d[yp * w..yp * w + w],
-        );
-        let row = y * w..(y + 1) * w;
-        let (d0, d1, d2, d3) = (
-            &mut o0.data[row.clone()],
-            &mut o1.data[row.clone()],
-            &mut o2.data[row.clone()],
-            &mut o3.data[row],
-        );
-        let mut put = |x: usize, e: [f32; 4]| {
-            d0[x] = e[0];
-            d1[x] = e[1];
-            d2[x] = e[2];
-            d3[x] = e[3];
-        };
-        let clamped = |x: usize| {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            orient_px(
-                r0[x], r0[xm], r0[xp], rm[x], rp[x], rm[xm], rm[xp], rp[xm], rp[xp],
-            )
-        };
-        put(0, clamped(0));
-        if w > 1 {
-            put(w - 1, clamped(w - 1));
-        }
-        for x in 1..w.saturating_sub(1) {
-            put(
-                x,
-                orient_px(
-                    r0[x],
-                    r0[x - 1],
-                    r0[x + 1],
-                    rm[x],
-                    rp[x],
-                    rm[x - 1],
-                    rm[x + 1],
-                    rp[x - 1],
-                    rp[x + 1],
-                ),
-            );
-        }
     }
 }
 

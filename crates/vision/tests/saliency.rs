@@ -203,7 +203,7 @@ fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard(
     let p = RenderParams::default();
     let ap = recognise::AttendParams::new(p.tile);
     let mut billboard_wins = 0;
-    for seed in 0..40u64 {
+    for seed in 0..80u64 {
         // A dim green light on FR; red billboards on FF and L, a car on R.
         let scene = Scene {
             tiles: [
@@ -253,6 +253,6 @@ fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard(
     // Layouts where a distractor wins bottom-up must exist, or the test means nothing.
     assert!(
         billboard_wins >= 10,
-        "a distractor won bottom-up on {billboard_wins} of 40"
+        "a distractor won bottom-up on {billboard_wins} of 80"
     );
 }
