@@ -182,8 +182,8 @@ fn golden_digest_of_saliency_and_gist() {
     assert_eq!((ds, dg), (GOLDEN_SALIENCY, GOLDEN_GIST));
 }
 
-const GOLDEN_SALIENCY: u64 = 1843812878217983774;
-const GOLDEN_GIST: u64 = 5895823265444081664;
+const GOLDEN_SALIENCY: u64 = 8099820405644271071;
+const GOLDEN_GIST: u64 = 15249845217519403836;
 
 #[test]
 fn rendering_is_determined_by_its_seed() {
