@@ -124,8 +124,8 @@ struct GistArgs {
 
 #[derive(Args)]
 struct SearchArgs {
-    /// Displays per (target kind, set size).
-    #[arg(long, default_value_t = 20)]
+    /// Displays per (target kind, set size): 6 set sizes, so 240 per kind by default.
+    #[arg(long, default_value_t = 40)]
     trials: usize,
     /// Seed of the display layouts.
     #[arg(long, default_value_t = 1)]
@@ -1256,7 +1256,7 @@ fn cmd_search(args: SearchArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials 0: give at least one display per set size");
     }
-    let r = glance::vision_cli::search_arrays(args.trials, args.seed);
+    let r = glance::vision_cli::search_arrays(args.trials, args.seed)?;
     print!("{}", r.markdown());
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)

@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 use glance_vision::image::MAX_PIXELS;
 use glance_vision::saliency::{Fixation, SaliencyMap};
-use glance_vision::search::{SearchKind, fixation_counts, slope};
+use glance_vision::search::{SearchReport, search_report};
 use glance_vision::{Image, Map};
 
 /// The largest image file read, in bytes.
@@ -165,99 +165,24 @@ pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
 /// The Markdown image of the plot [`SearchResult::write`] draws.
 pub const SLOPES_IMAGE: &str = "![fixations to the target against N](search-slopes.png)";
 
-/// One target kind of the search experiment.
+/// The search experiment's result (pop-out rates and slopes with their
+/// intervals, computed in `glance_vision::search`), with its files and plot.
 #[derive(Clone, Debug)]
-pub struct SearchRow {
-    pub kind: SearchKind,
-    /// Mean fixations to the target at each set size.
-    pub mean: Vec<f64>,
-    /// Their standard deviation over the displays.
-    pub sd: Vec<f64>,
-    /// Least-squares slope of the means against N, in fixations per distractor.
-    pub slope: f64,
+pub struct SearchResult(pub SearchReport);
+
+impl std::ops::Deref for SearchResult {
+    type Target = SearchReport;
+    fn deref(&self) -> &SearchReport {
+        &self.0
+    }
 }
 
-/// Mean fixations to the target per kind and set size, with the slopes.
-#[derive(Clone, Debug)]
-pub struct SearchResult {
-    /// The set sizes N (distractors).
-    pub ns: Vec<usize>,
-    pub rows: Vec<SearchRow>,
-    /// Displays per (kind, N).
-    pub trials: usize,
-}
-
-/// Run the search-array experiment, the (kind, N) cells on all cores.
-pub fn search_arrays(trials: usize, seed: u64) -> SearchResult {
-    use rayon::prelude::*;
-    let ns = vec![4, 8, 16, 24, 32, 40];
-    let xs: Vec<f64> = ns.iter().map(|&n| n as f64).collect();
-    let cells: Vec<(SearchKind, usize)> = SearchKind::ALL
-        .iter()
-        .flat_map(|&k| ns.iter().map(move |&n| (k, n)))
-        .collect();
-    let stats: Vec<(f64, f64)> = cells
-        .par_iter()
-        .map(|&(k, n)| {
-            let c = fixation_counts(k, n, trials, seed);
-            let len = c.len().max(1) as f64;
-            let mean = c.iter().sum::<usize>() as f64 / len;
-            let var = c.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / len;
-            (mean, var.sqrt())
-        })
-        .collect();
-    let rows = SearchKind::ALL
-        .iter()
-        .zip(stats.chunks(ns.len()))
-        .map(|(&kind, st)| {
-            let mean: Vec<f64> = st.iter().map(|s| s.0).collect();
-            SearchRow {
-                kind,
-                slope: slope(&xs, &mean),
-                sd: st.iter().map(|s| s.1).collect(),
-                mean,
-            }
-        })
-        .collect();
-    SearchResult { ns, rows, trials }
+/// Run the search-array experiment: `trials` displays per target kind and set size.
+pub fn search_arrays(trials: usize, seed: u64) -> Result<SearchResult> {
+    Ok(SearchResult(search_report(trials, seed)?))
 }
 
 impl SearchResult {
-    /// A Markdown table.
-    pub fn markdown(&self) -> String {
-        let mut s = format!(
-            "Mean fixations of the unbiased model until it lands on the target ({} displays per cell, ± s.d.; a miss counts as N + 1):\n\n| target | ",
-            self.trials
-        );
-        for n in &self.ns {
-            s.push_str(&format!("N = {n} | "));
-        }
-        s.push_str("slope (fixations per distractor) |\n|---|");
-        for _ in &self.ns {
-            s.push_str("---|");
-        }
-        s.push_str("---|\n");
-        for r in &self.rows {
-            s.push_str(&format!("| {} | ", r.kind.name()));
-            for (m, sd) in r.mean.iter().zip(&r.sd) {
-                s.push_str(&format!("{m:.2} ± {sd:.2} | "));
-            }
-            s.push_str(&format!("{:.3} |\n", r.slope));
-        }
-        s
-    }
-
-    /// CSV: kind, N, mean and s.d. of the fixations, displays.
-    pub fn csv(&self) -> String {
-        let mut s = String::from("target,distractors,mean_fixations,sd_fixations,displays\n");
-        for r in &self.rows {
-            for ((n, m), sd) in self.ns.iter().zip(&r.mean).zip(&r.sd) {
-                s.push_str(&format!("{},{n},{m},{sd},{}\n", r.kind.name(), self.trials));
-            }
-        }
-        s
-    }
-
     /// Write `search.csv`, `search.md` and the plot `search-slopes.png`/`.svg` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         crate::output::write_file(dir, "search.csv", self.csv().as_bytes())?;
@@ -270,8 +195,10 @@ impl SearchResult {
         .map_err(|e| anyhow!("{}: cannot draw the search slopes: {e}", dir.display()))
     }
 
-    /// Fixations to the target against N, one line per target kind, with a
-    /// ±1 s.d. band: flat for feature targets, rising for the conjunction.
+    /// Fixations to the target against the set size, one line per target
+    /// kind with the 95% band of its means, and each kind's first-fixation
+    /// rate and slope with their intervals in the legend: flat for feature
+    /// targets, rising for the conjunction.
     fn plot(&self, png: &Path, svg: &Path) -> crate::plot::DrawResult<()> {
         use plotters::prelude::*;
         fn draw<DB: DrawingBackend>(
@@ -282,16 +209,16 @@ impl SearchResult {
             DB::ErrorType: 'static,
         {
             root.fill(&WHITE)?;
-            let x_max = r.ns.iter().copied().max().unwrap_or(1) as f64;
+            let x_max = r.set_sizes.iter().copied().max().unwrap_or(1) as f64;
             let y_max = r
                 .rows
                 .iter()
-                .flat_map(|row| row.mean.iter().zip(&row.sd).map(|(m, s)| m + s))
+                .flat_map(|row| row.mean_ci.iter().map(|c| c.1))
                 .fold(2.0f64, f64::max);
             let mut chart = ChartBuilder::on(&root)
                 .caption(
                     format!(
-                        "Search: fixations to the target ({} displays per point, ±1 s.d.)",
+                        "Search: fixations to the target ({} displays per point, 95% intervals)",
                         r.trials
                     ),
                     ("sans-serif", 18),
@@ -302,7 +229,7 @@ impl SearchResult {
                 .build_cartesian_2d(0.0..x_max + 2.0, 0.0..y_max * 1.05)?;
             chart
                 .configure_mesh()
-                .x_desc("distractors N")
+                .x_desc("items (set size)")
                 .x_label_formatter(&|x| format!("{x:.0}"))
                 .y_desc("fixations to the target")
                 .y_label_formatter(&|y| format!("{y:.0}"))
@@ -311,12 +238,12 @@ impl SearchResult {
                 .draw()?;
             for (i, row) in r.rows.iter().enumerate() {
                 let color = crate::plot::PALETTE[i % crate::plot::PALETTE.len()];
-                let xs: Vec<f64> = r.ns.iter().map(|&n| n as f64).collect();
-                let upper = xs.iter().zip(row.mean.iter().zip(&row.sd));
-                let band: Vec<(f64, f64)> = upper
+                let xs: Vec<f64> = r.set_sizes.iter().map(|&n| n as f64).collect();
+                let ci = xs.iter().zip(&row.mean_ci);
+                let band: Vec<(f64, f64)> = ci
                     .clone()
-                    .map(|(&x, (m, s))| (x, m + s))
-                    .chain(upper.rev().map(|(&x, (m, s))| (x, (m - s).max(0.0))))
+                    .map(|(&x, c)| (x, c.1))
+                    .chain(ci.rev().map(|(&x, c)| (x, c.0.max(0.0))))
                     .collect();
                 chart.draw_series(std::iter::once(Polygon::new(
                     band,
@@ -326,7 +253,16 @@ impl SearchResult {
                     xs.iter().copied().zip(row.mean.iter().copied()).collect();
                 chart
                     .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
-                    .label(format!("{} (slope {:.3})", row.kind.name(), row.slope))
+                    .label(format!(
+                        "{}: first fixation {:.1}% [{:.1}, {:.1}], slope {:.3} [{:.3}, {:.3}]",
+                        row.kind.name(),
+                        100.0 * row.rate,
+                        100.0 * row.rate_ci.0,
+                        100.0 * row.rate_ci.1,
+                        row.slope,
+                        row.slope_ci.0,
+                        row.slope_ci.1
+                    ))
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                     });

@@ -22,8 +22,8 @@ use crate::visual::{
     Accuracy, AttentionMode, AttentionStats, Classifiers, VisualParams, VisualRun,
 };
 
-/// Displays per (target kind, N) in the section's search experiment.
-pub const SEARCH_TRIALS: usize = 20;
+/// Displays per (target kind, set size) in the section's search experiment (6 set sizes: 240 per kind).
+pub const SEARCH_TRIALS: usize = 40;
 
 /// One agent of the comparison over seeds.
 #[derive(Clone, Debug)]
@@ -244,7 +244,7 @@ pub fn run(
     if !quiet {
         eprintln!("visual section: search arrays…");
     }
-    let search = search_arrays(SEARCH_TRIALS, options.base.seed);
+    let search = search_arrays(SEARCH_TRIALS, options.base.seed)?;
     Ok(VisualSection {
         map: options.base.map.clone(),
         seeds,

@@ -1,71 +1,9 @@
-//! The saliency model's validation: pop-out and conjunction search (issue 3),
-//! degenerate images, a golden digest, and the top-down bias.
+//! The saliency model's validation: degenerate images, a golden digest, and
+//! the top-down bias (issue 3; search displays are in `search.rs`).
 
 use glance_vision::render::{Content, Lamp, RenderParams, Scene, Tile, render, tile_rect};
 use glance_vision::saliency::{Bias, Normalization, Params, Scales, analyse};
-use glance_vision::search::{SearchKind, display, fixations_to_target, mean_fixations, slope};
 use glance_vision::{Image, VisionError, gist, recognise};
-
-#[test]
-fn colour_and_luminance_targets_pop_out_on_the_first_fixation() {
-    // 8 layouts × 3 set sizes per kind; at most one display of 24 may miss.
-    let params = Params::default();
-    for kind in [SearchKind::Colour, SearchKind::Luminance] {
-        let mut misses = Vec::new();
-        for seed in 0..8 {
-            for n in [5, 15, 30] {
-                let d = display(kind, n, seed).unwrap();
-                if fixations_to_target(&d, &params, 1) != Some(1) {
-                    misses.push((n, seed));
-                }
-            }
-        }
-        assert!(
-            misses.len() <= 1,
-            "{} target missed on (distractors, layout) {misses:?}",
-            kind.name()
-        );
-    }
-}
-
-#[test]
-fn an_orientation_target_pops_out_on_most_layouts() {
-    // Weaker than colour in this model (an even-phase oriented pyramid, not
-    // Gabor pairs): the first fixation finds the 45° bar on most layouts, the
-    // second on nearly all, whatever the number of distractors.
-    let params = Params::default();
-    for n in [5, 15, 30] {
-        let (mut first, mut two) = (0, 0);
-        for seed in 0..12 {
-            let d = display(SearchKind::Orientation, n, seed).unwrap();
-            let f = fixations_to_target(&d, &params, 2);
-            first += (f == Some(1)) as u32;
-            two += f.is_some() as u32;
-        }
-        assert!(
-            first >= 8 && two >= 10,
-            "{n} distractors: first {first}/12, within two {two}/12"
-        );
-    }
-}
-
-#[test]
-fn a_conjunction_target_needs_more_fixations_as_distractors_grow() {
-    let ns = [4.0, 12.0, 24.0, 40.0];
-    let conj: Vec<f64> = ns
-        .iter()
-        .map(|&n| mean_fixations(SearchKind::Conjunction, n as usize, 20, 7))
-        .collect();
-    let colour: Vec<f64> = ns
-        .iter()
-        .map(|&n| mean_fixations(SearchKind::Colour, n as usize, 20, 7))
-        .collect();
-    let (sc, sf) = (slope(&ns, &conj), slope(&ns, &colour));
-    println!("conjunction {conj:?} slope {sc:.3}; colour {colour:?} slope {sf:.3}");
-    assert!(sc > 0.15, "conjunction slope {sc}: {conj:?}");
-    assert!(sf.abs() < 0.02, "feature slope {sf}: {colour:?}");
-    assert!(conj[3] > conj[0] + 4.0, "{conj:?}");
-}
 
 #[test]
 fn a_uniform_image_gives_a_flat_map_without_nan() {
