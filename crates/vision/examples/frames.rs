@@ -9,7 +9,9 @@
 //!
 //! The difference of the two totals over 10 is one frame's count, free of the
 //! start-up and the image's rendering. Frames: `640x480` (the fixed street
-//! image of `benches/saliency.rs`) or `96x64` (the visual loop's field of view).
+//! image of `benches/saliency.rs`) or `96x64` (the visual loop's field of
+//! view); a third argument `reanalyse` analyses into the kept buffers of one
+//! analysis, as the visual loop does, instead of a fresh analysis per frame.
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -24,10 +26,19 @@ fn main() {
         _ => common::photo(),
     };
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let reuse = args.get(3).is_some_and(|s| s == "reanalyse");
     let mut acc = 0.0f32;
+    let mut kept = analyse(&img, &Params::default()).expect("a valid frame");
     for _ in 0..n {
-        let a = analyse(&img, &Params::default()).expect("a valid frame");
-        acc += a.saliency(&Bias::default()).map.data[0] + gist::gist(&a)[0];
+        let fresh;
+        let a = if reuse {
+            kept.reanalyse(&img).expect("a valid frame");
+            &kept
+        } else {
+            fresh = analyse(&img, &Params::default()).expect("a valid frame");
+            &fresh
+        };
+        acc += a.saliency(&Bias::default()).map.data[0] + gist::gist(a)[0];
     }
     println!("{acc}");
 }

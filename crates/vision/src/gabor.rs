@@ -90,30 +90,134 @@ fn bank() -> &'static Bank {
     })
 }
 
-/// Even and odd 9-tap filtering of one position from the centre value and
-/// the four pair sums and differences.
+/// Lanes per chunk: every loop below works on eight pixels at a time, as
+/// `[f32; 8]` values that the compiler keeps in vector registers (one AVX2
+/// register, or two SSE2 ones).
+const L: usize = 8;
+type V = [f32; L];
+
 #[inline(always)]
-fn even(h: &[f32; RADIUS + 1], c: f32, s: &[f32; RADIUS]) -> f32 {
-    h[0] * c + h[1] * s[0] + h[2] * s[1] + h[3] * s[2] + h[4] * s[3]
+fn ld(s: &[f32], i: usize) -> V {
+    let mut v = [0.0; L];
+    v.copy_from_slice(&s[i..i + L]);
+    v
 }
 
 #[inline(always)]
-fn odd(h: &[f32; RADIUS + 1], d: &[f32; RADIUS]) -> f32 {
-    h[1] * d[0] + h[2] * d[1] + h[3] * d[2] + h[4] * d[3]
+fn add(a: V, b: V) -> V {
+    let mut o = [0.0; L];
+    for j in 0..L {
+        o[j] = a[j] + b[j];
+    }
+    o
 }
 
-/// The Gabor energies (even² + odd²) of one pyramid level at the four orientations into
-/// `out` (each reshaped to the level's size); `scratch` holds the row passes.
+#[inline(always)]
+fn sub(a: V, b: V) -> V {
+    let mut o = [0.0; L];
+    for j in 0..L {
+        o[j] = a[j] - b[j];
+    }
+    o
+}
+
+/// The even 9-tap filter with half kernel `h` on the centre `c` and the
+/// pair sums `s`, the terms added left to right (as a scalar loop would).
+#[inline(always)]
+fn even(h: &[f32; RADIUS + 1], c: V, s: &[V; RADIUS]) -> V {
+    let mut o = [0.0; L];
+    for j in 0..L {
+        o[j] = h[0] * c[j] + h[1] * s[0][j] + h[2] * s[1][j] + h[3] * s[2][j] + h[4] * s[3][j];
+    }
+    o
+}
+
+/// The odd 9-tap filter with half kernel `h` on the pair differences `d`.
+#[inline(always)]
+fn odd(h: &[f32; RADIUS + 1], d: &[V; RADIUS]) -> V {
+    let mut o = [0.0; L];
+    for j in 0..L {
+        o[j] = h[1] * d[0][j] + h[2] * d[1][j] + h[3] * d[2][j] + h[4] * d[3][j];
+    }
+    o
+}
+
+/// Nine taps around eight positions: the centres, and the sums and
+/// differences of the pairs ± j, from nine slices at offsets −4 … +4.
+#[inline(always)]
+fn pairs(t: &[&[f32]; TAPS], x: usize) -> (V, [V; RADIUS], [V; RADIUS]) {
+    let v: [V; TAPS] = [
+        ld(t[0], x),
+        ld(t[1], x),
+        ld(t[2], x),
+        ld(t[3], x),
+        ld(t[4], x),
+        ld(t[5], x),
+        ld(t[6], x),
+        ld(t[7], x),
+        ld(t[8], x),
+    ];
+    let s = [
+        add(v[5], v[3]),
+        add(v[6], v[2]),
+        add(v[7], v[1]),
+        add(v[8], v[0]),
+    ];
+    let d = [
+        sub(v[5], v[3]),
+        sub(v[6], v[2]),
+        sub(v[7], v[1]),
+        sub(v[8], v[0]),
+    ];
+    (v[4], s, d)
+}
+
+/// Rows y − 4 … y + 4 of a plane of rows `stride` apart and `h` rows,
+/// replicated at the borders.
+#[inline(always)]
+fn column(p: &[f32], y: usize, stride: usize, h: usize) -> [&[f32]; TAPS] {
+    let at = |j: usize| {
+        let yy = (y + j).saturating_sub(RADIUS).min(h - 1);
+        &p[yy * stride..(yy + 1) * stride]
+    };
+    [
+        at(0),
+        at(1),
+        at(2),
+        at(3),
+        at(4),
+        at(5),
+        at(6),
+        at(7),
+        at(8),
+    ]
+}
+
+/// Store a chunk at `x` of a row of width `w`, only its lanes inside the row.
+#[inline(always)]
+fn put(row: &mut [f32], x: usize, v: V) {
+    let n = (row.len() - x).min(L);
+    row[x..x + n].copy_from_slice(&v[..n]);
+}
+
+/// The Gabor energies (even² + odd²) of one pyramid level at the four
+/// orientations into `out` (each reshaped to the level's size); `scratch`
+/// holds the row passes and the column passes of one row. Rows are worked
+/// in chunks of eight pixels, padded to a whole number of chunks (the
+/// padding columns are computed from replicated pixels and never stored).
+#[inline(always)]
 pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
     let b = bank();
     let (w, h) = (m.width, m.height);
     for o in out.iter_mut() {
         o.reshape(w, h);
     }
-    let n = w * h;
-    let pw = w + 2 * RADIUS;
-    let buf = crate::image::scratch(scratch, 5 * n + pw);
-    let (planes, pad) = buf.split_at_mut(5 * n);
+    let wp = w.div_ceil(L) * L;
+    let n = wp * h;
+    let pw = wp + 2 * RADIUS;
+    let buf = crate::image::scratch(scratch, 5 * n + pw + 9 * wp);
+    let (planes, rest) = buf.split_at_mut(5 * n);
+    let (pad, rows) = rest.split_at_mut(pw);
     let (pg, rest) = planes.split_at_mut(n);
     let (pck, rest) = rest.split_at_mut(n);
     let (psk, rest) = rest.split_at_mut(n);
@@ -124,7 +228,8 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
         pad[..RADIUS].fill(row[0]);
         pad[RADIUS..RADIUS + w].copy_from_slice(row);
         pad[RADIUS + w..].fill(row[w - 1]);
-        let r = y * w..(y + 1) * w;
+        let taps: [&[f32]; TAPS] = std::array::from_fn(|j| &pad[j..j + wp]);
+        let r = y * wp..(y + 1) * wp;
         let (og, ock, osk, ocd, osd) = (
             &mut pg[r.clone()],
             &mut pck[r.clone()],
@@ -132,30 +237,51 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
             &mut pcd[r.clone()],
             &mut psd[r],
         );
-        let taps: [&[f32]; TAPS] = std::array::from_fn(|j| &pad[j..j + w]);
-        for x in 0..w {
-            let c = taps[RADIUS][x];
-            let s: [f32; RADIUS] =
-                std::array::from_fn(|j| taps[RADIUS + 1 + j][x] + taps[RADIUS - 1 - j][x]);
-            let d: [f32; RADIUS] =
-                std::array::from_fn(|j| taps[RADIUS + 1 + j][x] - taps[RADIUS - 1 - j][x]);
-            og[x] = even(&b.g, c, &s);
-            ock[x] = even(&b.ck, c, &s);
-            osk[x] = odd(&b.sk, &d);
-            ocd[x] = even(&b.cd, c, &s);
-            osd[x] = odd(&b.sd, &d);
+        for x in (0..wp).step_by(L) {
+            let (c, s, d) = pairs(&taps, x);
+            og[x..x + L].copy_from_slice(&even(&b.g, c, &s));
+            ock[x..x + L].copy_from_slice(&even(&b.ck, c, &s));
+            osk[x..x + L].copy_from_slice(&odd(&b.sk, &d));
+            ocd[x..x + L].copy_from_slice(&even(&b.cd, c, &s));
+            osd[x..x + L].copy_from_slice(&odd(&b.sd, &d));
         }
     }
-    // Column passes, rows replicated at the borders.
+    // Column passes, rows replicated at the borders; one loop per plane pair
+    // (few enough streams for the registers), then the energies.
+    let (blur, rest) = rows.split_at_mut(wp);
+    let (e0, rest) = rest.split_at_mut(wp);
+    let (q0, rest) = rest.split_at_mut(wp);
+    let (e90, rest) = rest.split_at_mut(wp);
+    let (q90, rest) = rest.split_at_mut(wp);
+    let (cc, rest) = rest.split_at_mut(wp);
+    let (ss, rest) = rest.split_at_mut(wp);
+    let (cs, sc) = rest.split_at_mut(wp);
     let [o0, o45, o90, o135] = out;
     for y in 0..h {
-        let (rg, rck, rsk, rcd, rsd) = (
-            column_taps(pg, y, w, h),
-            column_taps(pck, y, w, h),
-            column_taps(psk, y, w, h),
-            column_taps(pcd, y, w, h),
-            column_taps(psd, y, w, h),
-        );
+        // 0°, the carrier down the columns, and the blur for the means.
+        let t = column(pg, y, wp, h);
+        for x in (0..wp).step_by(L) {
+            let (c, s, d) = pairs(&t, x);
+            blur[x..x + L].copy_from_slice(&even(&b.g, c, &s));
+            e0[x..x + L].copy_from_slice(&even(&b.ck, c, &s));
+            q0[x..x + L].copy_from_slice(&odd(&b.sk, &d));
+        }
+        // 90°, the carrier along the rows.
+        let (tc, ts) = (column(pck, y, wp, h), column(psk, y, wp, h));
+        for x in (0..wp).step_by(L) {
+            let ((c1, s1, _), (c2, s2, _)) = (pairs(&tc, x), pairs(&ts, x));
+            e90[x..x + L].copy_from_slice(&even(&b.g, c1, &s1));
+            q90[x..x + L].copy_from_slice(&even(&b.g, c2, &s2));
+        }
+        // 45° and 135°: diagonal carriers, (C + iS)ₓ(C ± iS)_y.
+        let (tc, ts) = (column(pcd, y, wp, h), column(psd, y, wp, h));
+        for x in (0..wp).step_by(L) {
+            let ((c1, s1, d1), (c2, s2, d2)) = (pairs(&tc, x), pairs(&ts, x));
+            cc[x..x + L].copy_from_slice(&even(&b.cd, c1, &s1));
+            cs[x..x + L].copy_from_slice(&odd(&b.sd, &d1));
+            sc[x..x + L].copy_from_slice(&even(&b.cd, c2, &s2));
+            ss[x..x + L].copy_from_slice(&odd(&b.sd, &d2));
+        }
         let r = y * w..(y + 1) * w;
         let (d0, d45, d90, d135) = (
             &mut o0.data[r.clone()],
@@ -163,48 +289,27 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
             &mut o90.data[r.clone()],
             &mut o135.data[r],
         );
-        let sums = |t: &[&[f32]; TAPS], x: usize| -> (f32, [f32; RADIUS], [f32; RADIUS]) {
-            (
-                t[RADIUS][x],
-                std::array::from_fn(|j| t[RADIUS + 1 + j][x] + t[RADIUS - 1 - j][x]),
-                std::array::from_fn(|j| t[RADIUS + 1 + j][x] - t[RADIUS - 1 - j][x]),
-            )
-        };
-        for x in 0..w {
-            let (gc, gs, gd) = sums(&rg, x);
-            let (ckc, cks, _) = sums(&rck, x);
-            let (skc, sks, _) = sums(&rsk, x);
-            let (cdc, cds, cdd) = sums(&rcd, x);
-            let (sdc, sds, sdd) = sums(&rsd, x);
-            let blur = even(&b.g, gc, &gs);
-            // 0°: the carrier runs down the columns.
-            let e0 = even(&b.ck, gc, &gs) - b.dc_axis * blur;
-            let q0 = odd(&b.sk, &gd);
-            // 90°: along the rows.
-            let e90 = even(&b.g, ckc, &cks) - b.dc_axis * blur;
-            let q90 = even(&b.g, skc, &sks);
-            // 45° and 135°: diagonal carriers, (C + iS)ₓ(C ± iS)_y.
-            let cc = even(&b.cd, cdc, &cds);
-            let ss = odd(&b.sd, &sdd);
-            let cs = odd(&b.sd, &cdd);
-            let sc = even(&b.cd, sdc, &sds);
-            let (e45, q45) = (cc - ss - b.dc_diag * blur, sc + cs);
-            let (e135, q135) = (cc + ss - b.dc_diag * blur, sc - cs);
-            d0[x] = e0 * e0 + q0 * q0;
-            d45[x] = e45 * e45 + q45 * q45;
-            d90[x] = e90 * e90 + q90 * q90;
-            d135[x] = e135 * e135 + q135 * q135;
+        for x in (0..wp).step_by(L) {
+            let (bl, a0, z0, a90, z90) =
+                (ld(blur, x), ld(e0, x), ld(q0, x), ld(e90, x), ld(q90, x));
+            let (vcc, vss, vcs, vsc) = (ld(cc, x), ld(ss, x), ld(cs, x), ld(sc, x));
+            let mut v: [V; 4] = [[0.0; L]; 4];
+            for j in 0..L {
+                let (ea, ed) = (b.dc_axis * bl[j], b.dc_diag * bl[j]);
+                let (a, c) = (a0[j] - ea, a90[j] - ea);
+                let (e45, q45) = (vcc[j] - vss[j] - ed, vsc[j] + vcs[j]);
+                let (e135, q135) = (vcc[j] + vss[j] - ed, vsc[j] - vcs[j]);
+                v[0][j] = a * a + z0[j] * z0[j];
+                v[1][j] = e45 * e45 + q45 * q45;
+                v[2][j] = c * c + z90[j] * z90[j];
+                v[3][j] = e135 * e135 + q135 * q135;
+            }
+            put(d0, x, v[0]);
+            put(d45, x, v[1]);
+            put(d90, x, v[2]);
+            put(d135, x, v[3]);
         }
     }
-}
-
-/// Rows y − 4 … y + 4 of a `w`-wide plane of `h` rows, replicated at the borders.
-#[inline(always)]
-fn column_taps(p: &[f32], y: usize, w: usize, h: usize) -> [&[f32]; TAPS] {
-    std::array::from_fn(|j| {
-        let yy = (y + j).saturating_sub(RADIUS).min(h - 1);
-        &p[yy * w..(yy + 1) * w]
-    })
 }
 
 #[cfg(test)]

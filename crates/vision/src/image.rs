@@ -136,6 +136,7 @@ impl Map {
     }
 
     /// The largest value, and 0 if every value is below 0 or the map is empty.
+    #[inline(always)]
     pub fn max(&self) -> f32 {
         max_of(&self.data).max(0.0)
     }
@@ -167,6 +168,7 @@ impl Map {
 
 /// The largest value of a slice (−∞ when empty; NaNs are passed over). Eight
 /// running maxima side by side, so that the compiler can vectorise the scan.
+#[inline(always)]
 pub fn max_of(data: &[f32]) -> f32 {
     let mut lanes = [f32::NEG_INFINITY; 8];
     let chunks = data.chunks_exact(8);
@@ -180,6 +182,24 @@ pub fn max_of(data: &[f32]) -> f32 {
         lanes[0] = if v > lanes[0] { v } else { lanes[0] };
     }
     lanes.into_iter().fold(f32::NEG_INFINITY, f32::max)
+}
+
+/// The smallest value of a slice (+∞ when empty; NaNs are passed over),
+/// eight running minima side by side as in [`max_of`].
+#[inline(always)]
+pub fn min_of(data: &[f32]) -> f32 {
+    let mut lanes = [f32::INFINITY; 8];
+    let chunks = data.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..8 {
+            lanes[j] = if c[j] < lanes[j] { c[j] } else { lanes[j] };
+        }
+    }
+    for &v in rest {
+        lanes[0] = if v < lanes[0] { v } else { lanes[0] };
+    }
+    lanes.into_iter().fold(f32::INFINITY, f32::min)
 }
 
 /// The sum of a slice, with eight partial sums side by side so that it vectorises.
@@ -197,7 +217,7 @@ pub fn sum_of(data: &[f32]) -> f32 {
 
 /// The first `n` values of a scratch buffer, grown when too short (and never
 /// shrunk, so that alternating sizes cost no refill).
-#[inline]
+#[inline(always)]
 pub(crate) fn scratch(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
     if buf.len() < n {
         buf.resize(n, 0.0);

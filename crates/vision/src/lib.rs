@@ -40,10 +40,13 @@ pub mod gist;
 pub mod image;
 pub mod pyramid;
 pub mod recognise;
+#[cfg(test)]
+mod reference;
 pub mod render;
 pub mod rng;
 pub mod saliency;
 pub mod search;
+mod simd;
 
 pub use image::{Image, Map};
 

@@ -13,7 +13,7 @@ pub fn half(width: usize, height: usize) -> (usize, usize) {
 }
 
 /// The five source rows of output row `y2` (replicated at the borders).
-#[inline]
+#[inline(always)]
 pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
     let y = if h > 1 { 2 * y2 } else { 0 } as isize;
     let clamp = |i: isize| i.clamp(0, h as isize - 1) as usize;
@@ -32,7 +32,7 @@ pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
 /// with two replicated columns at each end; that row is split into even and
 /// odd positions, so that the horizontal pass reads contiguous memory with no
 /// border case (each of the three loops vectorises).
-#[inline]
+#[inline(always)]
 pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
     let (col, rest) = v[..2 * w + 8].split_at_mut(w + 4);
     let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
@@ -63,6 +63,7 @@ pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f
 
 /// One pyramid step from `src` into `dst` (resized; its buffer is reused).
 /// `buf` is a row buffer, grown as needed.
+#[inline(always)]
 pub fn blur_down_into(src: &Map, dst: &mut Map, buf: &mut Vec<f32>) {
     let (w, h) = (src.width, src.height);
     let (w2, h2) = half(w, h);

@@ -22,9 +22,9 @@
 //! - images too small for a 9-level pyramid shift every centre and surround down
 //!   (see [`Scales`]).
 
-use crate::image::{Image, Map, check_size, max_of};
+use crate::image::{Image, Map, check_size, max_of, min_of};
 use crate::pyramid::{blur_down_into, blur_rows, half, levels_available, tap_rows};
-use crate::{Rect, VisionError};
+use crate::{Rect, VisionError, simd};
 
 /// The normalisation operator N(·).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -134,6 +134,11 @@ impl Scales {
         Some(s)
     }
 
+    /// The six (centre, surround) pairs, centre by centre.
+    pub fn pairs(&self) -> [(usize, usize); PAIRS] {
+        std::array::from_fn(|k| (self.centres[k / 2], self.surrounds[k / 2][k % 2]))
+    }
+
     /// The orientation levels GIST reads: the three centres and the one below them.
     pub fn gist_orientation_levels(&self) -> [usize; 4] {
         let c0 = self.centres[0];
@@ -194,8 +199,10 @@ pub struct Analysis {
     pub height: usize,
     pub scales: Scales,
     pub params: Params,
-    /// Centre–surround maps, six per feature, at their centre levels:
-    /// intensity, red–green, blue–yellow, then 0°, 45°, 90°, 135° (42 maps).
+    /// Centre–surround maps |C(c) − S(s)|, six per feature, at their centre
+    /// levels: intensity, red–green, blue–yellow (18 maps; those of the four
+    /// orientations are made only inside N(·), when a saliency map is first
+    /// asked for).
     pub feature_maps: Vec<Map>,
     /// Gabor energies at the four GIST levels: `[level][orientation]`.
     pub orientation_maps: Vec<[Map; 4]>,
@@ -208,10 +215,36 @@ pub struct Analysis {
     deep_orientation: Vec<[Map; 4]>,
     /// Row buffers of the pyramid steps.
     scratch: Vec<f32>,
+    /// Per feature map, its largest value (colour: the largest of C − S and
+    /// of S − C), taken when it was made, for N(·).
+    tops: Vec<[f32; 2]>,
+    /// Buffers of the sums, kept from frame to frame.
+    kept: KeptBuffers,
     /// At the saliency level: Σ N(I), Σ N(RG), Σ N(BY), and per orientation
     /// N(Σ N(O_θ)); computed when a saliency map is first asked for, so that
     /// GIST alone costs no normalisation.
     sums: std::sync::OnceLock<[Map; 7]>,
+}
+
+/// The buffers [`Analysis::sums`] works in: its row scratch, the three
+/// accumulators, an orientation centre–surround map and a level step.
+#[derive(Debug, Default)]
+struct Kept {
+    scratch: Vec<f32>,
+    acc: [Map; 3],
+    cs: Map,
+    m: Map,
+}
+
+/// [`Kept`] behind a lock, since the sums are made through `&Analysis` (and
+/// an analysis may be shared between threads); a clone starts empty.
+#[derive(Debug, Default)]
+struct KeptBuffers(std::sync::Mutex<Kept>);
+
+impl Clone for KeptBuffers {
+    fn clone(&self) -> KeptBuffers {
+        KeptBuffers::default()
+    }
 }
 
 /// A saliency map with its conspicuity maps.
@@ -254,6 +287,8 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
         pyramids: Default::default(),
         deep_orientation: Vec::new(),
         scratch: Vec::new(),
+        tops: Vec::new(),
+        kept: KeptBuffers::default(),
         sums: std::sync::OnceLock::new(),
     };
     a.reanalyse(img)?;
@@ -261,6 +296,7 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
 }
 
 /// The largest intensity (r + g + b) / 3 of an image (0 for a black one).
+#[inline(always)]
 fn intensity_max(img: &Image) -> f32 {
     let n = img.r.len();
     let (r, g, b) = (&img.r[..n], &img.g[..n], &img.b[..n]);
@@ -295,7 +331,7 @@ fn relu(x: f32) -> f32 {
 /// Intensity and the two opponency signals of image row `y`. Colour uses
 /// chromaticity (r, g, b divided by r + g + b); pixels no brighter than
 /// `thresh` get none.
-#[inline]
+#[inline(always)]
 fn colour_row(img: &Image, y: usize, thresh: f32, int: &mut [f32], rg: &mut [f32], by: &mut [f32]) {
     let w = img.width;
     let o = y * w;
@@ -324,12 +360,16 @@ fn colour_row(img: &Image, y: usize, thresh: f32, int: &mut [f32], rg: &mut [f32
 /// Level 1 of the intensity, red–green and blue–yellow pyramids straight from
 /// the image: each image row's channels are computed once, into a ring of
 /// five rows, and blurred down from there, so that no full-size map is
-/// written. Level 0 is kept (as maps) only when it is a centre.
+/// written. Level 0 is kept (as maps) only when it is a centre; without
+/// `keep_level1`, level 1 goes the same way (a ring of five of its rows) and
+/// level 2 is made instead.
+#[inline(always)]
 fn first_step(
     img: &Image,
     thresh: f32,
     pyramids: &mut [Vec<Map>; 3],
     keep_level0: bool,
+    keep_level1: bool,
     scratch: &mut Vec<f32>,
 ) {
     let (w, h) = (img.width, img.height);
@@ -355,29 +395,94 @@ fn first_step(
         }
         return;
     }
-    let (w2, h2) = half(w, h);
+    let (w1, h1) = half(w, h);
+    let (w2, h2) = half(w1, h1);
     for p in pyramids.iter_mut() {
         p[0].reshape(0, 0);
-        p[1].reshape(w2, h2);
+        if keep_level1 {
+            p[1].reshape(w1, h1);
+        } else {
+            p[1].reshape(0, 0);
+            p[2].reshape(w2, h2);
+        }
     }
-    let (ring, v) = crate::image::scratch(scratch, 17 * w + 8).split_at_mut(15 * w);
-    let mut tags = [usize::MAX; 5];
+    // Rings of five rows: the image's channels, and (when level 1 is not
+    // kept) level 1's.
+    let buf = crate::image::scratch(scratch, 15 * w + 15 * w1 + 2 * w + 8);
+    let (ring0, rest) = buf.split_at_mut(15 * w);
+    let (ring1, v) = rest.split_at_mut(15 * w1);
+    let mut ring = Ring {
+        img,
+        thresh,
+        rows: ring0,
+        tags: [usize::MAX; 5],
+    };
+    if keep_level1 {
+        let [pi, prg, pby] = pyramids;
+        for y1 in 0..h1 {
+            let r = y1 * w1..(y1 + 1) * w1;
+            let out = [
+                &mut pi[1].data[r.clone()],
+                &mut prg[1].data[r.clone()],
+                &mut pby[1].data[r],
+            ];
+            ring.level1_row(y1, out, v);
+        }
+        return;
+    }
+    // Level 2 straight from the level-1 rows, which are never stored whole.
+    let mut tags1 = [usize::MAX; 5];
     for y2 in 0..h2 {
-        let rows = tap_rows(y2, h);
-        // Five consecutive rows fall in five different slots.
-        for &y in &rows {
-            let slot = y % 5;
-            if tags[slot] != y {
-                let chunk = &mut ring[slot * 3 * w..(slot + 1) * 3 * w];
-                let (int, rest) = chunk.split_at_mut(w);
-                let (rg, by) = rest.split_at_mut(w);
-                colour_row(img, y, thresh, int, rg, by);
-                tags[slot] = y;
+        let rows = tap_rows(y2, h1);
+        for &y1 in &rows {
+            let slot = y1 % 5;
+            if tags1[slot] != y1 {
+                let chunk = &mut ring1[slot * 3 * w1..(slot + 1) * 3 * w1];
+                let (int, rest) = chunk.split_at_mut(w1);
+                let (rg, by) = rest.split_at_mut(w1);
+                ring.level1_row(y1, [int, rg, by], v);
+                tags1[slot] = y1;
             }
         }
         for (k, p) in pyramids.iter_mut().enumerate() {
-            let src = rows.map(|y| &ring[((y % 5) * 3 + k) * w..((y % 5) * 3 + k + 1) * w]);
-            blur_rows(src, w, v, &mut p[1].data[y2 * w2..(y2 + 1) * w2]);
+            let src = rows.map(|y| &ring1[((y % 5) * 3 + k) * w1..((y % 5) * 3 + k + 1) * w1]);
+            blur_rows(src, w1, v, &mut p[2].data[y2 * w2..(y2 + 1) * w2]);
+        }
+    }
+}
+
+/// Five image rows of the three channels, for the level-1 rows made from them.
+struct Ring<'a> {
+    img: &'a Image,
+    thresh: f32,
+    rows: &'a mut [f32],
+    tags: [usize; 5],
+}
+
+impl Ring<'_> {
+    /// Level-1 row `y1` of the three channels into `out` (rows of half the
+    /// image's width); `v` is the blur's scratch. A function, not a closure,
+    /// so that it is inlined (and compiled for AVX2 under that entry point).
+    #[inline(always)]
+    fn level1_row(&mut self, y1: usize, out: [&mut [f32]; 3], v: &mut [f32]) {
+        let (w, h) = (self.img.width, self.img.height);
+        let rows = tap_rows(y1, h);
+        // Five consecutive rows fall in five different slots, and rows are
+        // asked for in increasing order, so no row still needed is overwritten.
+        for &y in &rows {
+            let slot = y % 5;
+            if self.tags[slot] != y {
+                let chunk = &mut self.rows[slot * 3 * w..(slot + 1) * 3 * w];
+                let (int, rest) = chunk.split_at_mut(w);
+                let (rg, by) = rest.split_at_mut(w);
+                colour_row(self.img, y, self.thresh, int, rg, by);
+                self.tags[slot] = y;
+            }
+        }
+        for (k, o) in out.into_iter().enumerate() {
+            let at = |y: usize| ((y % 5) * 3 + k) * w;
+            let src = rows.map(|y| &self.rows[at(y)..at(y) + w]);
+            blur_rows(src, w, v, o);
         }
     }
 }
@@ -413,105 +518,110 @@ impl Analysis {
         self.width = img.width;
         self.height = img.height;
         self.sums = std::sync::OnceLock::new();
-        let levels = scales.levels;
-        let c0 = scales.centres[0];
-        let thresh = self.params.colour_threshold * intensity_max(img);
-        for p in self.pyramids.iter_mut() {
-            p.resize_with(levels, Map::default);
+        #[cfg(target_arch = "x86_64")]
+        if simd::avx2() {
+            // SAFETY: the processor has AVX2 (checked at run time just now).
+            unsafe { compute_avx2(self, img, scales) };
+            return Ok(());
         }
-        first_step(img, thresh, &mut self.pyramids, c0 == 0, &mut self.scratch);
-        for p in self.pyramids.iter_mut() {
-            for l in 2..levels {
-                let (lo, hi) = p.split_at_mut(l);
-                blur_down_into(&lo[l - 1], &mut hi[0], &mut self.scratch);
-            }
-        }
-        // The Gabor pyramids, from the centres down (levels ≥ c0 + 4 always exist).
-        self.orientation_maps.resize_with(4, Default::default);
-        self.deep_orientation
-            .resize_with(levels - c0 - 4, Default::default);
-        for l in c0..levels {
-            let out = if l < c0 + 4 {
-                &mut self.orientation_maps[l - c0]
-            } else {
-                &mut self.deep_orientation[l - c0 - 4]
-            };
-            crate::gabor::oriented_into(&self.pyramids[0][l], out, &mut self.scratch);
-        }
-        let pairs: Vec<(usize, usize)> = scales
-            .centres
-            .iter()
-            .zip(&scales.surrounds)
-            .flat_map(|(&c, s)| s.iter().map(move |&s| (c, s)))
-            .collect();
-        self.feature_maps.resize_with(7 * PAIRS, Map::default);
-        self.colour_signed.resize_with(2 * PAIRS, Map::default);
-        let (fm, sc) = (&mut self.feature_maps, &mut self.scratch);
-        for (k, &(c, s)) in pairs.iter().enumerate() {
-            let p = &self.pyramids[0];
-            across_scale(&p[c], &p[s], &mut fm[k], None, sc);
-        }
-        // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
-        // (blue and yellow likewise) are normalised apart, so that one red item
-        // among green ones is a single peak in its half (double opponency).
-        for f in 1..3 {
-            for (k, &(c, s)) in pairs.iter().enumerate() {
-                let p = &self.pyramids[f];
-                let i = (f - 1) * PAIRS + k;
-                let signed = Some(&mut self.colour_signed[i]);
-                across_scale(&p[c], &p[s], &mut fm[PAIRS + i], signed, sc);
-            }
-        }
-        for t in 0..4 {
-            for (k, &(c, s)) in pairs.iter().enumerate() {
-                let (g, d) = (&self.orientation_maps, &self.deep_orientation);
-                let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
-                across_scale(&oc[t], &os[t], &mut fm[(3 + t) * PAIRS + k], None, sc);
-            }
-        }
-        self.scales = scales;
+        compute(self, img, scales);
+        Ok(())
+    }
+
+    /// The same analysis and sums without the AVX2 code path, for the test
+    /// that both paths agree bit for bit.
+    #[cfg(test)]
+    pub(crate) fn reanalyse_baseline(&mut self, img: &Image) -> Result<(), VisionError> {
+        let scales = Scales::for_size(img.width, img.height)?;
+        self.width = img.width;
+        self.height = img.height;
+        self.sums = std::sync::OnceLock::new();
+        compute(self, img, scales);
+        let _ = self.sums.set(sums(self));
         Ok(())
     }
 
     /// The normalised feature maps summed at the saliency level.
     fn sums(&self) -> &[Map; 7] {
         self.sums.get_or_init(|| {
-            let how = self.params.normalization;
-            let mut half = Map::default();
-            let mut scratch = Vec::new();
-            std::array::from_fn(|f| {
-                // One accumulator per centre level.
-                let mut acc: [Map; 3] = std::array::from_fn(|ci| {
-                    let m = &self.feature_maps[f * PAIRS + 2 * ci];
-                    Map::zeros(m.width, m.height)
-                });
-                for k in 0..PAIRS {
-                    let acc = &mut acc[k / 2];
-                    if f == 1 || f == 2 {
-                        let d = &self.colour_signed[(f - 1) * PAIRS + k];
-                        for sign in [1.0, -1.0] {
-                            rectified_into(d, sign, &mut half);
-                            add_normalized(acc, &half, how, &mut scratch);
-                        }
-                    } else {
-                        add_normalized(acc, &self.feature_maps[f * PAIRS + k], how, &mut scratch);
-                    }
-                }
-                // Across-scale addition at the saliency level (the coarsest
-                // centre). A pyramid step is linear, so stepping the sum of
-                // two levels down equals stepping each down and adding.
-                let [a0, a1, a2] = acc;
-                let mut m = Map::default();
-                blur_down_into(&a0, &mut m, &mut scratch);
-                add_into(&mut m, &a1, 1.0);
-                let mut s = Map::default();
-                blur_down_into(&m, &mut s, &mut scratch);
-                add_into(&mut s, &a2, 1.0);
-                if f >= 3 { normalize(&s, how) } else { s }
-            })
+            #[cfg(target_arch = "x86_64")]
+            if simd::avx2() {
+                // SAFETY: the processor has AVX2 (checked at run time just now).
+                return unsafe { sums_avx2(self) };
+            }
+            sums(self)
         })
     }
+}
 
+/// The normalised feature maps summed at the saliency level (see
+/// [`Analysis::sums`]); inlined like [`compute`].
+#[inline(always)]
+fn sums(a: &Analysis) -> [Map; 7] {
+    let how = a.params.normalization;
+    let mut kept = a.kept.0.lock().unwrap_or_else(|e| e.into_inner());
+    let Kept {
+        scratch,
+        acc,
+        cs,
+        m,
+    } = &mut *kept;
+    let pairs = a.scales.pairs();
+    // A plain loop, not `array::from_fn`: a closure is not inlined for sure,
+    // and would run in the baseline build under the AVX2 entry point.
+    let mut out: [Map; 7] = Default::default();
+    for (f, out) in out.iter_mut().enumerate() {
+        // One accumulator per centre level, its buffer kept from frame to
+        // frame; the first map added to it overwrites it.
+        for (ci, acc) in acc.iter_mut().enumerate() {
+            let m = &a.feature_maps[2 * ci];
+            acc.reshape(m.width, m.height);
+        }
+        for k in 0..PAIRS {
+            let (acc, first) = (&mut acc[k / 2], k % 2 == 0);
+            if f == 1 || f == 2 {
+                let d = &a.colour_signed[(f - 1) * PAIRS + k];
+                let top = a.tops[f * PAIRS + k];
+                add_normalized_half(acc, first, d, 1.0, top[0], how, scratch);
+                add_normalized_half(acc, false, d, -1.0, top[1], how, scratch);
+            } else if f == 0 {
+                let (m, top) = (&a.feature_maps[k], a.tops[k][0]);
+                add_normalized_half(acc, first, m, 1.0, top, how, scratch);
+            } else {
+                // |O_θ(c) − O_θ(s)|, made here into one reused map.
+                let (c, s) = pairs[k];
+                let (g, d, c0) = (
+                    &a.orientation_maps,
+                    &a.deep_orientation,
+                    a.scales.centres[0],
+                );
+                let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
+                let top = across_scale(&oc[f - 3], &os[f - 3], cs, None, scratch);
+                add_normalized_half(acc, first, cs, 1.0, top[0], how, scratch);
+            }
+        }
+        // Across-scale addition at the saliency level (the coarsest
+        // centre). A pyramid step is linear, so stepping the sum of
+        // two levels down equals stepping each down and adding.
+        let [a0, a1, a2] = &*acc;
+        blur_down_into(a0, m, scratch);
+        add_into(m, a1, 1.0);
+        let mut s = Map::default();
+        blur_down_into(m, &mut s, scratch);
+        add_into(&mut s, a2, 1.0);
+        *out = if f >= 3 { normalize(&s, how) } else { s };
+    }
+    out
+}
+
+/// [`sums`] compiled for AVX2 (see [`compute_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sums_avx2(a: &Analysis) -> [Map; 7] {
+    sums(a)
+}
+
+impl Analysis {
     /// The saliency map under the top-down signal `bias` (the unbiased map with
     /// `Bias::default()`).
     pub fn saliency(&self, bias: &Bias) -> SaliencyMap {
@@ -558,6 +668,80 @@ impl Analysis {
             ior_radius: self.params.ior_radius * self.width.max(self.height) as f32,
         }
     }
+}
+
+/// The analysis proper: pyramids, Gabor pyramids, centre–surround maps.
+/// Inlined into the baseline and the AVX2 entry points alike, with every
+/// loop it calls, so that each is compiled for both.
+#[inline(always)]
+fn compute(a: &mut Analysis, img: &Image, scales: Scales) {
+    let levels = scales.levels;
+    let c0 = scales.centres[0];
+    let thresh = a.params.colour_threshold * intensity_max(img);
+    for p in a.pyramids.iter_mut() {
+        p.resize_with(levels, Map::default);
+    }
+    // Level 1 is kept when it is a centre or makes level 0's successor;
+    // otherwise level 2 is made from it row by row.
+    let keep_level1 = c0 <= 1;
+    first_step(
+        img,
+        thresh,
+        &mut a.pyramids,
+        c0 == 0,
+        keep_level1,
+        &mut a.scratch,
+    );
+    for p in a.pyramids.iter_mut() {
+        for l in if keep_level1 { 2 } else { 3 }..levels {
+            let (lo, hi) = p.split_at_mut(l);
+            blur_down_into(&lo[l - 1], &mut hi[0], &mut a.scratch);
+        }
+    }
+    // The Gabor pyramids, from the centres down (levels ≥ c0 + 4 always exist).
+    a.orientation_maps.resize_with(4, Default::default);
+    a.deep_orientation
+        .resize_with(levels - c0 - 4, Default::default);
+    for l in c0..levels {
+        let out = if l < c0 + 4 {
+            &mut a.orientation_maps[l - c0]
+        } else {
+            &mut a.deep_orientation[l - c0 - 4]
+        };
+        crate::gabor::oriented_into(&a.pyramids[0][l], out, &mut a.scratch);
+    }
+    let pairs = scales.pairs();
+    a.feature_maps.resize_with(3 * PAIRS, Map::default);
+    a.colour_signed.resize_with(2 * PAIRS, Map::default);
+    a.tops.resize(3 * PAIRS, [0.0; 2]);
+    let (fm, sc, tops) = (&mut a.feature_maps, &mut a.scratch, &mut a.tops);
+    for (k, &(c, s)) in pairs.iter().enumerate() {
+        let p = &a.pyramids[0];
+        tops[k] = across_scale(&p[c], &p[s], &mut fm[k], None, sc);
+    }
+    // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
+    // (blue and yellow likewise) are normalised apart, so that one red item
+    // among green ones is a single peak in its half (double opponency).
+    for f in 1..3 {
+        for (k, &(c, s)) in pairs.iter().enumerate() {
+            let p = &a.pyramids[f];
+            let i = (f - 1) * PAIRS + k;
+            let signed = Some(&mut a.colour_signed[i]);
+            tops[PAIRS + i] = across_scale(&p[c], &p[s], &mut fm[PAIRS + i], signed, sc);
+        }
+    }
+    // The orientation centre–surround maps are made when the sums are (only
+    // N(·) reads them, and GIST alone does not need them).
+    a.scales = scales;
+}
+
+/// [`compute`] compiled for AVX2: eight lanes per instruction instead of
+/// four. The arithmetic is the same, operation for operation (no fused
+/// multiply–add), so the results are the same bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compute_avx2(a: &mut Analysis, img: &Image, scales: Scales) {
+    compute(a, img, scales)
 }
 
 impl SaliencyMap {
@@ -650,14 +834,19 @@ pub fn aoi(winner: (f32, f32), size: usize, within: Rect) -> Rect {
 
 /// |C(c) − S(s)| into `out`, the surround sampled at the centre's pixels
 /// (proportional position, so that rounding of odd sides never reads outside
-/// the surround); with `signed`, C(c) − S(s) into it as well.
+/// the surround); with `signed`, C(c) − S(s) into it as well. Returns the
+/// largest value of `out`, or with `signed` the largest of C − S and of
+/// S − C, each row's taken while it is in cache (N(·) needs them, and so
+/// does not scan the maps for them again).
+#[inline(always)]
 fn across_scale(
     centre: &Map,
     surround: &Map,
     out: &mut Map,
     mut signed: Option<&mut Map>,
     scratch: &mut Vec<f32>,
-) {
+) -> [f32; 2] {
+    let mut top = [f32::NEG_INFINITY; 2];
     let (w, h) = (centre.width, centre.height);
     let (sw, sh) = (surround.width, surround.height);
     out.reshape(w, h);
@@ -693,17 +882,22 @@ fn across_scale(
                     s[x] = d;
                     o[x] = d.abs();
                 }
+                top[0] = fmax(max_of(s), top[0]);
+                top[1] = fmax(-min_of(s), top[1]);
             }
             None => {
                 for x in 0..w {
                     o[x] = (c[x] - up[x]).abs();
                 }
+                top[0] = fmax(max_of(o), top[0]);
             }
         }
     }
+    top
 }
 
 /// max(0, sign · m) into `out`.
+#[inline(always)]
 fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
     out.reshape(m.width, m.height);
     for (o, v) in out.data.iter_mut().zip(&m.data) {
@@ -711,6 +905,7 @@ fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
     }
 }
 
+#[inline(always)]
 fn add_into(a: &mut Map, b: &Map, k: f32) {
     for (x, y) in a.data.iter_mut().zip(&b.data) {
         *x += k * y;
@@ -725,6 +920,7 @@ fn scale(a: &mut Map, k: f32) {
 const FLAT: f32 = 1e-6;
 
 /// The normalisation operator N(·).
+#[inline(always)]
 pub fn normalize(m: &Map, how: Normalization) -> Map {
     match how {
         Normalization::MaxLocal => {
@@ -738,31 +934,61 @@ pub fn normalize(m: &Map, how: Normalization) -> Map {
 
 /// `acc += N(m)`. The map-maximum form is a scale factor, N(m) = m · (1 − m̄)² / max,
 /// so it is applied without building N(m).
+#[inline(always)]
 fn add_normalized(acc: &mut Map, m: &Map, how: Normalization, scratch: &mut Vec<f32>) {
+    add_normalized_half(acc, false, m, 1.0, max_of(&m.data), how, scratch)
+}
+
+/// `acc += N(max(0, sign · m))`, `top` being the largest value of sign · m
+/// (known from [`across_scale`]), without building the rectified map; with
+/// `first`, `acc = N(…)` (the same numbers as adding to zeros).
+#[inline(always)]
+fn add_normalized_half(
+    acc: &mut Map,
+    first: bool,
+    m: &Map,
+    sign: f32,
+    top: f32,
+    how: Normalization,
+    scratch: &mut Vec<f32>,
+) {
     match how {
         Normalization::MaxLocal => {
-            let k = max_local_factor(m, scratch);
+            let k = max_local_factor(m, sign, top.max(0.0), scratch);
             if k > 0.0 {
-                for (a, v) in acc.data.iter_mut().zip(&m.data) {
-                    *a += k * relu(*v);
+                let pairs = acc.data.iter_mut().zip(&m.data);
+                if first {
+                    pairs.for_each(|(a, v)| *a = k * relu(*v * sign));
+                } else {
+                    pairs.for_each(|(a, v)| *a += k * relu(*v * sign));
                 }
+            } else if first {
+                acc.data.fill(0.0);
             }
         }
         Normalization::Iterative { iterations } => {
-            add_into(acc, &normalize_iterative(m, iterations), 1.0)
+            let mut half = Map::default();
+            rectified_into(m, sign, &mut half);
+            let n = normalize_iterative(&half, iterations);
+            if first {
+                acc.data.copy_from_slice(&n.data);
+            } else {
+                add_into(acc, &n, 1.0)
+            }
         }
     }
 }
 
-/// The factor of the map-maximum normalisation: scale to [0, 1], then
-/// multiply by (1 − m̄)², m̄ the mean of the other local maxima above a tenth
-/// of the maximum (Itti, Koch & Niebur 1998). 0 for a flat map.
-fn max_local_factor(m: &Map, scratch: &mut Vec<f32>) -> f32 {
-    let hi = m.max();
+/// The factor of the map-maximum normalisation of max(0, sign · m), whose
+/// largest value is `hi`: scale to [0, 1], then multiply by (1 − m̄)², m̄
+/// the mean of the other local maxima above a tenth of the maximum (Itti,
+/// Koch & Niebur 1998). 0 for a flat map.
+#[inline(always)]
+fn max_local_factor(m: &Map, sign: f32, hi: f32, scratch: &mut Vec<f32>) -> f32 {
     if hi <= FLAT || !hi.is_finite() {
         return 0.0;
     }
-    let mbar = mean_other_local_maxima(m, 0.1 * hi, scratch) / hi;
+    let mbar = mean_other_local_maxima(m, sign, hi, 0.1 * hi, scratch) / hi;
     (1.0 - mbar) * (1.0 - mbar) / hi
 }
 
@@ -788,17 +1014,23 @@ fn normalize_iterative(m: &Map, iterations: usize) -> Map {
     out
 }
 
-/// Mean of the local maxima above `thresh` (> 0), leaving out the global
-/// maximum. A plateau counts once: a pixel is a maximum when it beats its
+/// Mean of the local maxima of max(0, sign · m) above `thresh` (> 0),
+/// leaving out the global maximum `gmax`. A plateau counts once: a pixel is a maximum when it beats its
 /// neighbours already scanned (row by row) and is not beaten by those still
 /// to come. The first pixel holding the global maximum is always such a
 /// maximum, so it is left out by subtracting it from the sum.
-fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 {
+#[inline(always)]
+fn mean_other_local_maxima(
+    m: &Map,
+    sign: f32,
+    gmax: f32,
+    thresh: f32,
+    scratch: &mut Vec<f32>,
+) -> f32 {
     let (w, h) = (m.width, m.height);
     if w == 0 || h == 0 {
         return 0.0;
     }
-    let gmax = max_of(&m.data);
     // The map laid out flat with a border of −∞ (one column between rows, a
     // row above and below), so that one loop over the whole buffer visits
     // every pixel with all eight neighbours at fixed offsets; beside it, the
@@ -809,7 +1041,9 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
     pad[..pw + 1].fill(f32::NEG_INFINITY);
     for y in 0..h {
         let at = (y + 1) * pw + 1;
-        pad[at..at + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+        for (p, v) in pad[at..at + w].iter_mut().zip(&m.data[y * w..(y + 1) * w]) {
+            *p = relu(*v * sign);
+        }
         pad[at + w] = f32::NEG_INFINITY;
     }
     pad[(h + 1) * pw + 1..].fill(f32::NEG_INFINITY);
