@@ -172,13 +172,13 @@ fn pairs(t: &[&[f32]; TAPS], x: usize) -> (V, [V; RADIUS], [V; RADIUS]) {
     (v[4], s, d)
 }
 
-/// Rows y − 4 … y + 4 of a plane of rows `stride` apart and `h` rows,
-/// replicated at the borders.
+/// Rows y − 4 … y + 4 (replicated at the borders) of a plane of `h` rows
+/// kept in a ring of nine rows `stride` apart, row r in slot r mod 9.
 #[inline(always)]
 fn column(p: &[f32], y: usize, stride: usize, h: usize) -> [&[f32]; TAPS] {
     let at = |j: usize| {
-        let yy = (y + j).saturating_sub(RADIUS).min(h - 1);
-        &p[yy * stride..(yy + 1) * stride]
+        let slot = (y + j).saturating_sub(RADIUS).min(h - 1) % TAPS;
+        &p[slot * stride..(slot + 1) * stride]
     };
     [
         at(0),
@@ -202,9 +202,10 @@ fn put(row: &mut [f32], x: usize, v: V) {
 
 /// The Gabor energies (even² + odd²) of one pyramid level at the four
 /// orientations into `out` (each reshaped to the level's size); `scratch`
-/// holds the row passes and the column passes of one row. Rows are worked
-/// in chunks of eight pixels, padded to a whole number of chunks (the
-/// padding columns are computed from replicated pixels and never stored).
+/// holds the row passes (a ring of the nine rows the column passes read)
+/// and the column passes of one row. Rows are worked in chunks of eight
+/// pixels, padded to a whole number of chunks (the padding columns are
+/// computed from replicated pixels and never stored).
 #[inline(always)]
 pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
     let b = bank();
@@ -213,7 +214,7 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
         o.reshape(w, h);
     }
     let wp = w.div_ceil(L) * L;
-    let n = wp * h;
+    let n = wp * TAPS;
     let pw = wp + 2 * RADIUS;
     let buf = crate::image::scratch(scratch, 5 * n + pw + 9 * wp);
     let (planes, rest) = buf.split_at_mut(5 * n);
@@ -222,30 +223,9 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
     let (pck, rest) = rest.split_at_mut(n);
     let (psk, rest) = rest.split_at_mut(n);
     let (pcd, psd) = rest.split_at_mut(n);
-    // Row passes: each row padded with its replicated end pixels.
-    for y in 0..h {
-        let row = &m.data[y * w..(y + 1) * w];
-        pad[..RADIUS].fill(row[0]);
-        pad[RADIUS..RADIUS + w].copy_from_slice(row);
-        pad[RADIUS + w..].fill(row[w - 1]);
-        let taps: [&[f32]; TAPS] = std::array::from_fn(|j| &pad[j..j + wp]);
-        let r = y * wp..(y + 1) * wp;
-        let (og, ock, osk, ocd, osd) = (
-            &mut pg[r.clone()],
-            &mut pck[r.clone()],
-            &mut psk[r.clone()],
-            &mut pcd[r.clone()],
-            &mut psd[r],
-        );
-        for x in (0..wp).step_by(L) {
-            let (c, s, d) = pairs(&taps, x);
-            og[x..x + L].copy_from_slice(&even(&b.g, c, &s));
-            ock[x..x + L].copy_from_slice(&even(&b.ck, c, &s));
-            osk[x..x + L].copy_from_slice(&odd(&b.sk, &d));
-            ocd[x..x + L].copy_from_slice(&even(&b.cd, c, &s));
-            osd[x..x + L].copy_from_slice(&odd(&b.sd, &d));
-        }
-    }
+    // Row passes, each into its slot of the ring when a column pass first
+    // needs it (rows are asked for in increasing order, nine at a time).
+    let mut next = 0;
     // Column passes, rows replicated at the borders; one loop per plane pair
     // (few enough streams for the registers), then the energies.
     let (blur, rest) = rows.split_at_mut(wp);
@@ -258,7 +238,32 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
     let (cs, sc) = rest.split_at_mut(wp);
     let [o0, o45, o90, o135] = out;
     for y in 0..h {
+        while next < h.min(y + RADIUS + 1) {
+            let row = &m.data[next * w..(next + 1) * w];
+            pad[..RADIUS].fill(row[0]);
+            pad[RADIUS..RADIUS + w].copy_from_slice(row);
+            pad[RADIUS + w..].fill(row[w - 1]);
+            let taps: [&[f32]; TAPS] = std::array::from_fn(|j| &pad[j..j + wp]);
+            let r = next % TAPS * wp..(next % TAPS + 1) * wp;
+            let (og, ock, osk, ocd, osd) = (
+                &mut pg[r.clone()],
+                &mut pck[r.clone()],
+                &mut psk[r.clone()],
+                &mut pcd[r.clone()],
+                &mut psd[r],
+            );
+            for x in (0..wp).step_by(L) {
+                let (c, s, d) = pairs(&taps, x);
+                og[x..x + L].copy_from_slice(&even(&b.g, c, &s));
+                ock[x..x + L].copy_from_slice(&even(&b.ck, c, &s));
+                osk[x..x + L].copy_from_slice(&odd(&b.sk, &d));
+                ocd[x..x + L].copy_from_slice(&even(&b.cd, c, &s));
+                osd[x..x + L].copy_from_slice(&odd(&b.sd, &d));
+            }
+            next += 1;
+        }
         // 0°, the carrier down the columns, and the blur for the means.
+        let (pg, pck, psk, pcd, psd) = (&*pg, &*pck, &*psk, &*pcd, &*psd);
         let t = column(pg, y, wp, h);
         for x in (0..wp).step_by(L) {
             let (c, s, d) = pairs(&t, x);

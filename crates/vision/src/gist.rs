@@ -36,21 +36,23 @@ pub fn gist(a: &Analysis) -> Vec<f32> {
     let mut out = Vec::with_capacity(LEN);
     for level in &a.orientation_maps {
         for m in level {
-            grid_means(m, &mut out);
+            grid_means(m, false, &mut out);
         }
     }
-    for feature in [1, 2, 0] {
-        for m in &a.feature_maps[feature * PAIRS..(feature + 1) * PAIRS] {
-            grid_means(m, &mut out);
-        }
+    // The colour maps are kept signed; GIST reads their magnitude |C − S|.
+    for m in a.colour_maps() {
+        grid_means(m, true, &mut out);
+    }
+    for m in &a.feature_maps[..PAIRS] {
+        grid_means(m, false, &mut out);
     }
     out
 }
 
-/// Means over a 4 × 4 grid; a cell with no pixel of its own (maps narrower
+/// Means over a 4 × 4 grid (of the magnitudes, with `abs`); a cell with no pixel of its own (maps narrower
 /// than 4) takes the pixel under its centre. Each band of rows is first
 /// summed column by column (a vectorised loop), then split into cells.
-fn grid_means(m: &Map, out: &mut Vec<f32>) {
+fn grid_means(m: &Map, abs: bool, out: &mut Vec<f32>) {
     let (w, h) = (m.width, m.height);
     let mut cols = [0.0f32; 64];
     let mut heap = Vec::new();
@@ -64,8 +66,11 @@ fn grid_means(m: &Map, out: &mut Vec<f32>) {
         let (y0, y1) = (gy * h / GRID, (gy + 1) * h / GRID);
         cols.fill(0.0);
         for y in y0..y1 {
-            for (c, v) in cols.iter_mut().zip(&m.data[y * w..(y + 1) * w]) {
-                *c += v;
+            let row = cols.iter_mut().zip(&m.data[y * w..(y + 1) * w]);
+            if abs {
+                row.for_each(|(c, v)| *c += v.abs());
+            } else {
+                row.for_each(|(c, v)| *c += v);
             }
         }
         for gx in 0..GRID {
@@ -73,7 +78,8 @@ fn grid_means(m: &Map, out: &mut Vec<f32>) {
             if x1 <= x0 || y1 <= y0 {
                 let cx = ((2 * gx + 1) * w / (2 * GRID)).min(w - 1);
                 let cy = ((2 * gy + 1) * h / (2 * GRID)).min(h - 1);
-                out.push(m.at(cx, cy));
+                let v = m.at(cx, cy);
+                out.push(if abs { v.abs() } else { v });
                 continue;
             }
             let s: f32 = cols[x0..x1].iter().sum();

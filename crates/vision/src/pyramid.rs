@@ -36,8 +36,28 @@ pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
 pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
     let (col, rest) = v[..2 * w + 8].split_at_mut(w + 4);
     let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
-    for (x, c) in col[2..w + 2].iter_mut().enumerate() {
-        *c = (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    let vertical = |x: usize| (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    if w < SHORT {
+        // A short row: eight columns at a time, then one by one (the
+        // compiler's own vector loop takes 32 at a time and would leave most
+        // of such a row to its scalar tail).
+        let mut x = 0;
+        while x + 8 <= w {
+            let (a, b, c, d, e) = (ld8(r0, x), ld8(r1, x), ld8(r2, x), ld8(r3, x), ld8(r4, x));
+            let mut o = [0.0f32; 8];
+            for j in 0..8 {
+                o[j] = (a[j] + e[j]) + 4.0 * (b[j] + d[j]) + 6.0 * c[j];
+            }
+            col[2 + x..10 + x].copy_from_slice(&o);
+            x += 8;
+        }
+        for x in x..w {
+            col[2 + x] = vertical(x);
+        }
+    } else {
+        for (x, c) in col[2..w + 2].iter_mut().enumerate() {
+            *c = vertical(x);
+        }
     }
     (col[0], col[1]) = (col[2], col[2]);
     (col[w + 2], col[w + 3]) = (col[w + 1], col[w + 1]);
@@ -56,9 +76,39 @@ pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f
     let n = out.len();
     let (e0, e1, e2) = (&e[..n], &e[1..n + 1], &e[2..n + 2]);
     let (o0, o1) = (&o[..n], &o[1..n + 1]);
-    for (k, dst) in out.iter_mut().enumerate() {
-        *dst = ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * (1.0 / 256.0);
+    let horizontal =
+        |k: usize| ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * (1.0 / 256.0);
+    if n < SHORT {
+        let mut k = 0;
+        while k + 8 <= n {
+            let (a, b, c, d, f) = (ld8(e0, k), ld8(e1, k), ld8(e2, k), ld8(o0, k), ld8(o1, k));
+            let mut r = [0.0f32; 8];
+            for j in 0..8 {
+                r[j] = ((a[j] + c[j]) + 4.0 * (d[j] + f[j]) + 6.0 * b[j]) * (1.0 / 256.0);
+            }
+            out[k..k + 8].copy_from_slice(&r);
+            k += 8;
+        }
+        for k in k..n {
+            out[k] = horizontal(k);
+        }
+    } else {
+        for (k, dst) in out.iter_mut().enumerate() {
+            *dst = horizontal(k);
+        }
     }
+}
+
+/// Rows shorter than this are filtered in chunks of eight; longer ones by
+/// the compiler's vector loop (fewer bounds checks per pixel).
+const SHORT: usize = 64;
+
+/// Eight values from `s` at `i`.
+#[inline(always)]
+fn ld8(s: &[f32], i: usize) -> [f32; 8] {
+    let mut v = [0.0; 8];
+    v.copy_from_slice(&s[i..i + 8]);
+    v
 }
 
 /// One pyramid step from `src` into `dst` (resized; its buffer is reused).

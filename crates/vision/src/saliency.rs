@@ -199,14 +199,15 @@ pub struct Analysis {
     pub height: usize,
     pub scales: Scales,
     pub params: Params,
-    /// Centre–surround maps |C(c) − S(s)|, six per feature, at their centre
-    /// levels: intensity, red–green, blue–yellow (18 maps; those of the four
-    /// orientations are made only inside N(·), when a saliency map is first
-    /// asked for).
+    /// Intensity centre–surround maps |I(c) − I(s)|, six, at their centre
+    /// levels (the colour ones are [`Analysis::colour_maps`]; those of the
+    /// four orientations are made only inside N(·), when a saliency map is
+    /// first asked for).
     pub feature_maps: Vec<Map>,
     /// Gabor energies at the four GIST levels: `[level][orientation]`.
     pub orientation_maps: Vec<[Map; 4]>,
-    /// Signed colour centre–surround maps (red–green, then blue–yellow).
+    /// Signed colour centre–surround maps C(c) − S(s) (red–green, then
+    /// blue–yellow): red-centre and green-centre cells are their two halves.
     colour_signed: Vec<Map>,
     /// Gaussian pyramids of intensity, red–green and blue–yellow, by level
     /// (level 0 is kept only when it is a centre).
@@ -528,6 +529,12 @@ impl Analysis {
         Ok(())
     }
 
+    /// The signed colour centre–surround maps C(c) − S(s), six red–green then
+    /// six blue–yellow, at their centre levels.
+    pub fn colour_maps(&self) -> &[Map] {
+        &self.colour_signed
+    }
+
     /// The same analysis and sums without the AVX2 code path, for the test
     /// that both paths agree bit for bit.
     #[cfg(test)]
@@ -596,7 +603,7 @@ fn sums(a: &Analysis) -> [Map; 7] {
                     a.scales.centres[0],
                 );
                 let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
-                let top = across_scale(&oc[f - 3], &os[f - 3], cs, None, scratch);
+                let top = across_scale(&oc[f - 3], &os[f - 3], cs, false, scratch);
                 add_normalized_half(acc, first, cs, 1.0, top[0], how, scratch);
             }
         }
@@ -711,13 +718,13 @@ fn compute(a: &mut Analysis, img: &Image, scales: Scales) {
         crate::gabor::oriented_into(&a.pyramids[0][l], out, &mut a.scratch);
     }
     let pairs = scales.pairs();
-    a.feature_maps.resize_with(3 * PAIRS, Map::default);
+    a.feature_maps.resize_with(PAIRS, Map::default);
     a.colour_signed.resize_with(2 * PAIRS, Map::default);
     a.tops.resize(3 * PAIRS, [0.0; 2]);
     let (fm, sc, tops) = (&mut a.feature_maps, &mut a.scratch, &mut a.tops);
     for (k, &(c, s)) in pairs.iter().enumerate() {
         let p = &a.pyramids[0];
-        tops[k] = across_scale(&p[c], &p[s], &mut fm[k], None, sc);
+        tops[k] = across_scale(&p[c], &p[s], &mut fm[k], false, sc);
     }
     // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
     // (blue and yellow likewise) are normalised apart, so that one red item
@@ -726,8 +733,8 @@ fn compute(a: &mut Analysis, img: &Image, scales: Scales) {
         for (k, &(c, s)) in pairs.iter().enumerate() {
             let p = &a.pyramids[f];
             let i = (f - 1) * PAIRS + k;
-            let signed = Some(&mut a.colour_signed[i]);
-            tops[PAIRS + i] = across_scale(&p[c], &p[s], &mut fm[PAIRS + i], signed, sc);
+            let out = &mut a.colour_signed[i];
+            tops[PAIRS + i] = across_scale(&p[c], &p[s], out, true, sc);
         }
     }
     // The orientation centre–surround maps are made when the sums are (only
@@ -834,25 +841,22 @@ pub fn aoi(winner: (f32, f32), size: usize, within: Rect) -> Rect {
 
 /// |C(c) − S(s)| into `out`, the surround sampled at the centre's pixels
 /// (proportional position, so that rounding of odd sides never reads outside
-/// the surround); with `signed`, C(c) − S(s) into it as well. Returns the
-/// largest value of `out`, or with `signed` the largest of C − S and of
-/// S − C, each row's taken while it is in cache (N(·) needs them, and so
-/// does not scan the maps for them again).
+/// the surround); with `signed`, C(c) − S(s) instead. Returns the largest
+/// value of `out`, or with `signed` the largest of C − S and of S − C, each
+/// row's taken while it is in cache (N(·) needs them, and so does not scan
+/// the maps for them again).
 #[inline(always)]
 fn across_scale(
     centre: &Map,
     surround: &Map,
     out: &mut Map,
-    mut signed: Option<&mut Map>,
+    signed: bool,
     scratch: &mut Vec<f32>,
 ) -> [f32; 2] {
     let mut top = [f32::NEG_INFINITY; 2];
     let (w, h) = (centre.width, centre.height);
     let (sw, sh) = (surround.width, surround.height);
     out.reshape(w, h);
-    if let Some(s) = signed.as_deref_mut() {
-        s.reshape(w, h);
-    }
     let up = crate::image::scratch(scratch, w);
     let mut last = usize::MAX;
     for y in 0..h {
@@ -873,24 +877,18 @@ fn across_scale(
         }
         let row = y * w..(y + 1) * w;
         let c = &centre.data[row.clone()];
-        let o = &mut out.data[row.clone()];
-        match signed.as_deref_mut() {
-            Some(s) => {
-                let s = &mut s.data[row];
-                for x in 0..w {
-                    let d = c[x] - up[x];
-                    s[x] = d;
-                    o[x] = d.abs();
-                }
-                top[0] = fmax(max_of(s), top[0]);
-                top[1] = fmax(-min_of(s), top[1]);
+        let o = &mut out.data[row];
+        if signed {
+            for x in 0..w {
+                o[x] = c[x] - up[x];
             }
-            None => {
-                for x in 0..w {
-                    o[x] = (c[x] - up[x]).abs();
-                }
-                top[0] = fmax(max_of(o), top[0]);
+            top[0] = fmax(max_of(o), top[0]);
+            top[1] = fmax(-min_of(o), top[1]);
+        } else {
+            for x in 0..w {
+                o[x] = (c[x] - up[x]).abs();
             }
+            top[0] = fmax(max_of(o), top[0]);
         }
     }
     top
