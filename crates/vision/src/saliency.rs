@@ -1066,14 +1066,17 @@ fn mean_other_local_maxima(
         &r3[start - pw..start - pw + n],
         &r3[start + pw..start + pw + n],
     );
-    // Eight partial sums side by side, so that the scan vectorises.
-    let (mut sum, mut count) = ([0.0f32; 8], [0u32; 8]);
+    // Eight partial sums and counts side by side, so that the scan
+    // vectorises; the counts are kept as floats (exact below 2²⁴) and the
+    // test as selects, which the compiler turns into vector compares and
+    // masks (boolean arithmetic it left scalar).
+    let (mut sum, mut count) = ([0.0f32; 8], [0.0f32; 8]);
     #[inline(always)]
-    fn visit(v: f32, earlier: f32, later: f32, thresh: f32, sum: &mut f32, count: &mut u32) {
+    fn visit(v: f32, earlier: f32, later: f32, thresh: f32, sum: &mut f32, count: &mut f32) {
         // Earlier neighbours must be strictly lower, later ones not higher.
-        let hit = (v > thresh) & (v > earlier) & (v >= later);
-        *sum += f32::from_bits(v.to_bits() & 0u32.wrapping_sub(hit as u32));
-        *count += hit as u32;
+        let hit = v > thresh && v > earlier && v >= later;
+        *sum += if hit { v } else { 0.0 };
+        *count += if hit { 1.0 } else { 0.0 };
     }
     let chunks = mid
         .chunks_exact(8)
@@ -1090,7 +1093,7 @@ fn mean_other_local_maxima(
         let (earlier, later) = (fmax(up[x], left[x]), fmax(right[x], down[x]));
         visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
     }
-    let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<u32>());
+    let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<f32>() as u32);
     if count <= 1 || gmax <= thresh {
         return 0.0;
     }
