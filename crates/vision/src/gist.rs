@@ -33,6 +33,24 @@ pub fn map_names(a: &Analysis) -> Vec<String> {
 
 /// The GIST vector of an analysed image.
 pub fn gist(a: &Analysis) -> Vec<f32> {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2() {
+        // SAFETY: the processor has AVX2 (checked at run time just now).
+        return unsafe { gist_avx2(a) };
+    }
+    gist_of(a)
+}
+
+/// [`gist`] compiled for AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gist_avx2(a: &Analysis) -> Vec<f32> {
+    gist_of(a)
+}
+
+/// The body of [`gist`].
+#[inline(always)]
+fn gist_of(a: &Analysis) -> Vec<f32> {
     let mut out = Vec::with_capacity(LEN);
     for level in &a.orientation_maps {
         for m in level {
@@ -52,6 +70,7 @@ pub fn gist(a: &Analysis) -> Vec<f32> {
 /// Means over a 4 × 4 grid (of the magnitudes, with `abs`); a cell with no pixel of its own (maps narrower
 /// than 4) takes the pixel under its centre. Each band of rows is first
 /// summed column by column (a vectorised loop), then split into cells.
+#[inline(always)]
 fn grid_means(m: &Map, abs: bool, out: &mut Vec<f32>) {
     let (w, h) = (m.width, m.height);
     let mut cols = [0.0f32; 64];

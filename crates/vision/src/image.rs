@@ -77,6 +77,7 @@ impl Image {
     }
 
     /// Fill a rectangle `[x0, x1) × [y0, y1)` (clipped).
+    #[inline(always)]
     pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, rgb: [f32; 3]) {
         let (x0, x1) = (x0.max(0) as usize, x1.clamp(0, self.width as i64) as usize);
         let (y0, y1) = (y0.max(0) as usize, y1.clamp(0, self.height as i64) as usize);
@@ -203,6 +204,7 @@ pub fn min_of(data: &[f32]) -> f32 {
 }
 
 /// The sum of a slice, with eight partial sums side by side so that it vectorises.
+#[inline(always)]
 pub fn sum_of(data: &[f32]) -> f32 {
     let mut lanes = [0.0f32; 8];
     let chunks = data.chunks_exact(8);

@@ -18,6 +18,24 @@ pub const FEATURES: usize = 8;
 /// pixels, mean chromaticities, and brightness and contrast relative to the
 /// whole image (so that a frame's lighting cancels).
 pub fn aoi_features(img: &Image, r: Rect) -> [f32; FEATURES] {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2() {
+        // SAFETY: the processor has AVX2 (checked at run time just now).
+        return unsafe { aoi_features_avx2(img, r) };
+    }
+    features_of(img, r)
+}
+
+/// [`aoi_features`] compiled for AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn aoi_features_avx2(img: &Image, r: Rect) -> [f32; FEATURES] {
+    features_of(img, r)
+}
+
+/// The body of [`aoi_features`].
+#[inline(always)]
+fn features_of(img: &Image, r: Rect) -> [f32; FEATURES] {
     let n_all = img.r.len() as f32;
     let global = (sum_of(&img.r) + sum_of(&img.g) + sum_of(&img.b)) / (3.0 * n_all);
     let g = global.max(1e-3);
@@ -163,6 +181,24 @@ impl Recogniser {
     /// (ties to the nearest neighbour's sign; equally near samples in
     /// training order).
     pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: the processor has AVX2 (checked at run time just now).
+            return unsafe { self.classify_avx2(f) };
+        }
+        self.nearest(f)
+    }
+
+    /// [`Recogniser::classify`] compiled for AVX2 (see [`crate::simd`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn classify_avx2(&self, f: &[f32; FEATURES]) -> SignClass {
+        self.nearest(f)
+    }
+
+    /// The body of [`Recogniser::classify`].
+    #[inline(always)]
+    fn nearest(&self, f: &[f32; FEATURES]) -> SignClass {
         let z: [f32; FEATURES] = std::array::from_fn(|j| (f[j] - self.mean[j]) * self.inv_sd[j]);
         let mut best = [(f32::INFINITY, SignClass::None); K];
         let mut d = [0.0f32; BLOCK];

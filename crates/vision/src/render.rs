@@ -190,6 +190,24 @@ const CARS: [[f32; 3]; 3] = [[1.0, 0.92, 0.15], [0.97, 0.97, 0.97], [0.15, 0.92,
 /// Render a scene into `img` (which must have the size of `params`), with
 /// frame seed `seed` choosing the brightness and the noise.
 pub fn render_into(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Image) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2() {
+        // SAFETY: the processor has AVX2 (checked at run time just now).
+        return unsafe { render_into_avx2(scene, params, seed, img) };
+    }
+    render_frame(scene, params, seed, img)
+}
+
+/// [`render_into`] compiled for AVX2 (see [`crate::simd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn render_into_avx2(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Image) {
+    render_frame(scene, params, seed, img)
+}
+
+/// The body of [`render_into`].
+#[inline(always)]
+fn render_frame(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Image) {
     let t = params.tile as i64;
     let tf = params.tile as f32;
     for (i, tile) in scene.tiles.iter().enumerate() {
@@ -328,6 +346,7 @@ pub fn render(
 }
 
 /// Paint a filled disc.
+#[inline(always)]
 pub fn disc(img: &mut Image, cx: f32, cy: f32, r: f32, rgb: [f32; 3]) {
     let (x0, x1) = ((cx - r).floor() as i64, (cx + r).ceil() as i64);
     let (y0, y1) = ((cy - r).floor() as i64, (cy + r).ceil() as i64);
