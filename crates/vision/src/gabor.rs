@@ -243,7 +243,18 @@ pub fn oriented_into(m: &Map, out: &mut [Map; 4], scratch: &mut Vec<f32>) {
             pad[..RADIUS].fill(row[0]);
             pad[RADIUS..RADIUS + w].copy_from_slice(row);
             pad[RADIUS + w..].fill(row[w - 1]);
-            let taps: [&[f32]; TAPS] = std::array::from_fn(|j| &pad[j..j + wp]);
+            let at = |j: usize| &pad[j..j + wp];
+            let taps = [
+                at(0),
+                at(1),
+                at(2),
+                at(3),
+                at(4),
+                at(5),
+                at(6),
+                at(7),
+                at(8),
+            ];
             let r = next % TAPS * wp..(next % TAPS + 1) * wp;
             let (og, ock, osk, ocd, osd) = (
                 &mut pg[r.clone()],

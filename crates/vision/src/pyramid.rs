@@ -35,7 +35,10 @@ pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
 #[inline(always)]
 pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
     let (col, rest) = v[..2 * w + 8].split_at_mut(w + 4);
-    let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
+    // Explicit slices, not `rows.map(…)`: `array::map` is not always inlined,
+    // and would run outside the AVX2 build.
+    let [r0, r1, r2, r3, r4] = rows;
+    let (r0, r1, r2, r3, r4) = (&r0[..w], &r1[..w], &r2[..w], &r3[..w], &r4[..w]);
     let vertical = |x: usize| (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
     if w < SHORT {
         // A short row: eight columns at a time, then one by one (the
@@ -120,7 +123,9 @@ pub fn blur_down_into(src: &Map, dst: &mut Map, buf: &mut Vec<f32>) {
     dst.reshape(w2, h2);
     let v = scratch(buf, 2 * w + 8);
     for y2 in 0..h2 {
-        let rows = tap_rows(y2, h).map(|y| &src.data[y * w..(y + 1) * w]);
+        let [a, b, c, d, e] = tap_rows(y2, h);
+        let row = |y: usize| &src.data[y * w..(y + 1) * w];
+        let rows = [row(a), row(b), row(c), row(d), row(e)];
         blur_rows(rows, w, v, &mut dst.data[y2 * w2..(y2 + 1) * w2]);
     }
 }

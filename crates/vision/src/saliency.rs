@@ -446,7 +446,14 @@ fn first_step(
             }
         }
         for (k, p) in pyramids.iter_mut().enumerate() {
-            let src = rows.map(|y| &ring1[((y % 5) * 3 + k) * w1..((y % 5) * 3 + k + 1) * w1]);
+            let row = |y: usize| &ring1[((y % 5) * 3 + k) * w1..((y % 5) * 3 + k + 1) * w1];
+            let src = [
+                row(rows[0]),
+                row(rows[1]),
+                row(rows[2]),
+                row(rows[3]),
+                row(rows[4]),
+            ];
             blur_rows(src, w1, v, &mut p[2].data[y2 * w2..(y2 + 1) * w2]);
         }
     }
@@ -482,7 +489,14 @@ impl Ring<'_> {
         }
         for (k, o) in out.into_iter().enumerate() {
             let at = |y: usize| ((y % 5) * 3 + k) * w;
-            let src = rows.map(|y| &self.rows[at(y)..at(y) + w]);
+            let row = |y: usize| &self.rows[at(y)..at(y) + w];
+            let src = [
+                row(rows[0]),
+                row(rows[1]),
+                row(rows[2]),
+                row(rows[3]),
+                row(rows[4]),
+            ];
             blur_rows(src, w, v, o);
         }
     }
