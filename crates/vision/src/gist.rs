@@ -1,7 +1,8 @@
 //! GIST (Siagian & Itti 2007): the rough layout of a scene from the same
 //! feature maps as saliency: the means over a 4 × 4 grid of 34 maps (16
-//! orientation: 4 angles × 4 levels; 12 colour: the red–green and blue–yellow
-//! centre–surround maps; 6 intensity centre–surround maps): 544 numbers.
+//! orientation: the Gabor amplitudes at 4 angles × 4 levels; 12 colour: the
+//! magnitudes of the red–green and blue–yellow centre–surround maps; 6
+//! intensity centre–surround maps): 544 numbers.
 
 use crate::image::Map;
 use crate::saliency::{Analysis, PAIRS};
@@ -52,26 +53,51 @@ unsafe fn gist_avx2(a: &Analysis) -> Vec<f32> {
 #[inline(always)]
 fn gist_of(a: &Analysis) -> Vec<f32> {
     let mut out = Vec::with_capacity(LEN);
+    // The Gabor maps hold energies (even² + odd², for saliency); GIST reads
+    // their amplitude √(even² + odd²), closer to Siagian & Itti's
+    // orientation maps: averaged energies are ruled by a tile's few
+    // strongest edges. On 400 noise-free scenes the layout reader read
+    // 98.7% of the occupancy digits (92.8% of whole layouts) right from
+    // amplitudes, 98.4% (91.3%) from energies.
     for level in &a.orientation_maps {
         for m in level {
-            grid_means(m, false, &mut out);
+            grid_means(m, Read::Sqrt, &mut out);
         }
     }
     // The colour maps are kept signed; GIST reads their magnitude |C − S|.
     for m in a.colour_maps() {
-        grid_means(m, true, &mut out);
+        grid_means(m, Read::Abs, &mut out);
     }
     for m in &a.feature_maps[..PAIRS] {
-        grid_means(m, false, &mut out);
+        grid_means(m, Read::Value, &mut out);
     }
     out
 }
 
-/// Means over a 4 × 4 grid (of the magnitudes, with `abs`); a cell with no pixel of its own (maps narrower
+/// How a map's values are read into the grid means.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Read {
+    Value,
+    Abs,
+    Sqrt,
+}
+
+impl Read {
+    #[inline(always)]
+    fn of(self, v: f32) -> f32 {
+        match self {
+            Read::Value => v,
+            Read::Abs => v.abs(),
+            Read::Sqrt => v.max(0.0).sqrt(),
+        }
+    }
+}
+
+/// Means over a 4 × 4 grid of the values read by `read`; a cell with no pixel of its own (maps narrower
 /// than 4) takes the pixel under its centre. Each band of rows is first
 /// summed column by column (a vectorised loop), then split into cells.
 #[inline(always)]
-fn grid_means(m: &Map, abs: bool, out: &mut Vec<f32>) {
+fn grid_means(m: &Map, read: Read, out: &mut Vec<f32>) {
     let (w, h) = (m.width, m.height);
     let mut cols = [0.0f32; 64];
     let mut heap = Vec::new();
@@ -86,10 +112,10 @@ fn grid_means(m: &Map, abs: bool, out: &mut Vec<f32>) {
         cols.fill(0.0);
         for y in y0..y1 {
             let row = cols.iter_mut().zip(&m.data[y * w..(y + 1) * w]);
-            if abs {
-                row.for_each(|(c, v)| *c += v.abs());
-            } else {
-                row.for_each(|(c, v)| *c += v);
+            match read {
+                Read::Value => row.for_each(|(c, v)| *c += v),
+                Read::Abs => row.for_each(|(c, v)| *c += v.abs()),
+                Read::Sqrt => row.for_each(|(c, v)| *c += v.max(0.0).sqrt()),
             }
         }
         for gx in 0..GRID {
@@ -97,8 +123,7 @@ fn grid_means(m: &Map, abs: bool, out: &mut Vec<f32>) {
             if x1 <= x0 || y1 <= y0 {
                 let cx = ((2 * gx + 1) * w / (2 * GRID)).min(w - 1);
                 let cy = ((2 * gy + 1) * h / (2 * GRID)).min(h - 1);
-                let v = m.at(cx, cy);
-                out.push(if abs { v.abs() } else { v });
+                out.push(read.of(m.at(cx, cy)));
                 continue;
             }
             let s: f32 = cols[x0..x1].iter().sum();

@@ -234,7 +234,7 @@ pub fn saliency_and_gist(img: &Image, params: &Params) -> (Map, Vec<f32>) {
     let mut g = Vec::new();
     for l in sc.gist_orientation_levels() {
         for m in &orient[l] {
-            grid(m, |v| v, &mut g);
+            grid(m, |v| v.max(0.0).sqrt(), &mut g);
         }
     }
     for f in [1, 2, 0] {
