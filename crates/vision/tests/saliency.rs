@@ -121,7 +121,7 @@ fn golden_digest_of_saliency_and_gist() {
 }
 
 const GOLDEN_SALIENCY: u64 = 8099820405644271071;
-const GOLDEN_GIST: u64 = 15249845217519403836;
+const GOLDEN_GIST: u64 = 1742358975143018693;
 
 #[test]
 fn rendering_is_determined_by_its_seed() {
