@@ -205,11 +205,21 @@ impl Recogniser {
         for start in (0..self.signs.len()).step_by(BLOCK) {
             let end = (start + BLOCK).min(self.signs.len());
             let d = &mut d[..end - start];
-            d.fill(0.0);
-            for (col, zj) in self.columns.iter().zip(z) {
+            // The first statistic sets the distances, the others add to
+            // them (the same numbers as adding all to zeros).
+            for (di, x) in d.iter_mut().zip(&self.columns[0][start..end]) {
+                *di = (z[0] - x) * (z[0] - x);
+            }
+            for (col, zj) in self.columns.iter().zip(z).skip(1) {
                 for (di, x) in d.iter_mut().zip(&col[start..end]) {
                     *di += (zj - x) * (zj - x);
                 }
+            }
+            // A block none of whose samples is nearer than the k-th best so
+            // far cannot change the neighbours (the bound only falls as they
+            // are replaced): most blocks, once the first few are seen.
+            if crate::image::min_of(d) >= best[K - 1].0 {
+                continue;
             }
             for (i, &di) in d.iter().enumerate() {
                 if di < best[K - 1].0 {
