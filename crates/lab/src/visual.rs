@@ -27,8 +27,8 @@ use crate::search::{SearchResult, search_arrays};
 use crate::session::{Finished, SessionOptions};
 use crate::stats::{Band, MA_WINDOW, curve, moving_average};
 
-/// Displays per (target kind, N) in the section's search experiment.
-pub const SEARCH_TRIALS: usize = 20;
+/// Displays per (target kind, set size) in the section's search experiment (6 set sizes: 240 per kind).
+pub const SEARCH_TRIALS: usize = 40;
 
 /// The section's default budget: 10 seeds × 1000 episodes, enough for every
 /// agent's curve to level off on map `c`, and the whole `reproduce --visual`
@@ -216,7 +216,7 @@ pub fn run(
         clean,
         noisy,
         agents,
-        search: search_arrays(SEARCH_TRIALS, options.base.seed),
+        search: search_arrays(SEARCH_TRIALS, options.base.seed)?,
         rules: load_rules(&base.rules)?,
     }))
 }

@@ -77,6 +77,7 @@ impl Image {
     }
 
     /// Fill a rectangle `[x0, x1) × [y0, y1)` (clipped).
+    #[inline(always)]
     pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, rgb: [f32; 3]) {
         let (x0, x1) = (x0.max(0) as usize, x1.clamp(0, self.width as i64) as usize);
         let (y0, y1) = (y0.max(0) as usize, y1.clamp(0, self.height as i64) as usize);
@@ -136,6 +137,7 @@ impl Map {
     }
 
     /// The largest value, and 0 if every value is below 0 or the map is empty.
+    #[inline(always)]
     pub fn max(&self) -> f32 {
         max_of(&self.data).max(0.0)
     }
@@ -167,6 +169,7 @@ impl Map {
 
 /// The largest value of a slice (−∞ when empty; NaNs are passed over). Eight
 /// running maxima side by side, so that the compiler can vectorise the scan.
+#[inline(always)]
 pub fn max_of(data: &[f32]) -> f32 {
     let mut lanes = [f32::NEG_INFINITY; 8];
     let chunks = data.chunks_exact(8);
@@ -182,7 +185,26 @@ pub fn max_of(data: &[f32]) -> f32 {
     lanes.into_iter().fold(f32::NEG_INFINITY, f32::max)
 }
 
+/// The smallest value of a slice (+∞ when empty; NaNs are passed over),
+/// eight running minima side by side as in [`max_of`].
+#[inline(always)]
+pub fn min_of(data: &[f32]) -> f32 {
+    let mut lanes = [f32::INFINITY; 8];
+    let chunks = data.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..8 {
+            lanes[j] = if c[j] < lanes[j] { c[j] } else { lanes[j] };
+        }
+    }
+    for &v in rest {
+        lanes[0] = if v < lanes[0] { v } else { lanes[0] };
+    }
+    lanes.into_iter().fold(f32::INFINITY, f32::min)
+}
+
 /// The sum of a slice, with eight partial sums side by side so that it vectorises.
+#[inline(always)]
 pub fn sum_of(data: &[f32]) -> f32 {
     let mut lanes = [0.0f32; 8];
     let chunks = data.chunks_exact(8);
@@ -197,7 +219,7 @@ pub fn sum_of(data: &[f32]) -> f32 {
 
 /// The first `n` values of a scratch buffer, grown when too short (and never
 /// shrunk, so that alternating sizes cost no refill).
-#[inline]
+#[inline(always)]
 pub(crate) fn scratch(buf: &mut Vec<f32>, n: usize) -> &mut [f32] {
     if buf.len() < n {
         buf.resize(n, 0.0);

@@ -13,7 +13,7 @@ pub fn half(width: usize, height: usize) -> (usize, usize) {
 }
 
 /// The five source rows of output row `y2` (replicated at the borders).
-#[inline]
+#[inline(always)]
 pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
     let y = if h > 1 { 2 * y2 } else { 0 } as isize;
     let clamp = |i: isize| i.clamp(0, h as isize - 1) as usize;
@@ -32,12 +32,35 @@ pub(crate) fn tap_rows(y2: usize, h: usize) -> [usize; 5] {
 /// with two replicated columns at each end; that row is split into even and
 /// odd positions, so that the horizontal pass reads contiguous memory with no
 /// border case (each of the three loops vectorises).
-#[inline]
+#[inline(always)]
 pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f32]) {
     let (col, rest) = v[..2 * w + 8].split_at_mut(w + 4);
-    let [r0, r1, r2, r3, r4] = rows.map(|r| &r[..w]);
-    for (x, c) in col[2..w + 2].iter_mut().enumerate() {
-        *c = (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    // Explicit slices, not `rows.map(…)`: `array::map` is not always inlined,
+    // and would run outside the AVX2 build.
+    let [r0, r1, r2, r3, r4] = rows;
+    let (r0, r1, r2, r3, r4) = (&r0[..w], &r1[..w], &r2[..w], &r3[..w], &r4[..w]);
+    let vertical = |x: usize| (r0[x] + r4[x]) + 4.0 * (r1[x] + r3[x]) + 6.0 * r2[x];
+    if w < SHORT {
+        // A short row: eight columns at a time, then one by one (the
+        // compiler's own vector loop takes 32 at a time and would leave most
+        // of such a row to its scalar tail).
+        let mut x = 0;
+        while x + 8 <= w {
+            let (a, b, c, d, e) = (ld8(r0, x), ld8(r1, x), ld8(r2, x), ld8(r3, x), ld8(r4, x));
+            let mut o = [0.0f32; 8];
+            for j in 0..8 {
+                o[j] = (a[j] + e[j]) + 4.0 * (b[j] + d[j]) + 6.0 * c[j];
+            }
+            col[2 + x..10 + x].copy_from_slice(&o);
+            x += 8;
+        }
+        for x in x..w {
+            col[2 + x] = vertical(x);
+        }
+    } else {
+        for (x, c) in col[2..w + 2].iter_mut().enumerate() {
+            *c = vertical(x);
+        }
     }
     (col[0], col[1]) = (col[2], col[2]);
     (col[w + 2], col[w + 3]) = (col[w + 1], col[w + 1]);
@@ -56,20 +79,53 @@ pub(crate) fn blur_rows(rows: [&[f32]; 5], w: usize, v: &mut [f32], out: &mut [f
     let n = out.len();
     let (e0, e1, e2) = (&e[..n], &e[1..n + 1], &e[2..n + 2]);
     let (o0, o1) = (&o[..n], &o[1..n + 1]);
-    for (k, dst) in out.iter_mut().enumerate() {
-        *dst = ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * (1.0 / 256.0);
+    let horizontal =
+        |k: usize| ((e0[k] + e2[k]) + 4.0 * (o0[k] + o1[k]) + 6.0 * e1[k]) * (1.0 / 256.0);
+    if n < SHORT {
+        let mut k = 0;
+        while k + 8 <= n {
+            let (a, b, c, d, f) = (ld8(e0, k), ld8(e1, k), ld8(e2, k), ld8(o0, k), ld8(o1, k));
+            let mut r = [0.0f32; 8];
+            for j in 0..8 {
+                r[j] = ((a[j] + c[j]) + 4.0 * (d[j] + f[j]) + 6.0 * b[j]) * (1.0 / 256.0);
+            }
+            out[k..k + 8].copy_from_slice(&r);
+            k += 8;
+        }
+        for k in k..n {
+            out[k] = horizontal(k);
+        }
+    } else {
+        for (k, dst) in out.iter_mut().enumerate() {
+            *dst = horizontal(k);
+        }
     }
+}
+
+/// Rows shorter than this are filtered in chunks of eight; longer ones by
+/// the compiler's vector loop (fewer bounds checks per pixel).
+const SHORT: usize = 64;
+
+/// Eight values from `s` at `i`.
+#[inline(always)]
+fn ld8(s: &[f32], i: usize) -> [f32; 8] {
+    let mut v = [0.0; 8];
+    v.copy_from_slice(&s[i..i + 8]);
+    v
 }
 
 /// One pyramid step from `src` into `dst` (resized; its buffer is reused).
 /// `buf` is a row buffer, grown as needed.
+#[inline(always)]
 pub fn blur_down_into(src: &Map, dst: &mut Map, buf: &mut Vec<f32>) {
     let (w, h) = (src.width, src.height);
     let (w2, h2) = half(w, h);
     dst.reshape(w2, h2);
     let v = scratch(buf, 2 * w + 8);
     for y2 in 0..h2 {
-        let rows = tap_rows(y2, h).map(|y| &src.data[y * w..(y + 1) * w]);
+        let [a, b, c, d, e] = tap_rows(y2, h);
+        let row = |y: usize| &src.data[y * w..(y + 1) * w];
+        let rows = [row(a), row(b), row(c), row(d), row(e)];
         blur_rows(rows, w, v, &mut dst.data[y2 * w2..(y2 + 1) * w2]);
     }
 }

@@ -7,10 +7,11 @@
 //! saliency map → winner-take-all with inhibition of return → fixations.
 //!
 //! Choices made here, each said where it is made:
-//! - orientation is an *oriented pyramid*: the rectified steerable second
-//!   derivative of each Gaussian-pyramid level of I (even phase only) at 0°, 45°,
-//!   90° and 135°, sharpened by subtracting half of the two neighbouring
-//!   angles, rather than Gabor pairs;
+//! - orientation comes from Gabor pyramids as in the 1998 paper: each
+//!   Gaussian-pyramid level of I filtered by a quadrature pair of Gabor
+//!   filters at 0°, 45°, 90° and 135°, reduced to its energy (see
+//!   [`crate::gabor`] for the filters and the choices made there), then
+//!   centre–surround and N(·) as for the other features;
 //! - colour opponency uses chromaticity (r, g, b divided by r + g + b), so that
 //!   R, G, B, Y stay in a fixed range; pixels darker than a tenth of the image's
 //!   brightest intensity get no colour;
@@ -21,9 +22,9 @@
 //! - images too small for a 9-level pyramid shift every centre and surround down
 //!   (see [`Scales`]).
 
-use crate::image::{Image, Map, check_size, max_of};
+use crate::image::{Image, Map, check_size, max_of, min_of};
 use crate::pyramid::{blur_down_into, blur_rows, half, levels_available, tap_rows};
-use crate::{Rect, VisionError};
+use crate::{Rect, VisionError, simd};
 
 /// The normalisation operator N(·).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -133,6 +134,11 @@ impl Scales {
         Some(s)
     }
 
+    /// The six (centre, surround) pairs, centre by centre.
+    pub fn pairs(&self) -> [(usize, usize); PAIRS] {
+        std::array::from_fn(|k| (self.centres[k / 2], self.surrounds[k / 2][k % 2]))
+    }
+
     /// The orientation levels GIST reads: the three centres and the one below them.
     pub fn gist_orientation_levels(&self) -> [usize; 4] {
         let c0 = self.centres[0];
@@ -193,24 +199,53 @@ pub struct Analysis {
     pub height: usize,
     pub scales: Scales,
     pub params: Params,
-    /// Centre–surround maps, six per feature, at their centre levels:
-    /// intensity, red–green, blue–yellow, then 0°, 45°, 90°, 135° (42 maps).
+    /// Intensity centre–surround maps |I(c) − I(s)|, six, at their centre
+    /// levels (the colour ones are [`Analysis::colour_maps`]; those of the
+    /// four orientations are made only inside N(·), when a saliency map is
+    /// first asked for).
     pub feature_maps: Vec<Map>,
-    /// Oriented responses at the four GIST levels: `[level][orientation]`.
+    /// Gabor energies at the four GIST levels: `[level][orientation]`.
     pub orientation_maps: Vec<[Map; 4]>,
-    /// Signed colour centre–surround maps (red–green, then blue–yellow).
+    /// Signed colour centre–surround maps C(c) − S(s) (red–green, then
+    /// blue–yellow): red-centre and green-centre cells are their two halves.
     colour_signed: Vec<Map>,
     /// Gaussian pyramids of intensity, red–green and blue–yellow, by level
     /// (level 0 is kept only when it is a centre).
     pyramids: [Vec<Map>; 3],
-    /// Oriented responses below the GIST levels (surrounds only).
+    /// Gabor energies below the GIST levels (surrounds only).
     deep_orientation: Vec<[Map; 4]>,
     /// Row buffers of the pyramid steps.
     scratch: Vec<f32>,
+    /// Per feature map, its largest value (colour: the largest of C − S and
+    /// of S − C), taken when it was made, for N(·).
+    tops: Vec<[f32; 2]>,
+    /// Buffers of the sums, kept from frame to frame.
+    kept: KeptBuffers,
     /// At the saliency level: Σ N(I), Σ N(RG), Σ N(BY), and per orientation
     /// N(Σ N(O_θ)); computed when a saliency map is first asked for, so that
     /// GIST alone costs no normalisation.
     sums: std::sync::OnceLock<[Map; 7]>,
+}
+
+/// The buffers [`Analysis::sums`] works in: its row scratch, the three
+/// accumulators, an orientation centre–surround map and a level step.
+#[derive(Debug, Default)]
+struct Kept {
+    scratch: Vec<f32>,
+    acc: [Map; 3],
+    cs: Map,
+    m: Map,
+}
+
+/// [`Kept`] behind a lock, since the sums are made through `&Analysis` (and
+/// an analysis may be shared between threads); a clone starts empty.
+#[derive(Debug, Default)]
+struct KeptBuffers(std::sync::Mutex<Kept>);
+
+impl Clone for KeptBuffers {
+    fn clone(&self) -> KeptBuffers {
+        KeptBuffers::default()
+    }
 }
 
 /// A saliency map with its conspicuity maps.
@@ -253,6 +288,8 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
         pyramids: Default::default(),
         deep_orientation: Vec::new(),
         scratch: Vec::new(),
+        tops: Vec::new(),
+        kept: KeptBuffers::default(),
         sums: std::sync::OnceLock::new(),
     };
     a.reanalyse(img)?;
@@ -260,6 +297,7 @@ pub fn analyse(img: &Image, params: &Params) -> Result<Analysis, VisionError> {
 }
 
 /// The largest intensity (r + g + b) / 3 of an image (0 for a black one).
+#[inline(always)]
 fn intensity_max(img: &Image) -> f32 {
     let n = img.r.len();
     let (r, g, b) = (&img.r[..n], &img.g[..n], &img.b[..n]);
@@ -294,7 +332,7 @@ fn relu(x: f32) -> f32 {
 /// Intensity and the two opponency signals of image row `y`. Colour uses
 /// chromaticity (r, g, b divided by r + g + b); pixels no brighter than
 /// `thresh` get none.
-#[inline]
+#[inline(always)]
 fn colour_row(img: &Image, y: usize, thresh: f32, int: &mut [f32], rg: &mut [f32], by: &mut [f32]) {
     let w = img.width;
     let o = y * w;
@@ -323,12 +361,16 @@ fn colour_row(img: &Image, y: usize, thresh: f32, int: &mut [f32], rg: &mut [f32
 /// Level 1 of the intensity, red–green and blue–yellow pyramids straight from
 /// the image: each image row's channels are computed once, into a ring of
 /// five rows, and blurred down from there, so that no full-size map is
-/// written. Level 0 is kept (as maps) only when it is a centre.
+/// written. Level 0 is kept (as maps) only when it is a centre; without
+/// `keep_level1`, level 1 goes the same way (a ring of five of its rows) and
+/// level 2 is made instead.
+#[inline(always)]
 fn first_step(
     img: &Image,
     thresh: f32,
     pyramids: &mut [Vec<Map>; 3],
     keep_level0: bool,
+    keep_level1: bool,
     scratch: &mut Vec<f32>,
 ) {
     let (w, h) = (img.width, img.height);
@@ -354,29 +396,108 @@ fn first_step(
         }
         return;
     }
-    let (w2, h2) = half(w, h);
+    let (w1, h1) = half(w, h);
+    let (w2, h2) = half(w1, h1);
     for p in pyramids.iter_mut() {
         p[0].reshape(0, 0);
-        p[1].reshape(w2, h2);
+        if keep_level1 {
+            p[1].reshape(w1, h1);
+        } else {
+            p[1].reshape(0, 0);
+            p[2].reshape(w2, h2);
+        }
     }
-    let (ring, v) = crate::image::scratch(scratch, 17 * w + 8).split_at_mut(15 * w);
-    let mut tags = [usize::MAX; 5];
+    // Rings of five rows: the image's channels, and (when level 1 is not
+    // kept) level 1's.
+    let buf = crate::image::scratch(scratch, 15 * w + 15 * w1 + 2 * w + 8);
+    let (ring0, rest) = buf.split_at_mut(15 * w);
+    let (ring1, v) = rest.split_at_mut(15 * w1);
+    let mut ring = Ring {
+        img,
+        thresh,
+        rows: ring0,
+        tags: [usize::MAX; 5],
+    };
+    if keep_level1 {
+        let [pi, prg, pby] = pyramids;
+        for y1 in 0..h1 {
+            let r = y1 * w1..(y1 + 1) * w1;
+            let out = [
+                &mut pi[1].data[r.clone()],
+                &mut prg[1].data[r.clone()],
+                &mut pby[1].data[r],
+            ];
+            ring.level1_row(y1, out, v);
+        }
+        return;
+    }
+    // Level 2 straight from the level-1 rows, which are never stored whole.
+    let mut tags1 = [usize::MAX; 5];
     for y2 in 0..h2 {
-        let rows = tap_rows(y2, h);
-        // Five consecutive rows fall in five different slots.
-        for &y in &rows {
-            let slot = y % 5;
-            if tags[slot] != y {
-                let chunk = &mut ring[slot * 3 * w..(slot + 1) * 3 * w];
-                let (int, rest) = chunk.split_at_mut(w);
-                let (rg, by) = rest.split_at_mut(w);
-                colour_row(img, y, thresh, int, rg, by);
-                tags[slot] = y;
+        let rows = tap_rows(y2, h1);
+        for &y1 in &rows {
+            let slot = y1 % 5;
+            if tags1[slot] != y1 {
+                let chunk = &mut ring1[slot * 3 * w1..(slot + 1) * 3 * w1];
+                let (int, rest) = chunk.split_at_mut(w1);
+                let (rg, by) = rest.split_at_mut(w1);
+                ring.level1_row(y1, [int, rg, by], v);
+                tags1[slot] = y1;
             }
         }
         for (k, p) in pyramids.iter_mut().enumerate() {
-            let src = rows.map(|y| &ring[((y % 5) * 3 + k) * w..((y % 5) * 3 + k + 1) * w]);
-            blur_rows(src, w, v, &mut p[1].data[y2 * w2..(y2 + 1) * w2]);
+            let row = |y: usize| &ring1[((y % 5) * 3 + k) * w1..((y % 5) * 3 + k + 1) * w1];
+            let src = [
+                row(rows[0]),
+                row(rows[1]),
+                row(rows[2]),
+                row(rows[3]),
+                row(rows[4]),
+            ];
+            blur_rows(src, w1, v, &mut p[2].data[y2 * w2..(y2 + 1) * w2]);
+        }
+    }
+}
+
+/// Five image rows of the three channels, for the level-1 rows made from them.
+struct Ring<'a> {
+    img: &'a Image,
+    thresh: f32,
+    rows: &'a mut [f32],
+    tags: [usize; 5],
+}
+
+impl Ring<'_> {
+    /// Level-1 row `y1` of the three channels into `out` (rows of half the
+    /// image's width); `v` is the blur's scratch. A function, not a closure,
+    /// so that it is inlined (and compiled for AVX2 under that entry point).
+    #[inline(always)]
+    fn level1_row(&mut self, y1: usize, out: [&mut [f32]; 3], v: &mut [f32]) {
+        let (w, h) = (self.img.width, self.img.height);
+        let rows = tap_rows(y1, h);
+        // Five consecutive rows fall in five different slots, and rows are
+        // asked for in increasing order, so no row still needed is overwritten.
+        for &y in &rows {
+            let slot = y % 5;
+            if self.tags[slot] != y {
+                let chunk = &mut self.rows[slot * 3 * w..(slot + 1) * 3 * w];
+                let (int, rest) = chunk.split_at_mut(w);
+                let (rg, by) = rest.split_at_mut(w);
+                colour_row(self.img, y, self.thresh, int, rg, by);
+                self.tags[slot] = y;
+            }
+        }
+        for (k, o) in out.into_iter().enumerate() {
+            let at = |y: usize| ((y % 5) * 3 + k) * w;
+            let row = |y: usize| &self.rows[at(y)..at(y) + w];
+            let src = [
+                row(rows[0]),
+                row(rows[1]),
+                row(rows[2]),
+                row(rows[3]),
+                row(rows[4]),
+            ];
+            blur_rows(src, w, v, o);
         }
     }
 }
@@ -412,105 +533,116 @@ impl Analysis {
         self.width = img.width;
         self.height = img.height;
         self.sums = std::sync::OnceLock::new();
-        let levels = scales.levels;
-        let c0 = scales.centres[0];
-        let thresh = self.params.colour_threshold * intensity_max(img);
-        for p in self.pyramids.iter_mut() {
-            p.resize_with(levels, Map::default);
+        #[cfg(target_arch = "x86_64")]
+        if simd::avx2() {
+            // SAFETY: the processor has AVX2 (checked at run time just now).
+            unsafe { compute_avx2(self, img, scales) };
+            return Ok(());
         }
-        first_step(img, thresh, &mut self.pyramids, c0 == 0, &mut self.scratch);
-        for p in self.pyramids.iter_mut() {
-            for l in 2..levels {
-                let (lo, hi) = p.split_at_mut(l);
-                blur_down_into(&lo[l - 1], &mut hi[0], &mut self.scratch);
-            }
-        }
-        // The oriented pyramid, from the centres down (levels ≥ c0 + 4 always exist).
-        self.orientation_maps.resize_with(4, Default::default);
-        self.deep_orientation
-            .resize_with(levels - c0 - 4, Default::default);
-        for l in c0..levels {
-            let out = if l < c0 + 4 {
-                &mut self.orientation_maps[l - c0]
-            } else {
-                &mut self.deep_orientation[l - c0 - 4]
-            };
-            oriented_into(&self.pyramids[0][l], out);
-        }
-        let pairs: Vec<(usize, usize)> = scales
-            .centres
-            .iter()
-            .zip(&scales.surrounds)
-            .flat_map(|(&c, s)| s.iter().map(move |&s| (c, s)))
-            .collect();
-        self.feature_maps.resize_with(7 * PAIRS, Map::default);
-        self.colour_signed.resize_with(2 * PAIRS, Map::default);
-        let (fm, sc) = (&mut self.feature_maps, &mut self.scratch);
-        for (k, &(c, s)) in pairs.iter().enumerate() {
-            let p = &self.pyramids[0];
-            across_scale(&p[c], &p[s], &mut fm[k], None, sc);
-        }
-        // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
-        // (blue and yellow likewise) are normalised apart, so that one red item
-        // among green ones is a single peak in its half (double opponency).
-        for f in 1..3 {
-            for (k, &(c, s)) in pairs.iter().enumerate() {
-                let p = &self.pyramids[f];
-                let i = (f - 1) * PAIRS + k;
-                let signed = Some(&mut self.colour_signed[i]);
-                across_scale(&p[c], &p[s], &mut fm[PAIRS + i], signed, sc);
-            }
-        }
-        for t in 0..4 {
-            for (k, &(c, s)) in pairs.iter().enumerate() {
-                let (g, d) = (&self.orientation_maps, &self.deep_orientation);
-                let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
-                across_scale(&oc[t], &os[t], &mut fm[(3 + t) * PAIRS + k], None, sc);
-            }
-        }
-        self.scales = scales;
+        compute(self, img, scales);
+        Ok(())
+    }
+
+    /// The signed colour centre–surround maps C(c) − S(s), six red–green then
+    /// six blue–yellow, at their centre levels.
+    pub fn colour_maps(&self) -> &[Map] {
+        &self.colour_signed
+    }
+
+    /// The same analysis and sums without the AVX2 code path, for the test
+    /// that both paths agree bit for bit.
+    #[cfg(test)]
+    pub(crate) fn reanalyse_baseline(&mut self, img: &Image) -> Result<(), VisionError> {
+        let scales = Scales::for_size(img.width, img.height)?;
+        self.width = img.width;
+        self.height = img.height;
+        self.sums = std::sync::OnceLock::new();
+        compute(self, img, scales);
+        let _ = self.sums.set(sums(self));
         Ok(())
     }
 
     /// The normalised feature maps summed at the saliency level.
     fn sums(&self) -> &[Map; 7] {
         self.sums.get_or_init(|| {
-            let how = self.params.normalization;
-            let mut half = Map::default();
-            let mut scratch = Vec::new();
-            std::array::from_fn(|f| {
-                // One accumulator per centre level.
-                let mut acc: [Map; 3] = std::array::from_fn(|ci| {
-                    let m = &self.feature_maps[f * PAIRS + 2 * ci];
-                    Map::zeros(m.width, m.height)
-                });
-                for k in 0..PAIRS {
-                    let acc = &mut acc[k / 2];
-                    if f == 1 || f == 2 {
-                        let d = &self.colour_signed[(f - 1) * PAIRS + k];
-                        for sign in [1.0, -1.0] {
-                            rectified_into(d, sign, &mut half);
-                            add_normalized(acc, &half, how, &mut scratch);
-                        }
-                    } else {
-                        add_normalized(acc, &self.feature_maps[f * PAIRS + k], how, &mut scratch);
-                    }
-                }
-                // Across-scale addition at the saliency level (the coarsest
-                // centre). A pyramid step is linear, so stepping the sum of
-                // two levels down equals stepping each down and adding.
-                let [a0, a1, a2] = acc;
-                let mut m = Map::default();
-                blur_down_into(&a0, &mut m, &mut scratch);
-                add_into(&mut m, &a1, 1.0);
-                let mut s = Map::default();
-                blur_down_into(&m, &mut s, &mut scratch);
-                add_into(&mut s, &a2, 1.0);
-                if f >= 3 { normalize(&s, how) } else { s }
-            })
+            #[cfg(target_arch = "x86_64")]
+            if simd::avx2() {
+                // SAFETY: the processor has AVX2 (checked at run time just now).
+                return unsafe { sums_avx2(self) };
+            }
+            sums(self)
         })
     }
+}
 
+/// The normalised feature maps summed at the saliency level (see
+/// [`Analysis::sums`]); inlined like [`compute`].
+#[inline(always)]
+fn sums(a: &Analysis) -> [Map; 7] {
+    let how = a.params.normalization;
+    let mut kept = a.kept.0.lock().unwrap_or_else(|e| e.into_inner());
+    let Kept {
+        scratch,
+        acc,
+        cs,
+        m,
+    } = &mut *kept;
+    let pairs = a.scales.pairs();
+    // A plain loop, not `array::from_fn`: a closure is not inlined for sure,
+    // and would run in the baseline build under the AVX2 entry point.
+    let mut out: [Map; 7] = Default::default();
+    for (f, out) in out.iter_mut().enumerate() {
+        // One accumulator per centre level, its buffer kept from frame to
+        // frame; the first map added to it overwrites it.
+        for (ci, acc) in acc.iter_mut().enumerate() {
+            let m = &a.feature_maps[2 * ci];
+            acc.reshape(m.width, m.height);
+        }
+        for k in 0..PAIRS {
+            let (acc, first) = (&mut acc[k / 2], k % 2 == 0);
+            if f == 1 || f == 2 {
+                let d = &a.colour_signed[(f - 1) * PAIRS + k];
+                let top = a.tops[f * PAIRS + k];
+                add_normalized_half(acc, first, d, 1.0, top[0], how, scratch);
+                add_normalized_half(acc, false, d, -1.0, top[1], how, scratch);
+            } else if f == 0 {
+                let (m, top) = (&a.feature_maps[k], a.tops[k][0]);
+                add_normalized_half(acc, first, m, 1.0, top, how, scratch);
+            } else {
+                // |O_θ(c) − O_θ(s)|, made here into one reused map.
+                let (c, s) = pairs[k];
+                let (g, d, c0) = (
+                    &a.orientation_maps,
+                    &a.deep_orientation,
+                    a.scales.centres[0],
+                );
+                let (oc, os) = (orientation_at(g, d, c0, c), orientation_at(g, d, c0, s));
+                let top = across_scale(&oc[f - 3], &os[f - 3], cs, false, scratch);
+                add_normalized_half(acc, first, cs, 1.0, top[0], how, scratch);
+            }
+        }
+        // Across-scale addition at the saliency level (the coarsest
+        // centre). A pyramid step is linear, so stepping the sum of
+        // two levels down equals stepping each down and adding.
+        let [a0, a1, a2] = &*acc;
+        blur_down_into(a0, m, scratch);
+        add_into(m, a1, 1.0);
+        let mut s = Map::default();
+        blur_down_into(m, &mut s, scratch);
+        add_into(&mut s, a2, 1.0);
+        *out = if f >= 3 { normalize(&s, how) } else { s };
+    }
+    out
+}
+
+/// [`sums`] compiled for AVX2 (see [`compute_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sums_avx2(a: &Analysis) -> [Map; 7] {
+    sums(a)
+}
+
+impl Analysis {
     /// The saliency map under the top-down signal `bias` (the unbiased map with
     /// `Bias::default()`).
     pub fn saliency(&self, bias: &Bias) -> SaliencyMap {
@@ -557,6 +689,80 @@ impl Analysis {
             ior_radius: self.params.ior_radius * self.width.max(self.height) as f32,
         }
     }
+}
+
+/// The analysis proper: pyramids, Gabor pyramids, centre–surround maps.
+/// Inlined into the baseline and the AVX2 entry points alike, with every
+/// loop it calls, so that each is compiled for both.
+#[inline(always)]
+fn compute(a: &mut Analysis, img: &Image, scales: Scales) {
+    let levels = scales.levels;
+    let c0 = scales.centres[0];
+    let thresh = a.params.colour_threshold * intensity_max(img);
+    for p in a.pyramids.iter_mut() {
+        p.resize_with(levels, Map::default);
+    }
+    // Level 1 is kept when it is a centre or makes level 0's successor;
+    // otherwise level 2 is made from it row by row.
+    let keep_level1 = c0 <= 1;
+    first_step(
+        img,
+        thresh,
+        &mut a.pyramids,
+        c0 == 0,
+        keep_level1,
+        &mut a.scratch,
+    );
+    for p in a.pyramids.iter_mut() {
+        for l in if keep_level1 { 2 } else { 3 }..levels {
+            let (lo, hi) = p.split_at_mut(l);
+            blur_down_into(&lo[l - 1], &mut hi[0], &mut a.scratch);
+        }
+    }
+    // The Gabor pyramids, from the centres down (levels ≥ c0 + 4 always exist).
+    a.orientation_maps.resize_with(4, Default::default);
+    a.deep_orientation
+        .resize_with(levels - c0 - 4, Default::default);
+    for l in c0..levels {
+        let out = if l < c0 + 4 {
+            &mut a.orientation_maps[l - c0]
+        } else {
+            &mut a.deep_orientation[l - c0 - 4]
+        };
+        crate::gabor::oriented_into(&a.pyramids[0][l], out, &mut a.scratch);
+    }
+    let pairs = scales.pairs();
+    a.feature_maps.resize_with(PAIRS, Map::default);
+    a.colour_signed.resize_with(2 * PAIRS, Map::default);
+    a.tops.resize(3 * PAIRS, [0.0; 2]);
+    let (fm, sc, tops) = (&mut a.feature_maps, &mut a.scratch, &mut a.tops);
+    for (k, &(c, s)) in pairs.iter().enumerate() {
+        let p = &a.pyramids[0];
+        tops[k] = across_scale(&p[c], &p[s], &mut fm[k], false, sc);
+    }
+    // Colour keeps the sign of C(c) − S(s): red-centre and green-centre cells
+    // (blue and yellow likewise) are normalised apart, so that one red item
+    // among green ones is a single peak in its half (double opponency).
+    for f in 1..3 {
+        for (k, &(c, s)) in pairs.iter().enumerate() {
+            let p = &a.pyramids[f];
+            let i = (f - 1) * PAIRS + k;
+            let out = &mut a.colour_signed[i];
+            tops[PAIRS + i] = across_scale(&p[c], &p[s], out, true, sc);
+        }
+    }
+    // The orientation centre–surround maps are made when the sums are (only
+    // N(·) reads them, and GIST alone does not need them).
+    a.scales = scales;
+}
+
+/// [`compute`] compiled for AVX2: eight lanes per instruction instead of
+/// four. The arithmetic is the same, operation for operation (no fused
+/// multiply–add), so the results are the same bit for bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compute_avx2(a: &mut Analysis, img: &Image, scales: Scales) {
+    compute(a, img, scales)
 }
 
 impl SaliencyMap {
@@ -649,20 +855,22 @@ pub fn aoi(winner: (f32, f32), size: usize, within: Rect) -> Rect {
 
 /// |C(c) − S(s)| into `out`, the surround sampled at the centre's pixels
 /// (proportional position, so that rounding of odd sides never reads outside
-/// the surround); with `signed`, C(c) − S(s) into it as well.
+/// the surround); with `signed`, C(c) − S(s) instead. Returns the largest
+/// value of `out`, or with `signed` the largest of C − S and of S − C, each
+/// row's taken while it is in cache (N(·) needs them, and so does not scan
+/// the maps for them again).
+#[inline(always)]
 fn across_scale(
     centre: &Map,
     surround: &Map,
     out: &mut Map,
-    mut signed: Option<&mut Map>,
+    signed: bool,
     scratch: &mut Vec<f32>,
-) {
+) -> [f32; 2] {
+    let mut top = [f32::NEG_INFINITY; 2];
     let (w, h) = (centre.width, centre.height);
     let (sw, sh) = (surround.width, surround.height);
     out.reshape(w, h);
-    if let Some(s) = signed.as_deref_mut() {
-        s.reshape(w, h);
-    }
     let up = crate::image::scratch(scratch, w);
     let mut last = usize::MAX;
     for y in 0..h {
@@ -683,26 +891,25 @@ fn across_scale(
         }
         let row = y * w..(y + 1) * w;
         let c = &centre.data[row.clone()];
-        let o = &mut out.data[row.clone()];
-        match signed.as_deref_mut() {
-            Some(s) => {
-                let s = &mut s.data[row];
-                for x in 0..w {
-                    let d = c[x] - up[x];
-                    s[x] = d;
-                    o[x] = d.abs();
-                }
+        let o = &mut out.data[row];
+        if signed {
+            for x in 0..w {
+                o[x] = c[x] - up[x];
             }
-            None => {
-                for x in 0..w {
-                    o[x] = (c[x] - up[x]).abs();
-                }
+            top[0] = fmax(max_of(o), top[0]);
+            top[1] = fmax(-min_of(o), top[1]);
+        } else {
+            for x in 0..w {
+                o[x] = (c[x] - up[x]).abs();
             }
+            top[0] = fmax(max_of(o), top[0]);
         }
     }
+    top
 }
 
 /// max(0, sign · m) into `out`.
+#[inline(always)]
 fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
     out.reshape(m.width, m.height);
     for (o, v) in out.data.iter_mut().zip(&m.data) {
@@ -710,98 +917,7 @@ fn rectified_into(m: &Map, sign: f32, out: &mut Map) {
     }
 }
 
-/// The four oriented responses at one pixel from its 3 × 3 neighbourhood:
-/// rectified steerable second derivatives at 0°, 45°, 90° and 135° (the bar's
-/// long axis, angles counter-clockwise with y up), sharpened by subtracting
-/// the neighbouring angles.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn orient_px(
-    c: f32,
-    l: f32,
-    r: f32,
-    u: f32,
-    d: f32,
-    ul: f32,
-    ur: f32,
-    dl: f32,
-    dr: f32,
-) -> [f32; 4] {
-    let ixx = l - 2.0 * c + r;
-    let iyy = u - 2.0 * c + d;
-    let ixy = 0.25 * (dr + ul - ur - dl);
-    let mean = 0.5 * (ixx + iyy);
-    // A bar along θ curves most across it, along θ + 90°. With y down, the
-    // direction across a 45° bar is (1, 1)/√2.
-    let e = [iyy.abs(), (mean + ixy).abs(), ixx.abs(), (mean - ixy).abs()];
-    // The second derivative is tuned as cos²: a bar 45° off still gives half
-    // the response. Subtracting half the two neighbouring angles leaves each
-    // channel to bars within about 22° of its own angle.
-    [
-        relu(e[0] - 0.5 * (e[1] + e[3])),
-        relu(e[1] - 0.5 * (e[2] + e[0])),
-        relu(e[2] - 0.5 * (e[3] + e[1])),
-        relu(e[3] - 0.5 * (e[0] + e[2])),
-    ]
-}
-
-/// The oriented responses of a pyramid level into `out` (borders replicated).
-fn oriented_into(m: &Map, out: &mut [Map; 4]) {
-    let (w, h) = (m.width, m.height);
-    for o in out.iter_mut() {
-        o.reshape(w, h);
-    }
-    let [o0, o1, o2, o3] = out;
-    let d = &m.data;
-    for y in 0..h {
-        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        let (rm, r0, rp) = (
-            &d[ym * w..ym * w + w],
-            &d[y * w..y * w + w],
-            &d[yp * w..yp * w + w],
-        );
-        let row = y * w..(y + 1) * w;
-        let (d0, d1, d2, d3) = (
-            &mut o0.data[row.clone()],
-            &mut o1.data[row.clone()],
-            &mut o2.data[row.clone()],
-            &mut o3.data[row],
-        );
-        let mut put = |x: usize, e: [f32; 4]| {
-            d0[x] = e[0];
-            d1[x] = e[1];
-            d2[x] = e[2];
-            d3[x] = e[3];
-        };
-        let clamped = |x: usize| {
-            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            orient_px(
-                r0[x], r0[xm], r0[xp], rm[x], rp[x], rm[xm], rm[xp], rp[xm], rp[xp],
-            )
-        };
-        put(0, clamped(0));
-        if w > 1 {
-            put(w - 1, clamped(w - 1));
-        }
-        for x in 1..w.saturating_sub(1) {
-            put(
-                x,
-                orient_px(
-                    r0[x],
-                    r0[x - 1],
-                    r0[x + 1],
-                    rm[x],
-                    rp[x],
-                    rm[x - 1],
-                    rm[x + 1],
-                    rp[x - 1],
-                    rp[x + 1],
-                ),
-            );
-        }
-    }
-}
-
 fn add_into(a: &mut Map, b: &Map, k: f32) {
     for (x, y) in a.data.iter_mut().zip(&b.data) {
         *x += k * y;
@@ -816,6 +932,7 @@ fn scale(a: &mut Map, k: f32) {
 const FLAT: f32 = 1e-6;
 
 /// The normalisation operator N(·).
+#[inline(always)]
 pub fn normalize(m: &Map, how: Normalization) -> Map {
     match how {
         Normalization::MaxLocal => {
@@ -829,31 +946,61 @@ pub fn normalize(m: &Map, how: Normalization) -> Map {
 
 /// `acc += N(m)`. The map-maximum form is a scale factor, N(m) = m · (1 − m̄)² / max,
 /// so it is applied without building N(m).
+#[inline(always)]
 fn add_normalized(acc: &mut Map, m: &Map, how: Normalization, scratch: &mut Vec<f32>) {
+    add_normalized_half(acc, false, m, 1.0, max_of(&m.data), how, scratch)
+}
+
+/// `acc += N(max(0, sign · m))`, `top` being the largest value of sign · m
+/// (known from [`across_scale`]), without building the rectified map; with
+/// `first`, `acc = N(…)` (the same numbers as adding to zeros).
+#[inline(always)]
+fn add_normalized_half(
+    acc: &mut Map,
+    first: bool,
+    m: &Map,
+    sign: f32,
+    top: f32,
+    how: Normalization,
+    scratch: &mut Vec<f32>,
+) {
     match how {
         Normalization::MaxLocal => {
-            let k = max_local_factor(m, scratch);
+            let k = max_local_factor(m, sign, top.max(0.0), scratch);
             if k > 0.0 {
-                for (a, v) in acc.data.iter_mut().zip(&m.data) {
-                    *a += k * relu(*v);
+                let pairs = acc.data.iter_mut().zip(&m.data);
+                if first {
+                    pairs.for_each(|(a, v)| *a = k * relu(*v * sign));
+                } else {
+                    pairs.for_each(|(a, v)| *a += k * relu(*v * sign));
                 }
+            } else if first {
+                acc.data.fill(0.0);
             }
         }
         Normalization::Iterative { iterations } => {
-            add_into(acc, &normalize_iterative(m, iterations), 1.0)
+            let mut half = Map::default();
+            rectified_into(m, sign, &mut half);
+            let n = normalize_iterative(&half, iterations);
+            if first {
+                acc.data.copy_from_slice(&n.data);
+            } else {
+                add_into(acc, &n, 1.0)
+            }
         }
     }
 }
 
-/// The factor of the map-maximum normalisation: scale to [0, 1], then
-/// multiply by (1 − m̄)², m̄ the mean of the other local maxima above a tenth
-/// of the maximum (Itti, Koch & Niebur 1998). 0 for a flat map.
-fn max_local_factor(m: &Map, scratch: &mut Vec<f32>) -> f32 {
-    let hi = m.max();
+/// The factor of the map-maximum normalisation of max(0, sign · m), whose
+/// largest value is `hi`: scale to [0, 1], then multiply by (1 − m̄)², m̄
+/// the mean of the other local maxima above a tenth of the maximum (Itti,
+/// Koch & Niebur 1998). 0 for a flat map.
+#[inline(always)]
+fn max_local_factor(m: &Map, sign: f32, hi: f32, scratch: &mut Vec<f32>) -> f32 {
     if hi <= FLAT || !hi.is_finite() {
         return 0.0;
     }
-    let mbar = mean_other_local_maxima(m, 0.1 * hi, scratch) / hi;
+    let mbar = mean_other_local_maxima(m, sign, hi, 0.1 * hi, scratch) / hi;
     (1.0 - mbar) * (1.0 - mbar) / hi
 }
 
@@ -879,17 +1026,23 @@ fn normalize_iterative(m: &Map, iterations: usize) -> Map {
     out
 }
 
-/// Mean of the local maxima above `thresh` (> 0), leaving out the global
-/// maximum. A plateau counts once: a pixel is a maximum when it beats its
+/// Mean of the local maxima of max(0, sign · m) above `thresh` (> 0),
+/// leaving out the global maximum `gmax`. A plateau counts once: a pixel is a maximum when it beats its
 /// neighbours already scanned (row by row) and is not beaten by those still
 /// to come. The first pixel holding the global maximum is always such a
 /// maximum, so it is left out by subtracting it from the sum.
-fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 {
+#[inline(always)]
+fn mean_other_local_maxima(
+    m: &Map,
+    sign: f32,
+    gmax: f32,
+    thresh: f32,
+    scratch: &mut Vec<f32>,
+) -> f32 {
     let (w, h) = (m.width, m.height);
     if w == 0 || h == 0 {
         return 0.0;
     }
-    let gmax = max_of(&m.data);
     // The map laid out flat with a border of −∞ (one column between rows, a
     // row above and below), so that one loop over the whole buffer visits
     // every pixel with all eight neighbours at fixed offsets; beside it, the
@@ -900,7 +1053,9 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
     pad[..pw + 1].fill(f32::NEG_INFINITY);
     for y in 0..h {
         let at = (y + 1) * pw + 1;
-        pad[at..at + w].copy_from_slice(&m.data[y * w..(y + 1) * w]);
+        for (p, v) in pad[at..at + w].iter_mut().zip(&m.data[y * w..(y + 1) * w]) {
+            *p = relu(*v * sign);
+        }
         pad[at + w] = f32::NEG_INFINITY;
     }
     pad[(h + 1) * pw + 1..].fill(f32::NEG_INFINITY);
@@ -925,14 +1080,17 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
         &r3[start - pw..start - pw + n],
         &r3[start + pw..start + pw + n],
     );
-    // Eight partial sums side by side, so that the scan vectorises.
-    let (mut sum, mut count) = ([0.0f32; 8], [0u32; 8]);
+    // Eight partial sums and counts side by side, so that the scan
+    // vectorises; the counts are kept as floats (exact below 2²⁴) and the
+    // test as selects, which the compiler turns into vector compares and
+    // masks (boolean arithmetic it left scalar).
+    let (mut sum, mut count) = ([0.0f32; 8], [0.0f32; 8]);
     #[inline(always)]
-    fn visit(v: f32, earlier: f32, later: f32, thresh: f32, sum: &mut f32, count: &mut u32) {
+    fn visit(v: f32, earlier: f32, later: f32, thresh: f32, sum: &mut f32, count: &mut f32) {
         // Earlier neighbours must be strictly lower, later ones not higher.
-        let hit = (v > thresh) & (v > earlier) & (v >= later);
-        *sum += f32::from_bits(v.to_bits() & 0u32.wrapping_sub(hit as u32));
-        *count += hit as u32;
+        let hit = v > thresh && v > earlier && v >= later;
+        *sum += if hit { v } else { 0.0 };
+        *count += if hit { 1.0 } else { 0.0 };
     }
     let chunks = mid
         .chunks_exact(8)
@@ -949,7 +1107,7 @@ fn mean_other_local_maxima(m: &Map, thresh: f32, scratch: &mut Vec<f32>) -> f32 
         let (earlier, later) = (fmax(up[x], left[x]), fmax(right[x], down[x]));
         visit(mid[x], earlier, later, thresh, &mut sum[0], &mut count[0]);
     }
-    let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<u32>());
+    let (sum, count) = (sum.iter().sum::<f32>(), count.iter().sum::<f32>() as u32);
     if count <= 1 || gmax <= thresh {
         return 0.0;
     }

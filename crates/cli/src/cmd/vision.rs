@@ -44,8 +44,8 @@ pub struct GistArgs {
 
 #[derive(Args)]
 pub struct SearchArgs {
-    /// Displays per (target kind, set size).
-    #[arg(long, default_value_t = 20)]
+    /// Displays per (target kind, set size): 6 set sizes, so 240 per kind by default.
+    #[arg(long, default_value_t = 40)]
     trials: usize,
     /// Seed of the display layouts.
     #[arg(long, default_value_t = 1)]
@@ -168,7 +168,7 @@ pub fn search(args: SearchArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials 0: give at least one display per set size");
     }
-    let r = search_arrays(args.trials, args.seed);
+    let r = search_arrays(args.trials, args.seed)?;
     print!("{}", glance_report::experiments::search::markdown(&r));
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)

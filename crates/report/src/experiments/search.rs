@@ -1,39 +1,20 @@
-//! The report of the search arrays: the table of fixations, and the plot of
-//! fixations to the target against the number of distractors.
+//! The report of the search arrays: the table of pop-out rates, fixations and
+//! slopes with their intervals, and the plot of fixations to the target
+//! against the set size.
 
 use std::path::Path;
 
 use glance_lab::folder::write_file;
 use glance_lab::search::SearchResult;
 
-use crate::plot::DrawResult;
 use crate::{Result, error::draw_error};
 
 /// The Markdown image of the plot [`write()`] draws.
 pub const SLOPES_IMAGE: &str = "![fixations to the target against N](search-slopes.png)";
 
-/// A Markdown table.
+/// The Markdown table (written by the vision crate with the statistics it computes).
 pub fn markdown(r: &SearchResult) -> String {
-    let mut s = format!(
-        "Mean fixations of the unbiased model until it lands on the target ({} displays per cell, ± s.d.; a miss counts as N + 1):\n\n| target | ",
-        r.trials
-    );
-    for n in &r.ns {
-        s.push_str(&format!("N = {n} | "));
-    }
-    s.push_str("slope (fixations per distractor) |\n|---|");
-    for _ in &r.ns {
-        s.push_str("---|");
-    }
-    s.push_str("---|\n");
-    for r in &r.rows {
-        s.push_str(&format!("| {} | ", r.kind.name()));
-        for (m, sd) in r.mean.iter().zip(&r.sd) {
-            s.push_str(&format!("{m:.2} ± {sd:.2} | "));
-        }
-        s.push_str(&format!("{:.3} |\n", r.slope));
-    }
-    s
+    r.0.markdown()
 }
 
 /// Write `search.md` and the plot `search-slopes.png`/`.svg` into `dir`.
@@ -53,9 +34,11 @@ pub fn write(r: &SearchResult, dir: &Path) -> Result<()> {
     })
 }
 
-/// Fixations to the target against N, one line per target kind, with a
-/// ±1 s.d. band: flat for feature targets, rising for the conjunction.
-fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
+/// Fixations to the target against the set size, one line per target
+/// kind with the 95% band of its means, and each kind's first-fixation
+/// rate and slope with their intervals in the legend: flat for feature
+/// targets, rising for the conjunction.
+fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> crate::plot::DrawResult<()> {
     use plotters::prelude::*;
     fn draw<DB: DrawingBackend>(
         r: &SearchResult,
@@ -65,16 +48,16 @@ fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let x_max = r.ns.iter().copied().max().unwrap_or(1) as f64;
+        let x_max = r.set_sizes.iter().copied().max().unwrap_or(1) as f64;
         let y_max = r
             .rows
             .iter()
-            .flat_map(|row| row.mean.iter().zip(&row.sd).map(|(m, s)| m + s))
+            .flat_map(|row| row.mean_ci.iter().map(|c| c.1))
             .fold(2.0f64, f64::max);
         let mut chart = ChartBuilder::on(&root)
             .caption(
                 format!(
-                    "Search: fixations to the target ({} displays per point, ±1 s.d.)",
+                    "Search: fixations to the target ({} displays per point, 95% intervals)",
                     r.trials
                 ),
                 ("sans-serif", 18),
@@ -85,7 +68,7 @@ fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
             .build_cartesian_2d(0.0..x_max + 2.0, 0.0..y_max * 1.05)?;
         chart
             .configure_mesh()
-            .x_desc("distractors N")
+            .x_desc("items (set size)")
             .x_label_formatter(&|x| format!("{x:.0}"))
             .y_desc("fixations to the target")
             .y_label_formatter(&|y| format!("{y:.0}"))
@@ -94,12 +77,12 @@ fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
             .draw()?;
         for (i, row) in r.rows.iter().enumerate() {
             let color = crate::plot::PALETTE[i % crate::plot::PALETTE.len()];
-            let xs: Vec<f64> = r.ns.iter().map(|&n| n as f64).collect();
-            let upper = xs.iter().zip(row.mean.iter().zip(&row.sd));
-            let band: Vec<(f64, f64)> = upper
+            let xs: Vec<f64> = r.set_sizes.iter().map(|&n| n as f64).collect();
+            let ci = xs.iter().zip(&row.mean_ci);
+            let band: Vec<(f64, f64)> = ci
                 .clone()
-                .map(|(&x, (m, s))| (x, m + s))
-                .chain(upper.rev().map(|(&x, (m, s))| (x, (m - s).max(0.0))))
+                .map(|(&x, c)| (x, c.1))
+                .chain(ci.rev().map(|(&x, c)| (x, c.0.max(0.0))))
                 .collect();
             chart.draw_series(std::iter::once(Polygon::new(
                 band,
@@ -108,7 +91,16 @@ fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> DrawResult<()> {
             let pts: Vec<(f64, f64)> = xs.iter().copied().zip(row.mean.iter().copied()).collect();
             chart
                 .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
-                .label(format!("{} (slope {:.3})", row.kind.name(), row.slope))
+                .label(format!(
+                    "{}: first fixation {:.1}% [{:.1}, {:.1}], slope {:.3} [{:.3}, {:.3}]",
+                    row.kind.name(),
+                    100.0 * row.rate,
+                    100.0 * row.rate_ci.0,
+                    100.0 * row.rate_ci.1,
+                    row.slope,
+                    row.slope_ci.0,
+                    row.slope_ci.1
+                ))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                 });

@@ -148,9 +148,14 @@ pub fn terminal(v: &VisualSection) -> String {
     ));
     for r in &v.search.rows {
         s.push_str(&format!(
-            "  search slope, {} target: {:.3} fixations per distractor\n",
+            "  search, {} target: first fixation on it {:.1}% [{:.1}, {:.1}]; slope {:.3} [{:.3}, {:.3}] fixations per item\n",
             r.kind.name(),
-            r.slope
+            100.0 * r.rate,
+            100.0 * r.rate_ci.0,
+            100.0 * r.rate_ci.1,
+            r.slope,
+            r.slope_ci.0,
+            r.slope_ci.1
         ));
     }
     s
