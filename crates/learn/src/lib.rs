@@ -1,8 +1,10 @@
 //! # glance-learn: the RL box of the paper's loop
 //!
-//! Tabular learning over a discrete state index and a discrete action index. It
-//! knows nothing of driving, cells or pixels: the caller turns its world into a
-//! state number and an action number, and a critic's reward into an `f64`.
+//! The "RL" box of Fig. 1: tabular learning over a discrete state index and a
+//! discrete action index. It knows nothing of driving, cells or pixels: the
+//! caller (the core's one training loop) turns its world into a state number
+//! and an action number, and a critic's reward into an `f64`. A leaf of the
+//! workspace: it depends on no other glance crate, and only the core uses it.
 //!
 //! An [`Agent`] is made from one [`AgentParams`] (method, step size, discount,
 //! exploration, initial values), checked once by [`Agent::new`]. The episode
