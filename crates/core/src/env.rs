@@ -66,7 +66,7 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     /// Start an episode: a random start pose and light phases. The first state
     /// attends nothing (its sign digits are 9), except for the oracle's.
     pub fn reset(&mut self) -> usize {
-        self.ws = self.world.reset(&mut self.rng);
+        self.world.reset_into(&mut self.ws, &mut self.rng);
         let first = self.actions.first_look();
         self.state = self.perception.perceive(self.world, &self.ws, first);
         self.state

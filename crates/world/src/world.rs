@@ -322,15 +322,25 @@ impl World {
     /// A fresh episode: a start cell drawn uniformly, a heading drawn uniformly
     /// among those with road ahead, and every phase drawn at random.
     pub fn reset<R: Rng>(&self, rng: &mut R) -> WorldState {
-        let cell = &self.start_cells[rng.random_range(0..self.start_cells.len())];
-        let pose = cell[rng.random_range(0..cell.len())];
         let mut state = WorldState {
-            pose,
+            pose: 0,
             phase: Vec::with_capacity(self.signals.len()),
             next_flip: Vec::with_capacity(self.signals.len()),
             t: 0,
             road_users: None,
         };
+        self.reset_into(&mut state, rng);
+        state
+    }
+
+    /// [`World::reset`] into an existing state, reusing its buffers: the same
+    /// random draws and the same state, without allocating every episode.
+    pub fn reset_into<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
+        let cell = &self.start_cells[rng.random_range(0..self.start_cells.len())];
+        state.pose = cell[rng.random_range(0..cell.len())];
+        state.phase.clear();
+        state.next_flip.clear();
+        state.t = 0;
         for _ in 0..self.signals.len() {
             state.phase.push(rng.random_range(0..2u8));
             let wait = self.flip_wait(rng);
@@ -338,10 +348,10 @@ impl World {
         }
         // Road users are drawn after everything the paper's maps draw, so that
         // a map without them consumes the same numbers as before they existed.
-        if let Some(roads) = &self.roads {
-            roads.reset(&mut state, rng);
+        match &self.roads {
+            Some(roads) => roads.reset(state, rng),
+            None => state.road_users = None,
         }
-        state
     }
 
     /// A state with the agent on the first start pose and every N–S light green,
