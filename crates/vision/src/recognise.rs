@@ -271,6 +271,11 @@ pub struct Layout {
 impl Layout {
     /// Train by full-batch gradient descent on (GIST, occupancy bits) samples.
     pub fn train(samples: &[(Vec<f32>, u8)], iterations: usize) -> Layout {
+        let samples: Vec<(Vec<f32>, u8)> = samples
+            .iter()
+            .map(|(x, bits)| (x.iter().map(|&v| log_feature(v)).collect(), *bits))
+            .collect();
+        let samples = &samples[..];
         let d = samples.first().map_or(0, |s| s.0.len());
         let n = samples.len().max(1) as f32;
         let mut mean = vec![0.0f32; d];
@@ -331,14 +336,25 @@ impl Layout {
 
     /// The six occupancy bits read from a GIST vector, `FL` most significant.
     pub fn occupancy(&self, gist: &[f32]) -> u8 {
+        let x: Vec<f32> = gist.iter().map(|&v| log_feature(v)).collect();
         let mut out = 0u8;
         for w in &self.weights {
             let d = w.len() - 1;
-            let s = w[d] + dot(&w[..d], gist);
+            let s = w[d] + dot(&w[..d], &x);
             out = out << 1 | (s > 0.0) as u8;
         }
         out
     }
+}
+
+/// Scale below which the layout reader's compression is linear.
+const LOG_SCALE: f32 = 1e-4;
+
+/// A GIST number as the layout reader sees it: its logarithm, so that the
+/// regressions weigh ratios of Gabor amplitudes (a road's weak texture against
+/// a façade's) rather than their differences, which the brightest tiles dominate.
+fn log_feature(v: f32) -> f32 {
+    (v / LOG_SCALE).asinh()
 }
 
 fn sigmoid(x: f32) -> f32 {
