@@ -194,3 +194,39 @@ fn the_spatial_prior_puts_the_aoi_on_the_light_despite_a_more_salient_billboard(
         "a distractor won bottom-up on {billboard_wins} of 80"
     );
 }
+
+/// Why the top-down bias matters: with a lit light on `FR` and a distractor
+/// (a red or green billboard, or a bright car) on every other tile, the
+/// unbiased saliency map's winner misses the light on a share of the scenes,
+/// while the spatial prior on `FR` always finds it. Measured on 400 scenes:
+/// bottom-up 347/400 (86.8%), top-down 400/400. In the agent's own scenes
+/// at a crossing the other tiles are mostly road, and there the unbiased
+/// winner is the light almost always (see docs/visual.md).
+#[test]
+fn competing_distractors_draw_bottom_up_attention_off_the_light_but_not_top_down() {
+    use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
+    use glance_vision::render::{building_or_distractor, random_scene, render_into};
+    use glance_vision::rng::SplitMix;
+    let p = RenderParams::default();
+    let (w, h) = p.size();
+    let mut img = Image::new(w, h).unwrap();
+    let ap = AttendParams::new(p.tile);
+    let (mut bottom_up, mut top_down) = (0, 0);
+    let n = 400;
+    for i in 0..n {
+        let mut s = SplitMix(i * 7919 + 1);
+        let mut scene = random_scene(i, 0.0, 1.0);
+        for tile in scene.tiles.iter_mut() {
+            tile.content = building_or_distractor(&mut s, 1.0);
+        }
+        let lamp = if i % 2 == 0 { Lamp::Red } else { Lamp::Green };
+        scene.tiles[2].content = Content::LightFront(lamp);
+        render_into(&scene, &p, i, &mut img);
+        let a = analyse(&img, &Params::default()).unwrap();
+        bottom_up += (attend_bottom_up(&a, &ap).0 == 2) as u64;
+        top_down += (attend_top_down(&a, 2, &ap).0 == 2) as u64;
+    }
+    println!("AOI on the light: bottom-up {bottom_up}/{n}, top-down {top_down}/{n}");
+    assert!(top_down * 100 >= 99 * n, "top-down {top_down}/{n}");
+    assert!(bottom_up * 100 <= 93 * n, "bottom-up {bottom_up}/{n}");
+}

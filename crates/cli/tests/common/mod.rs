@@ -64,15 +64,6 @@ pub fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     out
 }
 
-/// The stated margin of the visual tests (`tests/visual.rs`, and the learners
-/// experiment's visual arms in `tests/experiments.rs`), per seed: the
-/// bottom-up-only agent recovers at least one Table 2 row fewer, or runs at
-/// least one more red light in the evaluation, than the top-down agent.
-/// Arguments are per-seed means of (full Table 2 rows, red lights), top-down first.
-pub fn bottom_up_does_worse(top: (f64, f64), bottom: (f64, f64)) -> bool {
-    bottom.0 <= top.0 - 1.0 || bottom.1 >= top.1 + 1.0
-}
-
 /// Write every file of a finished reproduction as `glance reproduce` does:
 /// the lab's CSV files, each run's `rules.md` and curve, the report, the page.
 pub fn write_reproduction(r: &glance_lab::reproduce::Reproduction) {
