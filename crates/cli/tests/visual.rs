@@ -141,8 +141,9 @@ fn the_visual_agent_learns_table2_top_down_and_bottom_up_alike_on_its_own_scenes
     // With the Gabor orientation channel (issue 16) the lit light is the
     // unbiased winner in almost every scene the agent meets at a crossing
     // (the tiles around it are road), so the bottom-up-only agent learns
-    // Table 2 too: on its 5 seeds all four rows, 0.4 red lights per seed, its
-    // AOI on the light in 99.9% of the looks (top-down: 10/10 seeds, 0.5, 99.9%).
+    // Table 2 too. Measured 2026-12-18: on its 5 seeds all four rows, 1.0 red
+    // lights per seed, its AOI on the light in 99.9% of the looks (top-down:
+    // all four rows on 10 of 10 seeds, 0.7 red lights, 99.8%).
     // What top-down attention buys when distractors do compete is measured
     // without learning in glance-vision's tests/saliency.rs. Stated margins:
     // the bottom-up agent still learns at least three rows per seed, and its
