@@ -310,6 +310,11 @@ impl SetActions {
     pub fn n_choices(&self) -> usize {
         self.choices.len()
     }
+
+    /// The attention set of choice `c` (`c < n_choices()`; the empty set beyond).
+    pub fn choice(&self, c: usize) -> Look {
+        self.choices.get(c).copied().unwrap_or(Look::NONE)
+    }
 }
 
 impl ActionSpace for SetActions {

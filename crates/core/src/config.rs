@@ -297,6 +297,9 @@ pub struct Config {
     pub red_light_reward: f64,
     /// Traffic critic: added for a non-Null attention.
     pub attention_reward: f64,
+    /// Both critics, on maps with road users: a collision with a car or a
+    /// pedestrian (replaces every other reward of the step, like `off_road_reward`).
+    pub collision_reward: f64,
 }
 
 impl Default for Config {
@@ -343,6 +346,7 @@ impl Default for Config {
             stop_reward: -0.5,
             red_light_reward: -10.0,
             attention_reward: -0.05,
+            collision_reward: -20.0,
         }
     }
 }
@@ -482,6 +486,7 @@ impl Config {
             ("stop_reward", self.stop_reward),
             ("red_light_reward", self.red_light_reward),
             ("attention_reward", self.attention_reward),
+            ("collision_reward", self.collision_reward),
             ("q_init", self.q_init),
         ] {
             if !v.is_finite() {

@@ -2,15 +2,19 @@
 //!
 //! Two critics: the paper's designer rules (Table 2, read from a TOML file) and
 //! a traffic critic that judges only consequences. Off-road earns
-//! `off_road_reward` under both, replacing every other reward of the step.
+//! `off_road_reward` under both, replacing every other reward of the step, and
+//! a collision with a road user `collision_reward` (it wins over off-road when
+//! both happen in one step: a red-running car hit the agent as it tried to leave).
+//! The world never pays: it only says what happened ([`StepOutcome`]).
 
 use glance_world::{Action, Attention, Motor, StepOutcome};
 use serde::Deserialize;
 
 use std::borrow::Cow;
 
-use crate::action::{ActionSpace, Look, PaperActions};
+use crate::action::{ActionSpace, Look, PaperActions, Sight};
 use crate::config::Config;
+use crate::perception::{Perception, RoadView};
 use crate::state;
 
 /// The built-in rules: Table 2 of the paper, the file `rules/table2.toml`
@@ -19,6 +23,13 @@ pub const TABLE2_RULES: &str = include_str!("../../../rules/table2.toml");
 
 /// What the built-in rules file is called in messages.
 pub const TABLE2_NAME: &str = "<built-in Table 2 rules>";
+
+/// The built-in rules of a map with road users, the file `rules/road-users.toml`
+/// (its states are those of [`RoadView`] with one attended cell).
+pub const ROAD_USERS_RULES: &str = include_str!("../../../rules/road-users.toml");
+
+/// What the built-in road-user rules file is called in messages.
+pub const ROAD_USERS_NAME: &str = "<built-in road-user rules>";
 
 /// One designer rule: in `state`, `action` earns `reward`.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,8 +68,71 @@ struct RuleEntry {
     comment: String,
 }
 
-/// Parse a rules file; `file` names it in error messages.
+/// Parse a rules file of the paper's seven-digit states; `file` names it in error messages.
 pub fn parse_rules(file: &str, src: &str) -> Result<Vec<Rule>, RulesError> {
+    parse_rules_for(file, src, StateFormat::Paper)
+}
+
+/// The states a rules file names: the paper's seven digits, or the states of a
+/// map with road users ([`RoadView`] of one attended cell).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateFormat {
+    /// Six occupancy digits and a sign digit 9, 2 or 3.
+    Paper,
+    /// Six occupancy digits, then `9` or `D@LOC` (see [`crate::perception::road`]).
+    RoadUsers,
+}
+
+impl StateFormat {
+    /// The state index of a printed state, if it is one.
+    pub fn parse(self, code: &str) -> Option<usize> {
+        match self {
+            StateFormat::Paper => state::parse(code),
+            StateFormat::RoadUsers => RoadView::new(Sight::Cells(1)).parse(code),
+        }
+    }
+
+    /// A state index as printed.
+    pub fn format(self, s: usize) -> String {
+        match self {
+            StateFormat::Paper => state::format(s),
+            StateFormat::RoadUsers => RoadView::new(Sight::Cells(1)).format(s),
+        }
+    }
+
+    /// Number of states.
+    pub fn n_states(self) -> usize {
+        match self {
+            StateFormat::Paper => state::N_STATES,
+            StateFormat::RoadUsers => RoadView::new(Sight::Cells(1)).n_states(),
+        }
+    }
+
+    fn what(self) -> &'static str {
+        match self {
+            StateFormat::Paper => "a seven-digit state",
+            StateFormat::RoadUsers => "a state of a map with road users",
+        }
+    }
+
+    fn fix(self) -> &'static str {
+        match self {
+            StateFormat::Paper => {
+                "write six occupancy digits 0/1 (FL FF FR L F R) and a sign digit 9, 2 or 3"
+            }
+            StateFormat::RoadUsers => {
+                "write six occupancy digits 0/1 (FL FF FR L F R), then 9 (nothing attended) or D@LOC: the attended location and what is there, 9 nothing, 2 red or 3 green on a building, 4 car or 5 pedestrian on a road (e.g. 1010002@FR, 0001014@F)"
+            }
+        }
+    }
+}
+
+/// Parse a rules file whose states are in `format`; `file` names it in error messages.
+pub fn parse_rules_for(
+    file: &str,
+    src: &str,
+    format: StateFormat,
+) -> Result<Vec<Rule>, RulesError> {
     let at = |offset: usize, what: String, fix: &str| {
         let (line, col) = crate::config::line_col(src, offset);
         RulesError(format!("{file}:{line}:{col}: {what}; {fix}"))
@@ -74,11 +148,11 @@ pub fn parse_rules(file: &str, src: &str) -> Result<Vec<Rule>, RulesError> {
     let mut rules: Vec<Rule> = Vec::new();
     for (i, entry) in parsed.rule.into_iter().enumerate() {
         let s = entry.state.get_ref();
-        let st = state::parse(s).ok_or_else(|| {
+        let st = format.parse(s).ok_or_else(|| {
             at(
                 entry.state.span().start,
-                format!("state {s:?} is not a seven-digit state"),
-                "write six occupancy digits 0/1 (FL FF FR L F R) and a sign digit 9, 2 or 3",
+                format!("state {s:?} is not {}", format.what()),
+                format.fix(),
             )
         })?;
         let motor = Motor::parse(entry.action.get_ref()).ok_or_else(|| {
@@ -143,6 +217,7 @@ pub enum Critic {
         wrong: f64,
         default: f64,
         off_road: f64,
+        collision: f64,
         /// The same rewards, compiled for the paper's 28 actions (see [`Payoff`]).
         paper: Vec<f64>,
     },
@@ -154,14 +229,21 @@ pub enum Critic {
         /// Added once per attended cell (0 when the agent does not choose: the oracle).
         per_cell: f64,
         off_road: f64,
+        collision: f64,
     },
 }
 
 impl Critic {
-    /// The rule critic for `rules`, with the rewards of `config`.
+    /// The rule critic for `rules` over the paper's states, with the rewards of `config`.
     pub fn rules(rules: &[Rule], config: &Config) -> Critic {
-        let mut table = vec![None; state::N_STATES];
-        for r in rules {
+        Critic::rules_over(rules, config, state::N_STATES)
+    }
+
+    /// The rule critic for `rules` over states `0..n_states` (the rules' states
+    /// must be below it), with the rewards of `config`.
+    pub fn rules_over(rules: &[Rule], config: &Config, n_states: usize) -> Critic {
+        let mut table = vec![None; n_states];
+        for r in rules.iter().filter(|r| r.state < n_states) {
             table[r.state] = Some((
                 key(r.action.motor, Look::attention(r.action.attention)),
                 r.reward,
@@ -172,9 +254,10 @@ impl Critic {
             wrong: config.wrong_rule_reward,
             default: config.default_reward,
             off_road: config.off_road_reward,
+            collision: config.collision_reward,
             paper: Vec::new(),
         };
-        let paper = Payoff::tabulate(&critic, &PaperActions, state::N_STATES);
+        let paper = Payoff::tabulate(&critic, &PaperActions, n_states);
         if let Critic::Rules { paper: p, .. } = &mut critic {
             *p = paper;
         }
@@ -194,6 +277,7 @@ impl Critic {
                 0.0
             },
             off_road: config.off_road_reward,
+            collision: config.collision_reward,
         }
     }
 
@@ -206,9 +290,12 @@ impl Critic {
                 wrong,
                 default,
                 off_road,
+                collision,
                 ..
             } => {
-                if out.off_road {
+                if out.collision {
+                    *collision
+                } else if out.off_road {
                     *off_road
                 } else {
                     match table[s] {
@@ -224,7 +311,11 @@ impl Critic {
                 red_light,
                 per_cell,
                 off_road,
+                collision,
             } => {
+                if out.collision {
+                    return *collision;
+                }
                 if out.off_road {
                     return *off_road;
                 }
@@ -257,11 +348,15 @@ pub struct Payoff<'a> {
     /// Actions per state in the table, or 0 when the reward does not depend on the state.
     stride: usize,
     off_road: f64,
+    collision: f64,
 }
 
 impl<'a> Payoff<'a> {
     /// `critic` compiled for `actions` over states `0..n_states`.
     pub fn new<A: ActionSpace>(critic: &'a Critic, actions: &A, n_states: usize) -> Payoff<'a> {
+        let collision = match critic {
+            Critic::Rules { collision, .. } | Critic::Traffic { collision, .. } => *collision,
+        };
         match critic {
             Critic::Rules {
                 paper, off_road, ..
@@ -274,17 +369,20 @@ impl<'a> Payoff<'a> {
                     table: Cow::Borrowed(paper),
                     stride: actions.n_actions(),
                     off_road: *off_road,
+                    collision,
                 }
             }
             Critic::Rules { off_road, .. } => Payoff {
                 table: Cow::Owned(Payoff::tabulate(critic, actions, n_states)),
                 stride: actions.n_actions(),
                 off_road: *off_road,
+                collision,
             },
             Critic::Traffic { off_road, .. } => Payoff {
                 table: Cow::Owned(Payoff::tabulate(critic, actions, 1)),
                 stride: 0,
                 off_road: *off_road,
+                collision,
             },
         }
     }
@@ -311,8 +409,12 @@ impl<'a> Payoff<'a> {
     /// The reward for action index `a` taken in state `s`, whose move did `out`.
     #[inline(always)]
     pub fn reward(&self, s: usize, a: usize, out: StepOutcome) -> f64 {
-        if out.off_road {
-            self.off_road
+        if out.off_road | out.collision {
+            if out.collision {
+                self.collision
+            } else {
+                self.off_road
+            }
         } else {
             self.table[(s * self.stride + a) * 2 + out.red_light as usize]
         }

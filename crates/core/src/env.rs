@@ -210,6 +210,7 @@ where
         m.off_road += t.outcome.off_road as u32;
         m.red_lights += t.outcome.red_light as u32;
         m.signal_entries += t.outcome.signal_entry as u32;
+        m.collisions += t.outcome.collision as u32;
         env.actions.count_look(a, &mut m.attention);
         observer.step(s, a, &t, env.world_state());
         s = t.state;

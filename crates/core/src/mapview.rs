@@ -222,6 +222,10 @@ pub const FOV_COLOUR: Rgb = [40, 210, 255];
 pub const ATTEND_COLOUR: Rgb = [255, 214, 0];
 pub const AGENT_COLOUR: Rgb = [255, 120, 30];
 pub const OUTLINE: Rgb = [20, 20, 24];
+/// The other cars of a map with road users.
+pub const CAR_COLOUR: Rgb = [60, 90, 235];
+/// Pedestrians on crossings.
+pub const PEDESTRIAN_COLOUR: Rgb = [235, 40, 160];
 
 /// The whole map top-down at one moment: the lights in their current phases
 /// (each lit as its governed approach sees it), the agent (cell and heading),
@@ -298,6 +302,7 @@ impl Canvas {
                 ATTEND_COLOUR,
             );
         }
+        draw_road_users(&mut img, world, ws);
         draw_agent(&mut img, pos, heading);
         img
     }
@@ -405,6 +410,34 @@ fn road_markings(img: &mut Picture, map: &Map, pos: glance_world::Pos) {
     }
     if map.starts().contains(&pos) {
         fill_rect(img, cx - 3, cy - 3, cx + 3, cy + 3, [120, 220, 210]);
+    }
+}
+
+/// The other road users of `ws`: each car a smaller arrow-head along its
+/// heading, shifted to the right of the cell's middle (its lane: oncoming cars
+/// pass side by side), each pedestrian a square on its crossing.
+fn draw_road_users(img: &mut Picture, world: &World, ws: &WorldState) {
+    let t = FRAME_TILE as i64;
+    for (pos, heading) in world.car_poses(ws) {
+        let (x0, y0) = cell_xy(pos);
+        let (ry, rx) = heading.right();
+        let shift = t / 6;
+        draw_arrow(
+            img,
+            (
+                x0 + t / 2 + rx as i64 * shift,
+                y0 + t / 2 + ry as i64 * shift,
+            ),
+            heading,
+            t * 3 / 10,
+            CAR_COLOUR,
+        );
+    }
+    for pos in world.pedestrian_cells(ws) {
+        let (x0, y0) = cell_xy(pos);
+        let (a, b) = (t * 3 / 8, t * 5 / 8);
+        fill_rect(img, x0 + a - 1, y0 + a - 1, x0 + b + 1, y0 + b + 1, OUTLINE);
+        fill_rect(img, x0 + a, y0 + a, x0 + b, y0 + b, PEDESTRIAN_COLOUR);
     }
 }
 

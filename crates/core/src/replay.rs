@@ -152,6 +152,13 @@ pub fn greedy_episodes(
         Preset::Visual(_) => {
             episodes_of(setup, setup.visual(STREAM_EVAL)?, PaperActions, q, episodes)
         }
+        Preset::Roads(_) => episodes_of(
+            setup,
+            setup.road_view(STREAM_EVAL)?,
+            setup.set_actions(),
+            q,
+            episodes,
+        ),
     }
 }
 

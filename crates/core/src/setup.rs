@@ -12,10 +12,13 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::action::{ActionSpace, Look, PaperActions, SetActions, Sight};
 use crate::config::{Config, ConfigError, CriticKind, PerceptionKind};
-use crate::critic::{Critic, Rule, RulesError, TABLE2_NAME, TABLE2_RULES, parse_rules};
+use crate::critic::{
+    Critic, ROAD_USERS_NAME, ROAD_USERS_RULES, Rule, RulesError, StateFormat, TABLE2_NAME,
+    TABLE2_RULES, parse_rules_for,
+};
 use crate::env::Env;
 use crate::perception::visual::{AttentionMode, Classifiers, Visual, VisualParams};
-use crate::perception::{Perception, Signs, Symbolic};
+use crate::perception::{Perception, RoadView, Signs, Symbolic};
 
 /// The random generator of every stream.
 pub type Rng = Xoshiro256PlusPlus;
@@ -66,12 +69,22 @@ pub fn load_map(name: &str) -> Result<Map, SetupError> {
 
 /// The rules of a configuration: its file, or the built-in Table 2 when `path` is empty.
 pub fn load_rules(path: &str) -> Result<Vec<Rule>, SetupError> {
+    load_rules_for(path, StateFormat::Paper)
+}
+
+/// The rules of a configuration whose states are in `format`: its file, or
+/// when `path` is empty the built-in rules of that format (Table 2 for the
+/// paper's states, `rules/road-users.toml` for a map with road users).
+pub fn load_rules_for(path: &str, format: StateFormat) -> Result<Vec<Rule>, SetupError> {
     if path.is_empty() {
-        return Ok(parse_rules(TABLE2_NAME, TABLE2_RULES)?);
+        return Ok(match format {
+            StateFormat::Paper => parse_rules_for(TABLE2_NAME, TABLE2_RULES, format)?,
+            StateFormat::RoadUsers => parse_rules_for(ROAD_USERS_NAME, ROAD_USERS_RULES, format)?,
+        });
     }
     let src = crate::io::read_text(Path::new(path))
         .map_err(|e| SetupError::RulesFile(path.to_string(), e))?;
-    Ok(parse_rules(path, &src)?)
+    Ok(parse_rules_for(path, &src, format)?)
 }
 
 /// Which instance of the one loop a configuration runs: a perception and an
@@ -84,10 +97,15 @@ pub enum Preset {
     Sets(Sight),
     /// Pixels through the visual pipeline, the paper's 28 actions.
     Visual(AttentionMode),
+    /// A map with other road users: the attended cells and what is on each
+    /// ([`RoadView`]), with the sets of at most k cells (k = 1: the paper's 28
+    /// actions), or the oracle.
+    Roads(Sight),
 }
 
 impl Preset {
-    /// The preset a (validated) configuration asks for.
+    /// The preset a (validated) configuration asks for on a map without road
+    /// users (on a map with them, symbolic runs are [`Preset::Roads`]).
     pub fn of(config: &Config) -> Preset {
         match config.perception {
             PerceptionKind::Visual => Preset::Visual(AttentionMode::TopDown),
@@ -102,7 +120,7 @@ impl Preset {
     /// States are the paper's seven digits and actions its 28: Table 2 and the
     /// rule critic apply, and the Q-table is written as `qtable.json`.
     pub fn paper_shaped(self) -> bool {
-        !matches!(self, Preset::Sets(_))
+        !matches!(self, Preset::Sets(_) | Preset::Roads(_))
     }
 }
 
@@ -148,11 +166,32 @@ impl Setup {
             .or(map.light_flip_p)
             .unwrap_or(DEFAULT_LIGHT_FLIP_P);
         config.light_flip_p = Some(p);
-        let preset = Preset::of(&config);
-        let rules = load_rules(&config.rules)?;
+        let world = World::new(map, p);
+        let preset = match Preset::of(&config) {
+            Preset::Paper if world.has_road_users() => Preset::Roads(Sight::Cells(1)),
+            Preset::Sets(sight) if world.has_road_users() => Preset::Roads(sight),
+            Preset::Visual(_) if world.has_road_users() => {
+                return Err(SetupError::Config(ConfigError(format!(
+                    "perception = \"{}\" on map {}: the visual world does not render cars and pedestrians yet; use perception = \"symbolic\" on a map with road users",
+                    config.perception.name(),
+                    config.map
+                ))));
+            }
+            preset => preset,
+        };
+        let format = if world.has_road_users() {
+            StateFormat::RoadUsers
+        } else {
+            StateFormat::Paper
+        };
+        let rules = load_rules_for(&config.rules, format)?;
+        let chooses = !matches!(
+            preset,
+            Preset::Sets(Sight::Oracle) | Preset::Roads(Sight::Oracle)
+        );
         let critic = match config.critic {
-            CriticKind::Rules => Critic::rules(&rules, &config),
-            CriticKind::Traffic => Critic::traffic(&config, preset != Preset::Sets(Sight::Oracle)),
+            CriticKind::Rules => Critic::rules_over(&rules, &config, format.n_states()),
+            CriticKind::Traffic => Critic::traffic(&config, chooses),
         };
         let classifiers = match preset {
             Preset::Visual(mode) => Some(match shared {
@@ -166,7 +205,7 @@ impl Setup {
             _ => None,
         };
         Ok(Setup {
-            world: World::new(map, p),
+            world,
             critic,
             rules,
             config,
@@ -203,6 +242,11 @@ impl Setup {
     /// The bottleneck's perception: as many sign digits as the sight has.
     pub fn signs(&self, _stream: u64) -> Result<Signs, SetupError> {
         Ok(Signs::new(self.config.sight().digits()))
+    }
+
+    /// The state of a map with road users, for this run's sight.
+    pub fn road_view(&self, _stream: u64) -> Result<RoadView, SetupError> {
+        Ok(RoadView::new(self.config.sight()))
     }
 
     /// The visual perception whose frames (noise, lighting) come from `stream` of the seed.
@@ -242,6 +286,7 @@ impl Setup {
     pub fn n_states(&self) -> usize {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).n_states(),
+            Preset::Roads(sight) => RoadView::new(sight).n_states(),
             _ => crate::state::N_STATES,
         }
     }
@@ -249,7 +294,7 @@ impl Setup {
     /// Number of actions of this run's action space.
     pub fn n_actions(&self) -> usize {
         match self.preset {
-            Preset::Sets(_) => self.set_actions().n_actions(),
+            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().n_actions(),
             _ => PaperActions.n_actions(),
         }
     }
@@ -258,6 +303,7 @@ impl Setup {
     pub fn format_state(&self, s: usize) -> String {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).format(s),
+            Preset::Roads(sight) => RoadView::new(sight).format(s),
             _ => crate::state::format(s),
         }
     }
@@ -266,6 +312,7 @@ impl Setup {
     pub fn parse_state(&self, code: &str) -> Option<usize> {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).parse(code),
+            Preset::Roads(sight) => RoadView::new(sight).parse(code),
             _ => crate::state::parse(code),
         }
     }
@@ -273,7 +320,7 @@ impl Setup {
     /// An action as a person reads it (`F+FR`).
     pub fn format_action(&self, a: usize) -> String {
         match self.preset {
-            Preset::Sets(_) => self.set_actions().name(a),
+            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().name(a),
             _ => PaperActions.name(a),
         }
     }
@@ -281,7 +328,7 @@ impl Setup {
     /// Parse [`Setup::format_action`].
     pub fn parse_action(&self, name: &str) -> Option<usize> {
         match self.preset {
-            Preset::Sets(_) => self.set_actions().parse(name),
+            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().parse(name),
             _ => PaperActions.parse(name),
         }
     }
@@ -289,7 +336,7 @@ impl Setup {
     /// The motor action and look of an action index (`None` out of range).
     pub fn decode(&self, a: usize) -> Option<(Motor, Look)> {
         (a < self.n_actions()).then(|| match self.preset {
-            Preset::Sets(_) => self.set_actions().decode(a),
+            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().decode(a),
             _ => PaperActions.decode(a),
         })
     }

@@ -16,9 +16,9 @@ use crate::action::{ActionSpace, PaperActions, SetActions};
 use crate::checkpoint::{Checkpoint, CheckpointError};
 use crate::config::Config;
 use crate::env::{Env, Mode, Observer, Transition, run_episode};
-use crate::metrics::{EpisodeMetrics, Evaluation};
+use crate::metrics::{EpisodeMetrics, Evaluation, Looks};
 use crate::perception::visual::{AttentionStats, Visual};
-use crate::perception::{Perception, PerceptionState, Signs, Symbolic};
+use crate::perception::{Perception, PerceptionState, RoadView, Signs, Symbolic};
 use crate::setup::{
     Preset, Rng, STREAM_AGENT, STREAM_EVAL, STREAM_WORLD, Setup, SetupError, stream,
 };
@@ -47,6 +47,8 @@ pub struct RunResult {
     pub eval_states: usize,
     /// For visual perception: how often attention found the light.
     pub vision: Option<VisionStats>,
+    /// On a map with road users: where the greedy policy looked in each situation.
+    pub looks: Option<Looks>,
 }
 
 /// Q-values or rewards became NaN or infinite: the run cannot go on.
@@ -96,17 +98,24 @@ pub struct Run<'a, P, A> {
     make: MakePerception<P>,
 }
 
-/// Marks every state the agent acted in.
-struct Seen(Vec<bool>);
+/// Marks every state the agent acted in, and on a map with road users counts
+/// where it looked in each situation.
+struct Seen<'w> {
+    states: Vec<bool>,
+    looks: Option<(&'w glance_world::World, Looks)>,
+}
 
-impl Observer for Seen {
+impl Observer for Seen<'_> {
     #[inline]
     fn start(&mut self, _ws: &WorldState, _state: usize) {}
 
     #[inline]
-    fn step(&mut self, state: usize, _action: usize, _t: &Transition, _after: &WorldState) {
-        if let Some(v) = self.0.get_mut(state) {
+    fn step(&mut self, state: usize, _action: usize, t: &Transition, after: &WorldState) {
+        if let Some(v) = self.states.get_mut(state) {
             *v = true;
+        }
+        if let Some((world, looks)) = &mut self.looks {
+            looks.count(world, after, t.look.0);
         }
     }
 }
@@ -220,8 +229,10 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
     }
 
     /// The greedy policy for `eval_episodes` episodes on the evaluation stream:
-    /// the evaluation, the distinct states acted in, and the perception after it.
-    fn evaluate(&self) -> Result<(Evaluation, usize, PerceptionState), SetupError> {
+    /// the evaluation, the distinct states acted in, the perception after it,
+    /// and (maps with road users) where it looked.
+    #[allow(clippy::type_complexity)]
+    fn evaluate(&self) -> Result<(Evaluation, usize, PerceptionState, Option<Looks>), SetupError> {
         let cfg = &self.setup.config;
         let mut learner = self.learner.clone();
         let mut env = Env::new(
@@ -233,7 +244,11 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
         );
         // Greedy evaluation draws nothing for the agent; the generator only fills the slot.
         let mut unused = stream(cfg.seed, STREAM_EVAL + 1);
-        let mut seen = Seen(vec![false; env.perception().n_states()]);
+        let world = &self.setup.world;
+        let mut seen = Seen {
+            states: vec![false; env.perception().n_states()],
+            looks: world.has_road_users().then(|| (world, Looks::default())),
+        };
         let eval = Evaluation::of((0..cfg.eval_episodes).map(|_| {
             run_episode(
                 &mut env,
@@ -244,12 +259,17 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
                 &mut seen,
             )
         }));
-        let states = seen.0.iter().filter(|&&v| v).count();
-        Ok((eval, states, env.perception().save()))
+        let states = seen.states.iter().filter(|&&v| v).count();
+        Ok((
+            eval,
+            states,
+            env.perception().save(),
+            seen.looks.map(|(_, l)| l),
+        ))
     }
 
     fn finish(self) -> Result<RunResult, SetupError> {
-        let (eval, eval_states, after) = self.evaluate()?;
+        let (eval, eval_states, after, looks) = self.evaluate()?;
         let vision = match (self.env.perception().save(), after) {
             (
                 PerceptionState::Visual {
@@ -271,6 +291,7 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
             eval,
             eval_states,
             vision,
+            looks,
         })
     }
 }
@@ -286,6 +307,8 @@ pub enum Trainer<'a> {
     Sets(Run<'a, Signs, SetActions>),
     /// Pixels, the paper's actions (boxed: the pipeline's buffers are large).
     Visual(Box<Run<'a, Visual, PaperActions>>),
+    /// A map with road users: attended cells and their contents, any sight.
+    Roads(Run<'a, RoadView, SetActions>),
 }
 
 /// Forward a call to the run inside, whatever its preset.
@@ -295,6 +318,7 @@ macro_rules! each {
             Trainer::Paper($run) => $body,
             Trainer::Sets($run) => $body,
             Trainer::Visual($run) => $body,
+            Trainer::Roads($run) => $body,
         }
     };
 }
@@ -307,6 +331,9 @@ impl<'a> Trainer<'a> {
             Preset::Sets(_) => Trainer::Sets(Run::new(setup, setup.set_actions(), Setup::signs)?),
             Preset::Visual(_) => {
                 Trainer::Visual(Box::new(Run::new(setup, PaperActions, Setup::visual)?))
+            }
+            Preset::Roads(_) => {
+                Trainer::Roads(Run::new(setup, setup.set_actions(), Setup::road_view)?)
             }
         })
     }
@@ -326,6 +353,12 @@ impl<'a> Trainer<'a> {
                 Setup::visual,
                 ckpt,
             )?)),
+            Preset::Roads(_) => Trainer::Roads(Run::resume(
+                setup,
+                setup.set_actions(),
+                Setup::road_view,
+                ckpt,
+            )?),
         })
     }
 
@@ -390,6 +423,7 @@ impl<'a> Trainer<'a> {
             Trainer::Paper(r) => r.finish(),
             Trainer::Sets(r) => r.finish(),
             Trainer::Visual(r) => r.finish(),
+            Trainer::Roads(r) => r.finish(),
         }
     }
 }

@@ -2,6 +2,11 @@
 //! `qtable.json` and `evaluation.csv` (written last: it marks a finished run);
 //! for the bottleneck's sight runs `policy.csv` and `sight.csv` instead of the
 //! Q-table. The report crate adds `rules.md` and the curves from these.
+//!
+//! On a map with road users `metrics.csv` and `evaluation.csv` end with a
+//! `collisions` column, and a run keeps `looks.csv` (where the greedy policy
+//! looked in each situation); on other maps neither, so their files are those
+//! of before road users existed.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,7 +14,7 @@ use std::path::Path;
 use glance_core::action::Sight;
 use glance_core::config::Config;
 use glance_core::critic::table2;
-use glance_core::metrics::{EpisodeMetrics, Evaluation};
+use glance_core::metrics::{EpisodeMetrics, Evaluation, Looks, SITUATIONS};
 use glance_core::perception::visual::AttentionStats;
 use glance_core::qtable_file::{qtable_json, read_qtable};
 use glance_core::readout::{RowMatch, check_rules, paper_shaped};
@@ -29,9 +34,16 @@ pub const SIGHT_FILE: &str = "sight.csv";
 
 pub use glance_core::metrics::EPISODE_COLUMNS;
 
-/// `metrics.csv` of any run's episodes: [`EPISODE_COLUMNS`], then how often
-/// each location was attended and how often nothing was (`att_N`).
+/// `metrics.csv` of any run's episodes on a map without road users:
+/// [`EPISODE_COLUMNS`], then how often each location was attended and how
+/// often nothing was (`att_N`).
 pub fn episodes_csv(episodes: &[EpisodeMetrics]) -> String {
+    metrics_csv(episodes, false)
+}
+
+/// `metrics.csv`: [`episodes_csv`], then, when `collisions` (a map with road
+/// users), the collisions of each episode in a last column `collisions`.
+pub fn metrics_csv(episodes: &[EpisodeMetrics], collisions: bool) -> String {
     let mut out = String::from(EPISODE_COLUMNS);
     for i in 0..Attention::COUNT {
         out.push_str(&format!(
@@ -39,11 +51,17 @@ pub fn episodes_csv(episodes: &[EpisodeMetrics]) -> String {
             Attention::from_index(i).map_or("?", |a| a.name())
         ));
     }
+    if collisions {
+        out.push_str(",collisions");
+    }
     out.push('\n');
     for (row, m) in episode_rows(episodes).iter().zip(episodes) {
         out.push_str(row);
         for c in m.attention {
             let _ = write!(out, ",{c}");
+        }
+        if collisions {
+            let _ = write!(out, ",{}", m.collisions);
         }
         out.push('\n');
     }
@@ -74,10 +92,63 @@ pub fn episode_rows(episodes: &[EpisodeMetrics]) -> Vec<String> {
 
 /// `evaluation.csv`: the greedy evaluation in one row.
 pub fn evaluation_csv(eval: &Evaluation) -> String {
+    evaluation_csv_for(eval, false)
+}
+
+/// `evaluation.csv`, with a last column `collisions` when `collisions` (a map with road users).
+pub fn evaluation_csv_for(eval: &Evaluation, collisions: bool) -> String {
+    let (head, value) = if collisions {
+        (",collisions", format!(",{}", eval.collisions))
+    } else {
+        ("", String::new())
+    };
     format!(
-        "episodes,avg_reward,off_road,red_lights,signal_entries\n{},{},{},{},{}\n",
+        "episodes,avg_reward,off_road,red_lights,signal_entries{head}\n{},{},{},{},{}{value}\n",
         eval.episodes, eval.avg_reward, eval.off_road, eval.red_lights, eval.signal_entries
     )
+}
+
+/// The file of a run on a map with road users that keeps where its greedy policy looked.
+pub const LOOKS_FILE: &str = "looks.csv";
+
+/// The header of [`LOOKS_FILE`].
+const LOOKS_HEADER: &str =
+    "situation,steps,att_FL,att_FF,att_FR,att_L,att_F,att_R,att_N,on_light,on_traffic";
+
+/// `looks.csv`: per situation, the steps and where the greedy policy looked.
+pub fn looks_csv(looks: &Looks) -> String {
+    let mut out = format!("{LOOKS_HEADER}\n");
+    for (s, name) in SITUATIONS.iter().enumerate() {
+        let _ = write!(out, "{name},{}", looks.steps[s]);
+        for c in looks.at[s] {
+            let _ = write!(out, ",{c}");
+        }
+        let _ = writeln!(out, ",{},{}", looks.on_light[s], looks.on_traffic[s]);
+    }
+    out
+}
+
+/// Read `looks.csv` back, if the folder has one.
+pub fn read_looks(dir: &Path) -> Result<Option<Looks>> {
+    let path = dir.join(LOOKS_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let rows = csv_rows(&path, "situation,steps")?;
+    let mut looks = Looks::default();
+    for s in 0..SITUATIONS.len() {
+        let line = s + 2;
+        let row = rows
+            .get(s)
+            .with_context(|| format!("{}: line {line} is missing", path.display()))?;
+        looks.steps[s] = field(&path, row, 1, line)?;
+        for i in 0..Attention::COUNT {
+            looks.at[s][i] = field(&path, row, 2 + i, line)?;
+        }
+        looks.on_light[s] = field(&path, row, 2 + Attention::COUNT, line)?;
+        looks.on_traffic[s] = field(&path, row, 3 + Attention::COUNT, line)?;
+    }
+    Ok(Some(looks))
 }
 
 /// How a run folder keeps what was learned.
@@ -156,11 +227,20 @@ pub fn read_vision(dir: &Path) -> Result<Option<VisionStats>> {
 
 /// Write every data file of a run into `dir` (which must exist); the marker comes last.
 pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> Result<()> {
+    let roads = setup.world.has_road_users();
     write_file(dir, "config.toml", run.config.to_toml().as_bytes())?;
-    write_file(dir, "metrics.csv", episodes_csv(&run.episodes).as_bytes())?;
+    write_file(
+        dir,
+        "metrics.csv",
+        metrics_csv(&run.episodes, roads).as_bytes(),
+    )?;
     if let Some(v) = &run.vision {
         write_file(dir, VISION_FILE, vision_csv(v).as_bytes())?;
     }
+    if let Some(l) = &run.looks {
+        write_file(dir, LOOKS_FILE, looks_csv(l).as_bytes())?;
+    }
+    let evaluation = evaluation_csv_for(&run.eval, roads);
     match kind {
         RunFiles::Table => {
             if !paper_shaped(&run.q) {
@@ -172,11 +252,11 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
                 );
             }
             write_file(dir, "qtable.json", qtable_json(&run.q).as_bytes())?;
-            write_file(dir, EVALUATION_FILE, evaluation_csv(&run.eval).as_bytes())?;
+            write_file(dir, EVALUATION_FILE, evaluation.as_bytes())?;
         }
         RunFiles::Sight => {
             write_file(dir, "policy.csv", policy_csv(setup, &run.q).as_bytes())?;
-            write_file(dir, EVALUATION_FILE, evaluation_csv(&run.eval).as_bytes())?;
+            write_file(dir, EVALUATION_FILE, evaluation.as_bytes())?;
             let sight = SightRun::of(run)?;
             write_file(dir, SIGHT_FILE, sight_csv(setup, &sight).as_bytes())?;
         }
@@ -195,6 +275,7 @@ pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
         eval: read_evaluation(dir)?,
         eval_states: 0,
         vision: read_vision(dir)?,
+        looks: read_looks(dir)?,
     })
 }
 
@@ -217,10 +298,15 @@ pub fn read_metrics(dir: &Path, config: &Config) -> Result<Vec<EpisodeMetrics>> 
             off_road: field(&path, row, 4, line)?,
             red_lights: field(&path, row, 5, line)?,
             signal_entries: field(&path, row, 6, line)?,
+            collisions: 0,
             attention: [0; Attention::COUNT],
         };
         for k in 0..Attention::COUNT {
             m.attention[k] = field(&path, row, 7 + k, line)?;
+        }
+        // The `collisions` column of a map with road users, after the attention counts.
+        if row.len() > 7 + Attention::COUNT {
+            m.collisions = field(&path, row, 7 + Attention::COUNT, line)?;
         }
         episodes.push(m);
     }
@@ -248,6 +334,11 @@ pub fn read_evaluation(dir: &Path) -> Result<Evaluation> {
         off_road: field(&path, row, 2, 2)?,
         red_lights: field(&path, row, 3, 2)?,
         signal_entries: field(&path, row, 4, 2)?,
+        collisions: if row.len() > 5 {
+            field(&path, row, 5, 2)?
+        } else {
+            0
+        },
     })
 }
 
@@ -268,6 +359,8 @@ pub struct SightRun {
     /// On the paper's states only: the rows of Table 2 its greedy policy
     /// matches (the bottleneck compares with Table 2 itself, whatever `rules` says).
     pub table2: Option<Vec<RowMatch>>,
+    /// On a map with road users: where the greedy policy looked in each situation.
+    pub looks: Option<Looks>,
 }
 
 impl SightRun {
@@ -286,6 +379,7 @@ impl SightRun {
             } else {
                 None
             },
+            looks: run.looks.clone(),
         })
     }
 }
@@ -382,5 +476,6 @@ pub fn read_sight_run(dir: &Path, config: &Config) -> Result<SightRun> {
         states_visited: field(&path, row, 4, 2)?,
         eval_states: field(&path, row, 5, 2)?,
         table2,
+        looks: read_looks(dir)?,
     })
 }

@@ -281,6 +281,7 @@ pub fn learners(
             eval: r.eval,
             eval_states: r.eval_states,
             vision: None,
+            looks: None,
         })
         .collect();
     summaries.push((

@@ -137,3 +137,91 @@ fn visual_presets_resume_byte_identically() {
         resumes_byte_identically(config, 2);
     }
 }
+
+/// Map `e` (cars, pedestrians): the road-user presets stop and resume to the
+/// same bytes. Checkpoints fall between episodes and every road user is drawn
+/// anew from the world's generator at each reset, so the generator the
+/// checkpoint holds is all of the road users' state there is to keep.
+#[test]
+fn road_user_presets_resume_byte_identically() {
+    let on_e = |c: Config| Config {
+        map: "e".into(),
+        ..c
+    };
+    resumes_byte_identically(on_e(small(CriticKind::Rules)), 9);
+    for k in [1, 2] {
+        resumes_byte_identically(
+            on_e(Config {
+                attention_cells: k,
+                ..small(CriticKind::Traffic)
+            }),
+            13,
+        );
+    }
+    resumes_byte_identically(
+        on_e(Config {
+            attention: AttentionChoice::Oracle,
+            ..small(CriticKind::Traffic)
+        }),
+        21,
+    );
+}
+
+/// On map `e` the run's files carry a `collisions` column and `looks.csv`; on
+/// map `c` neither.
+#[test]
+fn collisions_are_a_column_only_on_maps_with_road_users() {
+    for (map, roads) in [("e", true), ("c", false)] {
+        let setup = Setup::new(Config {
+            map: map.into(),
+            ..small(CriticKind::Traffic)
+        })
+        .unwrap();
+        let files_kind = if setup.preset().paper_shaped() {
+            RunFiles::Table
+        } else {
+            RunFiles::Sight
+        };
+        let tmp = tempfile::tempdir().unwrap();
+        let options = SessionOptions {
+            files: files_kind,
+            ..SessionOptions::default()
+        };
+        let Outcome::Finished(run) = run_in_dir(
+            &setup,
+            tmp.path(),
+            options,
+            &AtomicBool::new(false),
+            &|_| {},
+        )
+        .unwrap() else {
+            panic!("not stopped");
+        };
+        let metrics = std::fs::read_to_string(tmp.path().join("metrics.csv")).unwrap();
+        let eval = std::fs::read_to_string(tmp.path().join("evaluation.csv")).unwrap();
+        let head = metrics.lines().next().unwrap();
+        assert_eq!(head.ends_with(",collisions"), roads, "{map}: {head}");
+        assert_eq!(
+            eval.starts_with("episodes,avg_reward,off_road,red_lights,signal_entries,collisions\n"),
+            roads,
+            "{map}: {eval}"
+        );
+        assert_eq!(tmp.path().join("looks.csv").exists(), roads, "{map}");
+        if roads {
+            // The column holds what the episodes counted, and reads back.
+            let run = run.into_run().unwrap();
+            let total: u32 = run.episodes.iter().map(|m| m.collisions).sum();
+            let column: u32 = metrics
+                .lines()
+                .skip(1)
+                .map(|l| l.rsplit(',').next().unwrap().parse::<u32>().unwrap())
+                .sum();
+            assert_eq!(column, total);
+            assert!(total > 0, "a learner exploring map e collides");
+            let back = glance_lab::files::read_metrics(tmp.path(), &setup.config).unwrap();
+            assert_eq!(back.iter().map(|m| m.collisions).sum::<u32>(), total);
+            let ev = glance_lab::files::read_evaluation(tmp.path()).unwrap();
+            assert_eq!(ev.collisions, run.eval.collisions);
+        }
+    }
+}

@@ -549,6 +549,9 @@ fn summary(dir: &Path, kind: &Kind, runs: &[PathBuf], featured: Option<&Featured
     if let Some(v) = get("red_lights") {
         out.push_str(&card(&v, "red lights run (evaluation)"));
     }
+    if let Some(v) = get("collisions") {
+        out.push_str(&card(&v, "collisions with road users (evaluation)"));
+    }
     out.push_str("</div>");
     if let Ok(map) = load_map(&c.map) {
         let _ = write!(

@@ -65,6 +65,9 @@ pub fn caption(f: &Frame, steps: usize) -> String {
         if t.outcome.off_road {
             s.push_str("  off-road");
         }
+        if t.outcome.collision {
+            s.push_str("  COLLISION");
+        }
     }
     s
 }

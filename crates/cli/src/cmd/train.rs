@@ -195,8 +195,13 @@ fn summary(setup: &Setup, out: &Path, run: &RunResult) -> Result<()> {
             .copied()
             .unwrap_or(0.0)
     );
+    let collisions = if setup.world.has_road_users() {
+        format!(", {} collisions with road users", run.eval.collisions)
+    } else {
+        String::new()
+    };
     let evaluation = format!(
-        "evaluation: {} red lights in {} entries into signalised intersections, {} off-road moves, in {} episodes",
+        "evaluation: {} red lights in {} entries into signalised intersections, {} off-road moves{collisions}, in {} episodes",
         run.eval.red_lights, run.eval.signal_entries, run.eval.off_road, run.eval.episodes
     );
     if paper_shaped(&run.q) {

@@ -7,9 +7,14 @@
 //!
 //! - [`Symbolic`]: the paper's shortcut, the seven-digit state;
 //! - [`Signs`]: the bottleneck's k sign digits (and the oracle's six);
+//! - [`road::RoadView`]: on maps with other road users, the attended cells and
+//!   what is on each (car, pedestrian, light), for any sight;
 //! - [`visual::Visual`]: rendered pixels through saliency, GIST and recognition.
 
+pub mod road;
 pub mod visual;
+
+pub use road::RoadView;
 
 use glance_world::{Location, World, WorldState};
 use serde::{Deserialize, Serialize};
