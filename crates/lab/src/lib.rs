@@ -4,7 +4,7 @@
 //! it did: run folders ([`folder`], [`files`], [`session`]: checkpoints,
 //! resume, the data files), arms in parallel ([`pool`]), statistics over
 //! seeds ([`stats`]), one module per experiment ([`reproduce`], [`learners`],
-//! [`transfer`], [`bottleneck`], [`visual`], [`search`]) with its own
+//! [`transfer`], [`bottleneck`], [`road_users`], [`visual`], [`search`]) with its own
 //! settings, sweeps ([`sweep`]) and perceptual aliasing ([`aliasing`]).
 //!
 //! It writes data (CSV, JSON, TOML) and never renders: the report crate
@@ -39,6 +39,7 @@ pub mod inputs;
 pub mod learners;
 pub mod pool;
 pub mod reproduce;
+pub mod road_users;
 pub mod search;
 pub mod session;
 pub mod stats;

@@ -1,4 +1,4 @@
-//! `glance experiment learners|transfer|bottleneck`: experiments beyond the paper.
+//! `glance experiment learners|transfer|bottleneck|road-users`: experiments beyond the paper.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,7 +8,7 @@ use clap::Subcommand;
 use glance_core::config::Config;
 use glance_core::setup::load_map;
 use glance_lab::pool::Ended;
-use glance_lab::{bottleneck, learners, transfer};
+use glance_lab::{bottleneck, learners, road_users, transfer};
 use glance_report::experiments as report;
 
 use super::reproduce::start_or_resume;
@@ -72,6 +72,19 @@ pub enum Which {
         #[arg(long, conflicts_with_all = ["sweep_ks", "attention_rewards", "resume"])]
         no_sweep: bool,
     },
+    /// Cars and pedestrians compete with the light for the attended cell (map e): learned sets of k cells, always-N, random, fixed on the light, and the oracle.
+    RoadUsers {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The k of the learned arms (sets of at most k cells), comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1,2,3",
+            conflicts_with = "resume"
+        )]
+        ks: Vec<usize>,
+    },
 }
 
 /// The default folder of experiment `name`.
@@ -130,7 +143,48 @@ pub fn run(which: Which) -> Result<ExitCode> {
             };
             run_bottleneck(args, settings)
         }
+        Which::RoadUsers { args, ks } => run_road_users(args, road_users::Settings { ks }),
     }
+}
+
+fn run_road_users(args: ExperimentArgs, settings: road_users::Settings) -> Result<ExitCode> {
+    let (options, settings) = start_or_resume(
+        "road-users",
+        &args,
+        &road_users::defaults(),
+        settings,
+        |base, s| road_users::arms(base, s).map(|_| ()).map_err(Into::into),
+        folder("road-users"),
+    )?;
+    let out = options.out.clone();
+    let started = std::time::Instant::now();
+    let arms = road_users::arms(&options.base, &settings)?.len();
+    let total = (options.base.episodes * options.seeds * arms) as u64;
+    let pb = bar(total, args.quiet, "road users");
+    let ended = road_users::road_users(options, &settings, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let r = match ended? {
+        Ended::Done(r) => r,
+        Ended::Interrupted { finished, total } => {
+            return finish(
+                "road-users",
+                &out,
+                started,
+                Ended::Interrupted { finished, total },
+                "",
+            );
+        }
+    };
+    r.write()?;
+    report::road_users::write(&r)?;
+    glance_report::html::write(&out, None)?;
+    finish(
+        "road-users",
+        &out,
+        started,
+        Ended::Done(report::road_users::terminal(&r)),
+        "report.md, report.html, road-users.csv, runs.csv, looks.csv, curves.csv, curves.png",
+    )
 }
 
 fn run_learners(

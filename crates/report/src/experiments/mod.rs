@@ -5,6 +5,7 @@
 pub mod bottleneck;
 pub mod learners;
 pub mod reproduce;
+pub mod road_users;
 pub mod search;
 pub mod sweep;
 pub mod transfer;
