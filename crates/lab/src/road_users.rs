@@ -46,7 +46,7 @@ impl Default for Settings {
 /// Learning episodes per run at the defaults: measured so that the whole
 /// experiment (7 arms × 10 seeds) stays within 5 minutes on 2 shared cores
 /// with the release binary (docs/road-users.md).
-pub const DEFAULT_EPISODES: usize = 3000;
+pub const DEFAULT_EPISODES: usize = 20000;
 
 /// The experiment's defaults, under any configuration file and flags: map
 /// `e`, the traffic critic, [`DEFAULT_EPISODES`].
