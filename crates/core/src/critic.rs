@@ -14,8 +14,11 @@ use crate::config::Config;
 use crate::state;
 
 /// The built-in rules: Table 2 of the paper, the file `rules/table2.toml`
-/// (the one source of Table 2: the read-out's expectations come from it too).
-pub const TABLE2_RULES: &str = include_str!("../../../rules/table2.toml");
+/// (the one source of Table 2: the read-out's expectations come from it too),
+/// built in from this crate's copy `crates/core/rules/table2.toml` so that the
+/// crate builds from its own files (`tests/builtin_copies.rs` holds the copy
+/// equal to the repository's file).
+pub const TABLE2_RULES: &str = include_str!("../rules/table2.toml");
 
 /// What the built-in rules file is called in messages.
 pub const TABLE2_NAME: &str = "<built-in Table 2 rules>";

@@ -1,16 +1,18 @@
 //! The four paper maps of Fig. 3 (`a`–`d`) and the city with traffic of issue
-//! #15 (`e`), built into the binary. The same files live under `maps/` in the
-//! repository for people to copy.
+//! #15 (`e`), built into the binary from this crate's own `maps/` folder, so
+//! that the crate builds from its own files (the Python sdist holds only the
+//! crates). The same files live under the repository's `maps/` for people to
+//! copy; `tests/builtin_copies.rs` holds the two folders equal.
 
 use crate::map::{Map, MapErrors};
 
 /// (name, file text) of every built-in map.
 pub const BUILTIN: [(&str, &str); 5] = [
-    ("a", include_str!("../../../maps/a.toml")),
-    ("b", include_str!("../../../maps/b.toml")),
-    ("c", include_str!("../../../maps/c.toml")),
-    ("d", include_str!("../../../maps/d.toml")),
-    ("e", include_str!("../../../maps/e.toml")),
+    ("a", include_str!("../maps/a.toml")),
+    ("b", include_str!("../maps/b.toml")),
+    ("c", include_str!("../maps/c.toml")),
+    ("d", include_str!("../maps/d.toml")),
+    ("e", include_str!("../maps/e.toml")),
 ];
 
 /// The names of the built-in maps.
