@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-import glance
+import glance_rl
 
 # Table 2 in glance's encoding (SPEC §5): state → (motor, attention).
 TABLE2 = {
@@ -41,7 +42,7 @@ def learn(
     """Learn for `episodes` episodes; returns the Q-table (192 × 28)."""
     env = gym.make("glance/Drive-v0", map=map_name, critic=critic)
     rng = np.random.default_rng(seed)
-    q = np.zeros((glance.N_STATES, glance.N_ACTIONS))
+    q = np.zeros((glance_rl.N_STATES, glance_rl.N_ACTIONS))
     decay = max(1, int(0.8 * episodes))
     _, info = env.reset(seed=seed)
     for episode in range(episodes):
@@ -52,7 +53,7 @@ def learn(
         truncated = False
         while not truncated:
             if rng.random() < epsilon:
-                a = int(rng.integers(glance.N_ACTIONS))
+                a = int(rng.integers(glance_rl.N_ACTIONS))
             else:
                 row = q[s]
                 a = int(rng.choice(np.flatnonzero(row == row.max())))
@@ -65,17 +66,17 @@ def learn(
     return q
 
 
-def table2_rows(q: np.ndarray) -> list[dict]:
+def table2_rows(q: np.ndarray) -> list[dict[str, Any]]:
     """The greedy rule of each Table 2 state (lowest index on ties) against the paper's."""
     rows = []
     for code, expected in TABLE2.items():
-        learned = glance.decode_action(int(np.argmax(q[glance.state_index(code)])))
+        learned = glance_rl.decode_action(int(np.argmax(q[glance_rl.state_index(code)])))
         rows.append({"state": code, "expected": expected, "learned": learned,
                      "matched": learned == expected})
     return rows
 
 
-def main(argv: list[str] | None = None) -> list[dict]:
+def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=2000)
     p.add_argument("--seed", type=int, default=1)

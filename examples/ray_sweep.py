@@ -1,5 +1,5 @@
 """A sweep over configurations × seeds with Ray Tune, each trial one
-``glance.train`` run: the same script on a laptop and on a Ray cluster.
+``glance_rl.train`` run: the same script on a laptop and on a Ray cluster.
 
     python examples/ray_sweep.py                          # local Ray, all cores
     python examples/ray_sweep.py --address auto           # on a running Ray cluster
@@ -24,7 +24,7 @@ import numpy as np
 import ray
 from ray import tune
 
-import glance
+import glance_rl
 
 COLUMNS = ["critic", "alpha", "seed", "final_reward", "eval_reward", "eval_red_lights",
            "rules_matched"]
@@ -32,7 +32,7 @@ COLUMNS = ["critic", "alpha", "seed", "final_reward", "eval_reward", "eval_red_l
 
 def trial(config: dict[str, Any]) -> dict[str, Any]:
     """One Ray Tune trial: a whole training run in Rust (the GIL is released)."""
-    result = glance.train(config)
+    result = glance_rl.train(config)
     avg = result.episodes["avg_reward"]
     tail = avg[len(avg) - max(1, len(avg) // 10):]
     return {

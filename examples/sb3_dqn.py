@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
-import glance
+import glance_rl
 
 TABLE2 = {"0001019": ("F", "FR"), "1010002": ("N", "FR"), "1010003": ("F", "N"),
           "1011019": ("F", "N")}
@@ -32,7 +32,7 @@ def observation(code: str) -> np.ndarray:
     return np.array([int(d) for d in code[:6]] + ["923".index(code[6])], dtype=np.int64)
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> tuple[int, float, int]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--timesteps", type=int, default=200_000)
     p.add_argument("--map", default="c")
@@ -61,7 +61,8 @@ def main(argv=None):
     model.learn(total_timesteps=args.timesteps, progress_bar=False)
 
     # Greedy evaluation on its own seeds.
-    rewards, red = [], 0
+    rewards: list[float] = []
+    red = 0
     for ep in range(args.eval_episodes):
         obs, _ = env.reset(seed=10_000 + ep)
         total, done = 0.0, False
@@ -69,7 +70,7 @@ def main(argv=None):
         while not done:
             action, _ = model.predict(obs, deterministic=True)
             obs, r, term, trunc, info = env.step(int(action))
-            total += r
+            total += float(r)
             steps += 1
             red += info["red_light"]
             done = term or trunc
@@ -81,7 +82,7 @@ def main(argv=None):
     matched = 0
     for code, expected in TABLE2.items():
         action, _ = model.predict(observation(code), deterministic=True)
-        learned = glance.decode_action(int(action))
+        learned = glance_rl.decode_action(int(action))
         matched += learned == expected
         print(f"| {code} | {'+'.join(expected)} | {'+'.join(learned)} | "
               f"{'yes' if learned == expected else 'no'} |")

@@ -26,7 +26,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import glance  # noqa: F401  (registers the environments)
+import glance_rl  # noqa: F401  (registers the environments)
 
 
 def contenders(n: int):

@@ -1,5 +1,8 @@
-"""The Gymnasium environments: the checker on every environment and preset map,
-determinism, the vector environment against single ones, rendering."""
+"""The Gymnasium environments: the checker on every registered id, with
+warnings as errors, determinism, the vector environment against single ones,
+rendering, the spec's episode length, configuration dicts."""
+
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -7,28 +10,46 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
-import glance
+import glance_rl
 
-PRESETS = [m["name"] for m in glance.maps()]
+PRESETS = [m["name"] for m in glance_rl.maps()]
 # A small recogniser training set keeps the visual environment quick to build.
 VISUAL = {"train_images": 60}
 
 
-def test_the_presets_are_the_papers_four_maps():
+def test_the_presets_are_the_papers_four_maps_and_the_city():
     assert PRESETS == ["a", "b", "c", "d", "e"]
 
 
-@pytest.mark.parametrize("map_name", PRESETS)
-@pytest.mark.parametrize("critic", ["rules", "traffic"])
-def test_drive_passes_the_gymnasium_checker(map_name, critic):
-    env = gym.make("glance/Drive-v0", map=map_name, critic=critic)
-    check_env(env.unwrapped, skip_render_check=True)
+def test_one_id_per_map_and_critic_is_registered_with_its_preset():
+    ids = glance_rl.registry_ids()
+    assert ids[:2] == ["glance/Drive-v0", "glance/DriveVisual-v0"]
+    expected = [f"glance/{kind}-{m}-{c}-v0" for kind in ["Drive", "DriveVisual"]
+                for m in PRESETS for c in ["rules", "traffic"]]
+    assert ids[2:] == expected and len(ids) == 22
+    for env_id in ids:
+        spec = gym.spec(env_id)
+        assert spec.max_episode_steps is None  # no registered TimeLimit
+        if env_id.count("-") == 3:
+            _, m, c, _ = env_id.split("/")[1].split("-")
+            assert spec.kwargs == {"map": m, "critic": c}
+    env = gym.make("glance/Drive-e-traffic-v0")
+    assert env.unwrapped.config["map"] == "e" and env.unwrapped.config["critic"] == "traffic"
+    # Drive-v0 stays the paper's experiment.
+    assert gym.make("glance/Drive-v0").unwrapped.config["map"] == "c"
+    assert gym.make("glance/Drive-v0").unwrapped.config["critic"] == "rules"
 
 
-@pytest.mark.parametrize("map_name", PRESETS)
-def test_drive_visual_passes_the_gymnasium_checker(map_name):
-    env = gym.make("glance/DriveVisual-v0", map=map_name, **VISUAL)
-    check_env(env.unwrapped, skip_render_check=True)
+@pytest.mark.parametrize("env_id", glance_rl.registry_ids())
+def test_every_registered_id_passes_the_checker_with_warnings_as_errors(env_id):
+    kwargs = VISUAL if "Visual" in env_id else {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id, **kwargs)
+        check_env(env.unwrapped, skip_render_check=True)
+        # The wrapped environment too (Gymnasium's own checker and order wrappers).
+        env.reset(seed=1)
+        env.step(env.action_space.sample())
 
 
 @pytest.mark.parametrize("env_id,kwargs", [("glance/Drive-v0", {}), ("glance/DriveVisual-v0", VISUAL)])
@@ -84,7 +105,7 @@ def test_the_observation_is_the_seven_digit_state():
     for a in np.random.default_rng(0).integers(0, 28, size=200):
         digits = "".join(str(d) for d in obs[:6]) + "923"[obs[6]]
         assert digits == info["state"]
-        assert glance.state_index(info["state"]) == info["state_index"]
+        assert glance_rl.state_index(info["state"]) == info["state_index"]
         obs, _, _, _, info = env.step(int(a))
 
 
@@ -95,8 +116,8 @@ def test_attending_shows_lights_and_not_attending_never_does():
         env.reset(seed=1)
         seen = set()
         for _ in range(3000):
-            motor = glance.MOTORS[rng.integers(3)]
-            _, _, _, trunc, info = env.step(glance.encode_action(motor, attention))
+            motor = glance_rl.MOTORS[rng.integers(3)]
+            _, _, _, trunc, info = env.step(glance_rl.encode_action(motor, attention))
             seen.add(info["state"][6])
             if trunc:
                 env.reset()
@@ -159,7 +180,7 @@ def test_rgb_array_draws_the_agent_and_its_attention():
     env.reset(seed=3)
     before = env.render()
     assert before.dtype == np.uint8 and before.ndim == 3 and before.shape[2] == 3
-    env.step(glance.encode_action("N", "FF"))
+    env.step(glance_rl.encode_action("N", "FF"))
     after = env.render()
     assert before.shape == after.shape
     assert (before != after).any()  # the attended cell is framed
@@ -168,17 +189,28 @@ def test_rgb_array_draws_the_agent_and_its_attention():
 def test_ansi_marks_the_agent_field_of_view_and_attention():
     env = gym.make("glance/Drive-v0", render_mode="ansi", map="a")
     _, info = env.reset(seed=3)
-    env.step(glance.encode_action("N", "FF"))
+    env.step(glance_rl.encode_action("N", "FF"))
     text = env.render()
     assert "\x1b[30;43m" in text and "\x1b[37;44m" in text
     assert "attended FF" in text and "step 1/100" in text
 
 
 def test_bad_render_mode_and_options_name_themselves():
-    with pytest.raises(ValueError, match="render_mode 'human' is not one of rgb_array, ansi"):
-        glance.DriveEnv(render_mode="human")
+    for make in [lambda **k: glance_rl.DriveEnv(**k), lambda **k: glance_rl.DriveVectorEnv(2, **k),
+                 lambda **k: glance_rl.DriveVisualEnv(**k, **VISUAL)]:
+        with pytest.raises(ValueError, match="render_mode 'human' is not supported: glance_rl opens no window"):
+            make(render_mode="human")
+    # Through gym.make, Gymnasium's HumanRendering shows the rgb_array frames
+    # in a window (with pygame, an optional dependency; not opened here).
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gym.make("glance/Drive-v0", render_mode="human")
+    assert isinstance(env, gym.wrappers.HumanRendering)
+    assert env.unwrapped.render_mode == "rgb_array"
+    with pytest.raises(ValueError, match="render_mode 'window' is not one of rgb_array, ansi"):
+        glance_rl.DriveEnv(render_mode="window")
     with pytest.raises(ValueError, match=r"reset options \['pose'\]"):
-        glance.DriveEnv().reset(options={"pose": 1})
+        glance_rl.DriveEnv().reset(options={"pose": 1})
 
 
 def test_visual_observation_is_the_fovea_and_the_gist():
@@ -186,9 +218,9 @@ def test_visual_observation_is_the_fovea_and_the_gist():
     obs, info = env.reset(seed=4)
     assert obs["periphery"].shape == (544,) and obs["periphery"].dtype == np.float32
     assert not obs["fovea"].any()  # nothing attended yet
-    obs, _, _, _, info = env.step(glance.encode_action("N", "F"))
+    obs, _, _, _, info = env.step(glance_rl.encode_action("N", "F"))
     assert obs["fovea"].any()
     assert info["image"].shape == (64, 96, 3) and info["image"].dtype == np.uint8
     # The periphery is the GIST of the image (info holds it rounded to uint8).
-    assert np.allclose(obs["periphery"], glance.gist(info["image"]), rtol=0.02, atol=1e-3)
+    assert np.allclose(obs["periphery"], glance_rl.gist(info["image"]), rtol=0.02, atol=1e-3)
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-import glance
+import glance_rl
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -264,3 +264,29 @@ fn no_module_imports_itself_through_another() {
         }
     }
 }
+
+#[test]
+fn the_python_extension_builds_on_the_core_and_vision_only() {
+    // Its own workspace dependencies, not what they pull in: the world and
+    // the learner reach it through the core (`glance_core::world`).
+    let meta = metadata();
+    let py = meta["packages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "glance-py")
+        .expect("the package glance-py");
+    let mut direct: Vec<&str> = py["dependencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["kind"].is_null() && d["path"].is_string())
+        .map(|d| d["name"].as_str().unwrap())
+        .collect();
+    direct.sort();
+    assert_eq!(
+        direct,
+        ["glance-core", "glance-vision"],
+        "crates/py depends directly on {direct:?}: the extension builds on the core and vision only"
+    );
+}

@@ -80,6 +80,19 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
         self.state
     }
 
+    /// Continue from a saved moment: the world's dynamic state `ws`, perceived
+    /// again with `look`, the look chosen at the step that led there (the first
+    /// look after a reset). The random generator is the one the environment was
+    /// made with ([`Env::new`]), and a perception that carries state must have
+    /// been restored ([`Perception::restore`]) to what it held before that
+    /// percept, so that the percept, and the state returned, are the saved ones
+    /// (the Python package's pickling).
+    pub fn restore(&mut self, ws: WorldState, look: Look) -> usize {
+        self.ws = ws;
+        self.state = self.perception.perceive(self.world, &self.ws, look);
+        self.state
+    }
+
     /// The current state sₜ.
     pub fn state(&self) -> usize {
         self.state

@@ -60,3 +60,8 @@ pub mod replay;
 pub mod setup;
 pub mod state;
 pub mod trainer;
+
+/// The world leaf, for users of the core that need its types (actions,
+/// locations, the world's state) without depending on the leaf themselves:
+/// the Python extension builds from the core and the visual leaf only.
+pub use glance_world as world;

@@ -2,12 +2,12 @@
 //! is the Rust configuration's (README "Configuration").
 
 use glance_core::config::Config;
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyDict, PyFloat, PyString};
 
 /// The keys that shape an environment (world, critic, episode length); the
-/// other keys of a configuration are about learning and belong to `glance.train`.
+/// other keys of a configuration are about learning and belong to `glance_rl.train`.
 pub const ENV_KEYS: [&str; 12] = [
     "map",
     "critic",
@@ -23,19 +23,21 @@ pub const ENV_KEYS: [&str; 12] = [
     "attention_reward",
 ];
 
-/// A Python value as a TOML value: bool, int, float, str or path; `None` means "unset".
+/// A Python value as a TOML value: bool, int, float, str or path, NumPy
+/// scalars included (an `np.int64` is an integer, an `np.bool_` a bool);
+/// `None` means "unset".
 fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<toml::Value>> {
     if v.is_none() {
         return Ok(None);
     }
-    if v.is_instance_of::<PyBool>() {
+    if crate::args::is_bool(v) {
         return Ok(Some(toml::Value::Boolean(v.extract()?)));
     }
-    if v.is_instance_of::<PyInt>() {
-        let i: i64 = v
-            .extract()
-            .map_err(|_| PyValueError::new_err(format!("{key} = {v}: too large a number")))?;
-        return Ok(Some(toml::Value::Integer(i)));
+    if let Some(i) = crate::args::as_int(v) {
+        let n: i64 = i.extract().map_err(|_| {
+            PyOverflowError::new_err(format!("{key} = {i} is too large: at most {}", i64::MAX))
+        })?;
+        return Ok(Some(toml::Value::Integer(n)));
     }
     if v.is_instance_of::<PyFloat>() {
         return Ok(Some(toml::Value::Float(v.extract()?)));
@@ -47,7 +49,7 @@ fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<Option<toml::Value>> 
     if let Ok(path) = v.extract::<std::path::PathBuf>() {
         return Ok(Some(toml::Value::String(path.display().to_string())));
     }
-    // NumPy scalars and other numbers.
+    // NumPy floating scalars other than float64, and other numbers.
     if let Ok(f) = v.extract::<f64>() {
         return Ok(Some(toml::Value::Float(f)));
     }
@@ -84,7 +86,7 @@ pub fn from_dict(
             && !keys.contains(&key.as_str())
         {
             let hint = if is_config_key(&key) {
-                "a learning key: give it to glance.train"
+                "a learning key: give it to glance_rl.train"
             } else {
                 "not a configuration key"
             };

@@ -8,7 +8,7 @@ use glance_core::metrics::{EPISODE_COLUMNS, EpisodeMetrics, MA_WINDOW, moving_av
 use glance_core::readout::{check_rules, rule_table};
 use glance_core::setup::Setup;
 use glance_core::trainer::{RunResult, Trainer};
-use glance_world::{Action, Attention, Location, Motor, World, WorldState};
+use glance_core::world::{Action, Attention, Location, Motor, World, WorldState};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::exceptions::{PyOverflowError, PyValueError};
@@ -24,6 +24,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(encode_action, m)?)?;
     m.add_function(wrap_pyfunction!(state_code, m)?)?;
     m.add_function(wrap_pyfunction!(state_index, m)?)?;
+    m.add_function(wrap_pyfunction!(default_config_toml, m)?)?;
     m.add_function(wrap_pyfunction!(crate::errors::_panic_for_tests, m)?)?;
     m.add("N_STATES", glance_core::state::N_STATES)?;
     m.add("N_ACTIONS", Action::COUNT)?;
@@ -43,7 +44,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// `(motor, attention)` names of action index `i` (motor × 7 + attention).
 #[pyfunction]
-fn decode_action(i: i64) -> PyResult<(&'static str, &'static str)> {
+fn decode_action(i: &Bound<'_, PyAny>) -> PyResult<(&'static str, &'static str)> {
+    let i = crate::args::signed(i, "i")?;
     usize::try_from(i)
         .ok()
         .and_then(Action::from_index)
@@ -77,7 +79,8 @@ fn encode_action(motor: &str, attention: &str) -> PyResult<usize> {
 
 /// The seven-digit code of a state index, as the paper prints it (`1010002`).
 #[pyfunction]
-fn state_code(i: i64) -> PyResult<String> {
+fn state_code(i: &Bound<'_, PyAny>) -> PyResult<String> {
+    let i = crate::args::signed(i, "i")?;
     match usize::try_from(i) {
         Ok(s) if s < glance_core::state::N_STATES => Ok(glance_core::state::format(s)),
         _ => Err(PyValueError::new_err(format!(
@@ -100,7 +103,7 @@ fn state_index(code: &str) -> PyResult<usize> {
 /// The built-in maps: name, description, size, light timing, a summary and the drawing.
 #[pyfunction]
 fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    glance_world::builtin_names()
+    glance_core::world::builtin_names()
         .map(|name| {
             let map = glance_core::setup::load_map(name).map_err(setup_error)?;
             let d = PyDict::new(py);
@@ -114,6 +117,13 @@ fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
             Ok(d)
         })
         .collect()
+}
+
+/// Every key of the configuration with its default, as TOML (`glance config`);
+/// `light_flip_p`, unset by default (the map's own), is left out.
+#[pyfunction]
+fn default_config_toml() -> String {
+    glance_core::config::Config::default().to_toml()
 }
 
 /// Episodes between two looks for Ctrl-C.
@@ -335,12 +345,12 @@ pub fn ansi(world: &World, ws: &WorldState, attention: Look, status: &str) -> St
     out
 }
 
-fn heading_arrow(h: glance_world::Heading) -> char {
+fn heading_arrow(h: glance_core::world::Heading) -> char {
     match h {
-        glance_world::Heading::N => '^',
-        glance_world::Heading::E => '>',
-        glance_world::Heading::S => 'v',
-        glance_world::Heading::W => '<',
+        glance_core::world::Heading::N => '^',
+        glance_core::world::Heading::E => '>',
+        glance_core::world::Heading::S => 'v',
+        glance_core::world::Heading::W => '<',
     }
 }
 

@@ -11,14 +11,16 @@ use glance_core::config::Config;
 use glance_core::env::Env;
 use glance_core::perception::Symbolic;
 use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
-use glance_world::{Action, Location};
+use glance_core::world::{Action, Location};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict, PyTuple, PyType};
 
+use crate::args;
 use crate::errors::{detached, setup_error};
+use crate::saved;
 
 /// Width of one observation.
 pub const OBS_LEN: usize = 7;
@@ -89,7 +91,7 @@ struct Out {
     state: usize,
     reward: f64,
     truncated: bool,
-    outcome: glance_world::StepOutcome,
+    outcome: glance_core::world::StepOutcome,
 }
 
 impl Lane<'_> {
@@ -124,7 +126,7 @@ impl Lane<'_> {
 type Reset<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>);
 
 /// N environments of one configuration, each with its own random stream.
-#[pyclass(module = "glance._core")]
+#[pyclass(module = "glance_rl._core")]
 pub struct Drive {
     cell: Cell,
     /// The map drawn once, on the first `rgb`.
@@ -132,9 +134,99 @@ pub struct Drive {
     n: usize,
     autoreset: bool,
     episode_steps: u64,
+    /// The environment's name in messages.
+    what: String,
+}
+
+/// `n` environments of `setup`, or a `ValueError` when there is no memory for
+/// them (instead of an abort).
+fn lanes(setup: &Setup, n: usize) -> Result<Lanes<'_>, PyErr> {
+    let mut lanes = Vec::new();
+    lanes.try_reserve_exact(n).map_err(|_| {
+        PyValueError::new_err(format!(
+            "num_envs = {n}: there is no memory for {n} environments ({} bytes each)",
+            std::mem::size_of::<Lane<'_>>()
+        ))
+    })?;
+    lanes.extend((0..n).map(|_| Lane {
+        env: setup.env(STREAM_WORLD),
+        steps: 0,
+        attention: Look::NONE,
+        pending_reset: false,
+    }));
+    Ok(lanes)
 }
 
 impl Drive {
+    /// The whole state, as `saved::Drive`.
+    fn save(&self) -> saved::Drive {
+        let setup = self.cell.borrow_owner();
+        saved::Drive {
+            version: saved::VERSION,
+            kind: "Drive".into(),
+            config: setup.config.clone(),
+            map_text: saved::map_text(&setup.world),
+            autoreset: self.autoreset,
+            what: self.what.clone(),
+            lanes: self
+                .cell
+                .borrow_dependent()
+                .iter()
+                .map(|lane| saved::Lane {
+                    rng: lane.env.rng().clone(),
+                    world: lane.env.world_state().clone(),
+                    look: lane.attention.0,
+                    state: lane.env.state(),
+                    steps: lane.steps,
+                    pending_reset: lane.pending_reset,
+                })
+                .collect(),
+        }
+    }
+
+    /// The environments a `save` describes.
+    fn restore(s: saved::Drive) -> PyResult<Drive> {
+        let n = s.lanes.len();
+        if n == 0 {
+            return Err(PyValueError::new_err("a saved Drive without environments"));
+        }
+        let setup = Setup::new(s.config).map_err(setup_error)?;
+        let episode_steps = setup.config.episode_steps as u64;
+        let cell = Cell::try_new(setup, |setup| -> PyResult<Lanes<'_>> {
+            let mut lanes = Vec::with_capacity(n);
+            for l in &s.lanes {
+                saved::check(&setup.world, &s.map_text, &l.world)?;
+                let mut env = Env::new(
+                    &setup.world,
+                    Symbolic,
+                    PaperActions,
+                    &setup.critic,
+                    l.rng.clone(),
+                );
+                if env.restore(l.world.clone(), l.look()) != l.state {
+                    return Err(PyValueError::new_err(
+                        "the saved environment perceives another state than it saved",
+                    ));
+                }
+                lanes.push(Lane {
+                    env,
+                    steps: l.steps,
+                    attention: l.look(),
+                    pending_reset: l.pending_reset,
+                });
+            }
+            Ok(lanes)
+        })?;
+        Ok(Drive {
+            cell,
+            canvas: std::sync::OnceLock::new(),
+            n,
+            autoreset: s.autoreset,
+            episode_steps,
+            what: s.what,
+        })
+    }
+
     /// The resolved configuration.
     pub fn config(&self) -> &Config {
         &self.cell.borrow_owner().config
@@ -163,38 +255,60 @@ impl Drive {
     /// only, see `ENV_KEYS`). With `autoreset`, a step after the end of an
     /// episode resets that environment (Gymnasium's next-step autoreset).
     #[new]
-    #[pyo3(signature = (config=None, num_envs=1, autoreset=false, what="glance/Drive-v0"))]
+    #[pyo3(signature = (config=None, num_envs=None, autoreset=false, what="glance/Drive-v0"))]
     fn new(
         config: Option<&Bound<'_, PyDict>>,
-        num_envs: usize,
+        num_envs: Option<&Bound<'_, PyAny>>,
         autoreset: bool,
         what: &str,
     ) -> PyResult<Drive> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err(
-                "num_envs = 0: give at least one environment",
-            ));
-        }
+        let num_envs = match num_envs {
+            None => 1,
+            Some(n) => args::positive(n, "num_envs", "give at least one environment")?,
+        };
         let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
         let setup = Setup::new(config).map_err(setup_error)?;
         let episode_steps = setup.config.episode_steps as u64;
-        let cell = Cell::new(setup, |s| {
-            (0..num_envs)
-                .map(|_| Lane {
-                    env: s.env(STREAM_WORLD),
-                    steps: 0,
-                    attention: Look::NONE,
-                    pending_reset: false,
-                })
-                .collect()
-        });
+        let cell = Cell::try_new(setup, |s| lanes(s, num_envs))?;
         Ok(Drive {
             cell,
             canvas: std::sync::OnceLock::new(),
             n: num_envs,
             autoreset,
             episode_steps,
+            what: what.to_string(),
         })
+    }
+
+    /// The whole state as bytes (`pickle`, `copy`): the configuration, and per
+    /// environment its random stream, world state and episode bookkeeping.
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        Ok(PyBytes::new(py, &saved::encode(&self.save())?))
+    }
+
+    /// The environments `state` (from `__getstate__`) describes.
+    #[classmethod]
+    fn _from_state(_cls: &Bound<'_, PyType>, py: Python<'_>, state: &[u8]) -> PyResult<Drive> {
+        let s: saved::Drive = saved::decode(state, "Drive")?;
+        detached(py, || Drive::restore(s))
+    }
+
+    /// Pickling: rebuilt by `Drive._from_state` from `__getstate__`'s bytes.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let state = slf.borrow().__getstate__(py)?;
+        let from = slf.get_type().getattr("_from_state")?;
+        PyTuple::new(py, [from, PyTuple::new(py, [state])?.into_any()])
+    }
+
+    /// An independent copy that continues identically.
+    fn __deepcopy__(&self, py: Python<'_>, _memo: &Bound<'_, PyAny>) -> PyResult<Drive> {
+        let s = self.save();
+        detached(py, || Drive::restore(s))
+    }
+
+    fn __copy__(&self, py: Python<'_>) -> PyResult<Drive> {
+        self.__deepcopy__(py, &py.None().into_bound(py))
     }
 
     /// Number of environments.
@@ -220,7 +334,12 @@ impl Drive {
     /// seed would; without them each stream goes on. Returns the observations
     /// (N × 7) and the state indices (N).
     #[pyo3(signature = (seeds=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seeds: Option<Vec<u64>>) -> PyResult<Reset<'py>> {
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Reset<'py>> {
+        let seeds = seeds.map(|s| args::seeds(s, "seed")).transpose()?;
         let n = self.n;
         if let Some(s) = &seeds
             && s.len() != n
@@ -253,6 +372,45 @@ impl Drive {
             Ok((obs, states))
         })?;
         let obs = Array2::from_shape_vec((n, OBS_LEN), obs)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok((obs.into_pyarray(py), states.into_pyarray(py)))
+    }
+
+    /// Start a new episode in the environments `indices` only, their random
+    /// streams going on (as an unseeded `reset`), and cancel a pending
+    /// autoreset there: Stable-Baselines3's same-step reset. Returns their
+    /// observations (k × 7) and state indices (k), in the order given.
+    fn reset_at<'py>(
+        &mut self,
+        py: Python<'py>,
+        indices: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<Reset<'py>> {
+        let n = self.n;
+        let indices: Vec<usize> = indices
+            .as_slice()?
+            .iter()
+            .map(|&i| {
+                usize::try_from(i).ok().filter(|&i| i < n).ok_or_else(|| {
+                    PyValueError::new_err(format!("environment {i} does not exist: there are {n}"))
+                })
+            })
+            .collect::<PyResult<_>>()?;
+        let k = indices.len();
+        let (obs, states) = detached(py, || {
+            let mut obs = vec![0i64; k * OBS_LEN];
+            let mut states = vec![0i64; k];
+            self.cell.with_dependent_mut(|_, lanes| {
+                for (j, &i) in indices.iter().enumerate() {
+                    let lane = &mut lanes[i];
+                    let s = lane.env.reset();
+                    (lane.steps, lane.attention, lane.pending_reset) = (0, Look::NONE, false);
+                    states[j] = s as i64;
+                    obs[j * OBS_LEN..(j + 1) * OBS_LEN].copy_from_slice(&observation(s));
+                }
+            });
+            Ok((obs, states))
+        })?;
+        let obs = Array2::from_shape_vec((k, OBS_LEN), obs)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((obs.into_pyarray(py), states.into_pyarray(py)))
     }
@@ -313,9 +471,9 @@ impl Drive {
 
     /// Environment `i` drawn as text: the map, the agent as an arrow, its field
     /// of view (blue) and the attended cell (yellow), then one status line.
-    #[pyo3(signature = (i=0))]
-    fn ansi(&self, i: usize) -> PyResult<String> {
-        let lane = self.lane(i)?;
+    #[pyo3(signature = (i=None))]
+    fn ansi(&self, i: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+        let lane = self.lane(index(i)?)?;
         Ok(crate::core::ansi(
             lane.env.world(),
             lane.env.world_state(),
@@ -330,9 +488,13 @@ impl Drive {
     }
 
     /// Environment `i` drawn top-down as an RGB image (height × width × 3).
-    #[pyo3(signature = (i=0))]
-    fn rgb<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
-        let lane = self.lane(i)?;
+    #[pyo3(signature = (i=None))]
+    fn rgb<'py>(
+        &self,
+        py: Python<'py>,
+        i: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        let lane = self.lane(index(i)?)?;
         let world = lane.env.world();
         let canvas = self
             .canvas
@@ -341,22 +503,27 @@ impl Drive {
     }
 
     /// Environment `i`'s pose: (row, column, heading name).
-    #[pyo3(signature = (i=0))]
-    fn pose(&self, i: usize) -> PyResult<(i32, i32, &'static str)> {
-        let env = &self.lane(i)?.env;
+    #[pyo3(signature = (i=None))]
+    fn pose(&self, i: Option<&Bound<'_, PyAny>>) -> PyResult<(i32, i32, &'static str)> {
+        let env = &self.lane(index(i)?)?.env;
         let ((r, c), h) = env.world().pose(env.world_state().pose);
         Ok((r, c, h.name()))
     }
 
     /// The cells of environment `i`'s field of view, `FL FF FR L F R`, as (row, column).
-    #[pyo3(signature = (i=0))]
-    fn field_of_view(&self, i: usize) -> PyResult<Vec<(i32, i32)>> {
-        let env = &self.lane(i)?.env;
+    #[pyo3(signature = (i=None))]
+    fn field_of_view(&self, i: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<(i32, i32)>> {
+        let env = &self.lane(index(i)?)?.env;
         Ok(Location::ALL
             .iter()
             .map(|&loc| env.world().cell_at(env.world_state().pose, loc))
             .collect())
     }
+}
+
+/// An environment index argument (0 when not given).
+fn index(i: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+    i.map_or(Ok(0), |i| args::count(i, "i"))
 }
 
 impl Drive {

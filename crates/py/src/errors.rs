@@ -65,6 +65,6 @@ pub fn panic_error(panic: Box<dyn std::any::Any + Send>) -> PyErr {
 #[pyfunction]
 pub fn _panic_for_tests(py: Python<'_>) -> PyResult<()> {
     detached(py, || -> PyResult<()> {
-        panic!("a deliberate panic from glance._core._panic_for_tests")
+        panic!("a deliberate panic from glance_rl._core._panic_for_tests")
     })
 }

@@ -1,4 +1,4 @@
-//! # glance._core: the Rust core of the `glance` Python package
+//! # glance_rl._core: the Rust core of the `glance` Python package
 //!
 //! The package's Python side (`python/src/glance`) wraps these functions and
 //! classes in Gymnasium environments and friendly results; this crate does the
@@ -15,10 +15,12 @@
 
 use pyo3::prelude::*;
 
+pub mod args;
 pub mod config;
 pub mod core;
 pub mod drive;
 pub mod errors;
+pub mod saved;
 pub mod vision;
 pub mod visual;
 
@@ -29,5 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     core::register(m)?;
     vision::register(m)?;
     m.add("ENV_KEYS", config::ENV_KEYS.to_vec())?;
+    // The crate's version, which is the Python package's (pyproject.toml takes it from Cargo).
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

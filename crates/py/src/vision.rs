@@ -53,13 +53,27 @@ fn analysed<T: Send>(
 /// `orientation`), `level` (the pyramid level of the map) and `note` (a
 /// remark on small images, or `None`).
 #[pyfunction]
-#[pyo3(signature = (image, fixations=5, normalization="max-local"))]
+#[pyo3(signature = (image, fixations=None, normalization="max-local"))]
 fn saliency<'py>(
     py: Python<'py>,
     image: PyReadonlyArray3<'py, u8>,
-    fixations: usize,
+    fixations: Option<&Bound<'py, PyAny>>,
     normalization: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let fixations = match fixations {
+        None => 5,
+        Some(k) => crate::args::count(k, "fixations")?,
+    };
+    // Each fixation inhibits at least its own pixel: an image has at most as
+    // many fixations as pixels.
+    let pixels = image.shape()[0].saturating_mul(image.shape()[1]);
+    if fixations > pixels {
+        return Err(PyValueError::new_err(format!(
+            "fixations = {fixations}: an image of {}×{} pixels has at most {pixels}",
+            image.shape()[1],
+            image.shape()[0]
+        )));
+    }
     let normalization = match normalization {
         "max-local" => Normalization::MaxLocal,
         "iterative" => Normalization::Iterative { iterations: 5 },

@@ -3,24 +3,55 @@
 //! observation is what the bottleneck lets through: the area of interest the
 //! attention selected (pixels) and the GIST of the whole image.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, Weak};
 
 use glance_core::action::{Look, PaperActions};
 use glance_core::env::Env;
 use glance_core::perception::visual::{AttentionMode, Classifiers, Visual, VisualParams};
+use glance_core::perception::{Perception, PerceptionState};
 use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
+use glance_core::world::Action;
 use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
 use glance_vision::rng::mix;
 use glance_vision::saliency::Analysis;
 use glance_vision::{Image, Rect, gist};
-use glance_world::Action;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray1, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict, PyTuple, PyType};
 
+use crate::args;
 use crate::errors::{detached, setup_error};
+use crate::saved;
+
+/// The classifiers trained in this process, by parameters and seed, while
+/// an environment holds them: a copy or an unpickled environment in the same
+/// process shares them instead of training them again.
+static TRAINED: Mutex<Vec<(String, Weak<Classifiers>)>> = Mutex::new(Vec::new());
+
+/// The classifiers of `vp` trained from `seed`: those already trained in this
+/// process, or newly trained.
+fn classifiers(vp: &VisualParams, seed: u64) -> PyResult<Arc<Classifiers>> {
+    let key = format!("{vp:?} {seed}");
+    let cached = || -> Option<Arc<Classifiers>> {
+        let mut trained = TRAINED.lock().ok()?;
+        trained.retain(|(_, w)| w.strong_count() > 0);
+        trained
+            .iter()
+            .find(|(k, _)| *k == key)
+            .and_then(|(_, w)| w.upgrade())
+    };
+    if let Some(c) = cached() {
+        return Ok(c);
+    }
+    let c =
+        Arc::new(Classifiers::train(vp, seed).map_err(|e| PyValueError::new_err(e.to_string()))?);
+    if let Ok(mut trained) = TRAINED.lock() {
+        trained.push((key, Arc::downgrade(&c)));
+    }
+    Ok(c)
+}
 
 type VisualEnv<'a> = Env<'a, Visual, PaperActions, Rng>;
 
@@ -52,7 +83,7 @@ type Step<'py> = (
 );
 
 /// One visual environment.
-#[pyclass(module = "glance._core")]
+#[pyclass(module = "glance_rl._core")]
 pub struct DriveVisual {
     cell: Cell,
     /// The map drawn once, on the first `rgb`.
@@ -62,9 +93,108 @@ pub struct DriveVisual {
     attend: AttendParams,
     steps: u64,
     attention: Look,
+    /// What the perception carried before the last percept (to perceive it
+    /// again in a copy).
+    before: PerceptionState,
+    train_images: usize,
+    classifier_seed: u64,
+}
+
+/// The visual parameters of an environment.
+fn params(bottom_up: bool, train_images: usize) -> VisualParams {
+    VisualParams {
+        mode: if bottom_up {
+            AttentionMode::BottomUp
+        } else {
+            AttentionMode::TopDown
+        },
+        train_images,
+        ..VisualParams::default()
+    }
 }
 
 impl DriveVisual {
+    /// A visual environment of a checked configuration; `lane` restores a saved one.
+    fn build(
+        config: glance_core::config::Config,
+        bottom_up: bool,
+        train_images: usize,
+        classifier_seed: u64,
+        restore: Option<(&saved::Lane, &PerceptionState, &str)>,
+    ) -> PyResult<DriveVisual> {
+        let setup = Setup::new(config).map_err(setup_error)?;
+        let vp = params(bottom_up, train_images);
+        let classifiers = classifiers(&vp, classifier_seed)?;
+        let perception = Visual::new(vp, classifiers.clone(), 0)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let mut before = perception.save();
+        let (rng, steps, attention) = match restore {
+            Some((lane, _, _)) => (lane.rng.clone(), lane.steps, lane.look()),
+            None => (stream(setup.config.seed, STREAM_WORLD), 0, Look::NONE),
+        };
+        let cell = Cell::try_new(setup, |s| -> PyResult<VisualEnv<'_>> {
+            let mut env = Env::new(&s.world, perception, PaperActions, &s.critic, rng);
+            if let Some((lane, saved_before, map_text)) = restore {
+                saved::check(&s.world, map_text, &lane.world)?;
+                env.perception_mut()
+                    .restore(saved_before)
+                    .map_err(PyValueError::new_err)?;
+                if env.restore(lane.world.clone(), lane.look()) != lane.state {
+                    return Err(PyValueError::new_err(
+                        "the saved environment perceives another state than it saved",
+                    ));
+                }
+                before = saved_before.clone();
+            }
+            Ok(env)
+        })?;
+        Ok(DriveVisual {
+            cell,
+            canvas: std::sync::OnceLock::new(),
+            attend: vp.attend(),
+            vp,
+            classifiers,
+            steps,
+            attention,
+            before,
+            train_images,
+            classifier_seed,
+        })
+    }
+
+    fn save(&self) -> saved::Visual {
+        let setup = self.cell.borrow_owner();
+        let env = self.cell.borrow_dependent();
+        saved::Visual {
+            version: saved::VERSION,
+            kind: "DriveVisual".into(),
+            config: setup.config.clone(),
+            map_text: saved::map_text(&setup.world),
+            bottom_up: self.vp.mode == AttentionMode::BottomUp,
+            train_images: self.train_images,
+            classifier_seed: self.classifier_seed,
+            lane: saved::Lane {
+                rng: env.rng().clone(),
+                world: env.world_state().clone(),
+                look: self.attention.0,
+                state: env.state(),
+                steps: self.steps,
+                pending_reset: false,
+            },
+            before: self.before.clone(),
+        }
+    }
+
+    fn restore(s: saved::Visual) -> PyResult<DriveVisual> {
+        DriveVisual::build(
+            s.config,
+            s.bottom_up,
+            s.train_images,
+            s.classifier_seed,
+            Some((&s.lane, &s.before, &s.map_text)),
+        )
+    }
+
     /// The image just perceived, what the AOI of `attention` holds, and its GIST.
     fn percept(&self) -> Result<Percept, String> {
         // The analysis the pipeline made of this frame when it perceived it.
@@ -130,60 +260,92 @@ impl DriveVisual {
     /// recogniser and layout classifiers are trained first on
     /// `train_images` rendered scenes, from `classifier_seed`.
     #[new]
-    #[pyo3(signature = (config=None, bottom_up=false, train_images=None, classifier_seed=1))]
+    #[pyo3(signature = (config=None, bottom_up=false, train_images=None, classifier_seed=None))]
     fn new(
         py: Python<'_>,
         config: Option<&Bound<'_, PyDict>>,
         bottom_up: bool,
-        train_images: Option<usize>,
-        classifier_seed: u64,
+        train_images: Option<&Bound<'_, PyAny>>,
+        classifier_seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<DriveVisual> {
         let config = crate::config::from_dict(
             config,
             Some(("glance/DriveVisual-v0", &crate::config::ENV_KEYS)),
         )?;
-        let setup = Setup::new(config).map_err(setup_error)?;
-        let mut vp = VisualParams {
-            mode: if bottom_up {
-                AttentionMode::BottomUp
-            } else {
-                AttentionMode::TopDown
-            },
-            ..VisualParams::default()
-        };
-        if let Some(n) = train_images {
-            if n == 0 {
-                return Err(PyValueError::new_err(
-                    "train_images = 0: the classifiers need at least one image",
-                ));
+        let train_images = match train_images {
+            None => VisualParams::default().train_images,
+            Some(n) => {
+                args::positive(n, "train_images", "the classifiers need at least one image")?
             }
-            vp.train_images = n;
-        }
-        let classifiers = detached(py, || {
-            Classifiers::train(&vp, classifier_seed)
-                .map_err(|e| PyValueError::new_err(e.to_string()))
-        })?;
-        let classifiers = Arc::new(classifiers);
-        let perception = Visual::new(vp, classifiers.clone(), 0)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let cell = Cell::new(setup, |s| {
-            Env::new(
-                &s.world,
-                perception,
-                PaperActions,
-                &s.critic,
-                stream(s.config.seed, STREAM_WORLD),
-            )
-        });
-        Ok(DriveVisual {
-            cell,
-            canvas: std::sync::OnceLock::new(),
-            attend: vp.attend(),
-            vp,
-            classifiers,
-            steps: 0,
-            attention: Look::NONE,
+        };
+        let classifier_seed = match classifier_seed {
+            None => 1,
+            Some(s) => args::seed(s, "classifier_seed")?,
+        };
+        detached(py, || {
+            DriveVisual::build(config, bottom_up, train_images, classifier_seed, None)
         })
+    }
+
+    /// The whole state as bytes (`pickle`, `copy`): the configuration, the
+    /// classifiers' parameters and seed (they are trained again, or shared
+    /// within a process), the random streams, the world state and the look.
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        Ok(PyBytes::new(py, &saved::encode(&self.save())?))
+    }
+
+    /// The environment `state` (from `__getstate__`) describes.
+    #[classmethod]
+    fn _from_state(
+        _cls: &Bound<'_, PyType>,
+        py: Python<'_>,
+        state: &[u8],
+    ) -> PyResult<DriveVisual> {
+        let s: saved::Visual = saved::decode(state, "DriveVisual")?;
+        detached(py, || DriveVisual::restore(s))
+    }
+
+    /// Pickling: rebuilt by `DriveVisual._from_state` from `__getstate__`'s bytes.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let state = slf.borrow().__getstate__(py)?;
+        let from = slf.get_type().getattr("_from_state")?;
+        PyTuple::new(py, [from, PyTuple::new(py, [state])?.into_any()])
+    }
+
+    /// An independent copy that continues identically (sharing the classifiers).
+    fn __deepcopy__(&self, py: Python<'_>, _memo: &Bound<'_, PyAny>) -> PyResult<DriveVisual> {
+        let s = self.save();
+        detached(py, || DriveVisual::restore(s))
+    }
+
+    fn __copy__(&self, py: Python<'_>) -> PyResult<DriveVisual> {
+        self.__deepcopy__(py, &py.None().into_bound(py))
+    }
+
+    /// The resolved configuration as TOML.
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.cell.borrow_owner().config.to_toml()
+    }
+
+    /// Scenes the classifiers were trained on.
+    #[getter]
+    fn train_images(&self) -> usize {
+        self.train_images
+    }
+
+    /// The seed the classifiers were trained from.
+    #[getter]
+    fn classifier_seed(&self) -> u64 {
+        self.classifier_seed
+    }
+
+    /// The agent's pose: (row, column, heading name).
+    fn pose(&self) -> (i32, i32, &'static str) {
+        let env = self.cell.borrow_dependent();
+        let ((r, c), h) = env.world().pose(env.world_state().pose);
+        (r, c, h.name())
     }
 
     /// Side of the fovea (the AOI window), in pixels.
@@ -217,8 +379,9 @@ impl DriveVisual {
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyArray3<u8>>, usize)> {
+        let seed = seed.map(|s| args::seed(s, "seed")).transpose()?;
         let (vp, classifiers) = (self.vp, self.classifiers.clone());
         let (percept, state) = detached(py, || {
             if let Some(seed) = seed {
@@ -234,7 +397,10 @@ impl DriveVisual {
                     );
                 });
             }
-            let state = self.cell.with_dependent_mut(|_, env| env.reset());
+            let (before, state) = self
+                .cell
+                .with_dependent_mut(|_, env| (env.perception().save(), env.reset()));
+            self.before = before;
             self.steps = 0;
             self.attention = Look::NONE;
             Ok((self.percept().map_err(PyValueError::new_err)?, state))
@@ -244,7 +410,8 @@ impl DriveVisual {
     }
 
     /// Take action `action`. Returns `(obs, reward, truncated, image, info)`.
-    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Step<'py>> {
+    fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Step<'py>> {
+        let action = args::signed(action, "action")?;
         let a = usize::try_from(action)
             .ok()
             .filter(|&a| a < Action::COUNT)
@@ -256,7 +423,10 @@ impl DriveVisual {
             })?;
         let episode_steps = self.episode_steps() as u64;
         let (t, percept) = detached(py, || {
-            let t = self.cell.with_dependent_mut(|_, env| env.step(a));
+            let (before, t) = self
+                .cell
+                .with_dependent_mut(|_, env| (env.perception().save(), env.step(a)));
+            self.before = before;
             self.steps += 1;
             self.attention = t.look;
             Ok((t, self.percept().map_err(PyValueError::new_err)?))

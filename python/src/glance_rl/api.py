@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
-import tomllib
+import sys
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from glance import _core
+from glance_rl import _core
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover (Python 3.10: the backport, a dependency there)
+    import tomli as tomllib
 
 
 @dataclass(frozen=True)

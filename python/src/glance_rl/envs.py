@@ -1,152 +1,445 @@
 """The Gymnasium environments: ``glance/Drive-v0``, its native vector
-environment, and ``glance/DriveVisual-v0``.
+environment, ``glance/DriveVisual-v0``, and one registered id per built-in map
+and critic (:func:`registry_ids`).
 
-Description
-    The paper's grid world (SPEC §2–§6): a car on a one-cell-wide road network
-    with signalised crossings sees the six cells ahead of it (``FL FF FR L F
-    R``) and may attend one of them. It learns an augmented action: a motor
-    action and where to look at the next step.
-
-Action Space
-    ``Discrete(28)``: index = motor × 7 + attention, motor in ``F TR TL N``
-    (forward, turn right, turn left, stay) and attention in ``FL FF FR L F R N``
-    (``N``: look nowhere). :func:`glance.decode_action` and
-    :func:`glance.encode_action` convert.
-
-Observation
-    ``MultiDiscrete([2, 2, 2, 2, 2, 2, 3])``: the occupancy of ``FL FF FR L F R``
-    (0 road, 1 building) and the sign index of the cell attended at the
-    previous step: 0 nothing readable (the paper's digit 9), 1 red (2), 2 green
-    (3). ``info["state"]`` is the seven-digit string as the paper prints it
-    (``"1010002"``: one cell before a cross, light red) and
-    ``info["state_index"]`` its index in 0–191.
-
-Rewards
-    The configured critic's: ``critic="rules"`` pays Table 2's rules (or a
-    rules file), ``critic="traffic"`` pays consequences (moving, stopping, red
-    lights, attention cost). Every reward is a keyword (``off_road_reward`` …).
-
-Termination
-    None: an episode is truncated after ``episode_steps`` steps (default 100),
-    a time limit rather than a terminal state.
-
-Presets
-    The built-in maps ``a``–``d`` (``map="c"`` by default, the paper's Fig. 4
-    world) or any map file (``map="my.toml"``); see :func:`glance.maps`.
+Each class's docstring follows Gymnasium's environment template (description,
+action and observation spaces, rewards, starting state, episode end,
+arguments, registered ids, version history); ``docs/python.md`` holds the same
+text.
 """
 
 from __future__ import annotations
 
+import copy
 import operator
-from typing import Any
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any, SupportsIndex
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from glance import _core
+from glance_rl import _core
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover (Python 3.10: the backport, a dependency there)
+    import tomli as tomllib
 
 OBSERVATION_NVEC = [2, 2, 2, 2, 2, 2, 3]
 RENDER_MODES = ["rgb_array", "ansi"]
+#: The keys that shape an environment (world, critic, episode length).
+ENV_KEYS: tuple[str, ...] = tuple(_core.ENV_KEYS)
+#: What ``glance/DriveVisual-v0`` takes besides :data:`ENV_KEYS`.
+VISUAL_KEYS: tuple[str, ...] = ("bottom_up", "train_images", "classifier_seed")
+#: The critics a registered id names.
+CRITICS: tuple[str, ...] = ("rules", "traffic")
+#: The largest value a GIST component can take: the Gabor amplitudes of an
+#: image in [0, 1] stay below 1.2, the colour magnitudes |C − S| of
+#: opponencies in [−1, 1] below 2 and the intensity ones below 1 (docs/python.md).
+PERIPHERY_HIGH = 2.0
 
-
-def _observation_space() -> spaces.MultiDiscrete:
-    return spaces.MultiDiscrete(OBSERVATION_NVEC, dtype=np.int64)
+DRIVE_ID = "glance/Drive-v0"
+VISUAL_ID = "glance/DriveVisual-v0"
 
 
 def _check_render_mode(render_mode: str | None) -> None:
+    if render_mode == "human":
+        raise ValueError(
+            "render_mode 'human' is not supported: glance_rl opens no window. Use "
+            "render_mode='rgb_array' and show the frames (matplotlib, "
+            "gymnasium.wrappers.HumanRendering with pygame), or 'ansi' and print them"
+        )
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(
             f"render_mode {render_mode!r} is not one of {', '.join(RENDER_MODES)} (or None)"
         )
 
 
-def _check_options(options: dict | None) -> None:
+def _check_options(options: dict[str, Any] | None) -> None:
     if options:
         raise ValueError(
             f"reset options {sorted(options)} are not understood: glance environments take none"
         )
 
 
-def _restart_seed(env: gym.Env, seed: int | None, options: dict | None) -> int | None:
+def _seed(seed: Any, name: str = "seed") -> int:
+    """A seed as a Python int (NumPy integers too), or the error naming it."""
+    if isinstance(seed, (bool, np.bool_)) or not hasattr(seed, "__index__"):
+        raise TypeError(f"{name} = {seed!r}: give an integer")
+    s = operator.index(seed)
+    if s < 0:
+        raise ValueError(f"{name} = {s}: give an integer ≥ 0")
+    if s >= 2**64:
+        raise OverflowError(f"{name} = {s} is too large: at most {2**64 - 1}")
+    return s
+
+
+def _action(action: Any) -> int:
+    """An action index (NumPy integers and 0-d arrays too), or the error naming it."""
+    if isinstance(action, np.ndarray) and action.shape == ():
+        action = action.item()
+    if isinstance(action, (bool, np.bool_)) or not hasattr(action, "__index__"):
+        raise TypeError(f"action = {action!r}: give an integer action, 0 to {_core.N_ACTIONS - 1}")
+    a = operator.index(action)
+    if not 0 <= a < _core.N_ACTIONS:
+        raise ValueError(
+            f"action {a} is not an action: actions are 0 to {_core.N_ACTIONS - 1} (motor × 7 + attention)"
+        )
+    return a
+
+
+def _restart_seed(env: Any, seed: Any, options: dict[str, Any] | None) -> int | None:
     """Gymnasium's reset bookkeeping for a single environment; the seed to
     restart the Rust streams with, or None to let them go on. Unseeded, the
     first reset draws one from Gymnasium's own generator."""
-    gym.Env.reset(env, seed=seed)
+    restart: int | None = None if seed is None else _seed(seed)
+    gym.Env.reset(env, seed=restart)
     _check_options(options)
-    if seed is None and not env._seeded:
-        seed = int(env.np_random.integers(2**63))
+    if restart is None and not env._seeded:
+        restart = int(env.np_random.integers(2**63))
     env._seeded = True
-    return seed
+    return restart
 
 
-class DriveEnv(gym.Env):
-    """``glance/Drive-v0``: one environment of the paper's world.
+def default_config(env_id: str = DRIVE_ID) -> dict[str, Any]:
+    """Every keyword of ``env_id``'s environments with its default, as a dict
+    (``config=`` takes it back). ``light_flip_p`` is ``None``: the map's own,
+    else 0.1; ``rules`` is ``""``: the paper's Table 2."""
+    table = tomllib.loads(_core.default_config_toml())
+    out: dict[str, Any] = {k: table.get(k) for k in ENV_KEYS}
+    spec = gym.spec(env_id)
+    for k, v in spec.kwargs.items():
+        if k in out:
+            out[k] = v
+    if spec.entry_point == "glance_rl.envs:DriveVisualEnv":
+        out.update(bottom_up=False, train_images=1500, classifier_seed=1)
+    elif spec.entry_point != "glance_rl.envs:DriveEnv":
+        raise ValueError(f"{env_id} is not a glance environment")
+    return out
 
-    Keywords: any environment key of the configuration (``glance.ENV_KEYS``:
-    ``map``, ``critic``, ``rules``, ``episode_steps``, ``light_flip_p`` and the
-    ``*_reward`` keys), with the defaults and checks of ``glance config``.
+
+def _merged(what: str, config: Mapping[str, Any] | None, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``config`` and the keyword arguments as one dict (a key given both ways
+    with two values is refused)."""
+    if config is None:
+        return kwargs
+    if not isinstance(config, Mapping):
+        raise TypeError(f"{what}: config is a dict of keywords, not a {type(config).__name__}")
+    for k, v in kwargs.items():
+        if k in config and config[k] != v:
+            raise TypeError(
+                f"{what}: {k} is given twice, {config[k]!r} in config and {v!r} as a keyword"
+            )
+    return {**config, **kwargs}
+
+
+def _resolved(config_toml: str, keys: Sequence[str]) -> dict[str, Any]:
+    table = tomllib.loads(config_toml)
+    return {k: table.get(k) for k in keys}
+
+
+class _SpecWithLength:
+    """``spec`` as Gymnasium's ``make`` sets it, with ``max_episode_steps`` the
+    environment's own episode length when no time limit was asked for (the
+    environment truncates its episodes itself; no ``TimeLimit`` is registered)."""
+
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        if spec is not None and spec.max_episode_steps is None:
+            spec = copy.copy(spec)
+            spec.max_episode_steps = int(self.episode_steps)  # type: ignore[attr-defined]
+        self._spec = spec
+
+
+class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
+    """``glance/Drive-v0``: the paper's grid world, one car learning where to look and what to do.
+
+    ## Description
+
+    The world of "Interactive Learning of Top-down Attention Control and Motor
+    Actions" (SPEC §2–§6): a car on a one-cell-wide road network with
+    signalised crossings sees the six cells ahead of it (``FL FF FR L F R``)
+    and may attend one of them; only an attended cell's traffic light is read.
+    It learns an augmented action: a motor action and where to look at the
+    next step. Map ``e`` adds cars and pedestrians (docs/road-users.md).
+
+    ## Action Space
+
+    ``Discrete(28)``: index = motor × 7 + attention, motor in ``F TR TL N``
+    (forward, turn right, turn left, stay) and attention in ``FL FF FR L F R N``
+    (``N``: look nowhere). :func:`glance_rl.decode_action` and
+    :func:`glance_rl.encode_action` convert.
+
+    ## Observation Space
+
+    ``MultiDiscrete([2, 2, 2, 2, 2, 2, 3])``, ``int64``: the occupancy of ``FL
+    FF FR L F R`` (0 road, 1 building) and the sign index of the cell attended
+    at the previous step: 0 nothing readable (the paper's digit 9), 1 red (2),
+    2 green (3). ``info["state"]`` is the seven-digit string as the paper
+    prints it (``"1010002"``: one cell before a cross, light red),
+    ``info["state_index"]`` its index in 0–191, and after a step
+    ``info["off_road"]``, ``info["red_light"]``, ``info["signal_entry"]`` say
+    what the move did.
+
+    ## Rewards
+
+    The configured critic's. ``critic="rules"`` (default) pays Table 2's rules
+    (``rules/table2.toml``, or a rules file ``rules=``): the rule's reward (2 or
+    3) for its action in its state, ``wrong_rule_reward`` (−1) for another
+    action there, ``default_reward`` (0) in a state no rule names.
+    ``critic="traffic"`` pays consequences: ``move_reward`` (1) for a legal
+    move, ``stop_reward`` (−0.5) for waiting, ``red_light_reward`` (−10) added
+    for running a red light, ``attention_reward`` (−0.05) added for looking.
+    Under both, an illegal move earns ``off_road_reward`` (−2) alone.
+
+    ## Starting State
+
+    A start pose drawn uniformly (the map's ``S`` cells, else every road pose),
+    light phases drawn at random; the first observation attends nothing (its
+    sign index is 0).
+
+    ## Episode End
+
+    No terminal state (``terminated`` is always ``False``): an episode is
+    truncated after ``episode_steps`` steps (default 100), a time limit of the
+    environment's own; ``spec.max_episode_steps`` equals it.
+
+    ## Arguments
+
+    ``gym.make("glance/Drive-v0", render_mode=None, config=None, **keywords)``,
+    keywords and ``config`` (a dict, e.g. :func:`default_config`) being the
+    environment keys of the configuration (:data:`ENV_KEYS`), with the defaults
+    and checks of ``glance config``: ``map="c"`` (``a``–``e`` or a map file),
+    ``critic="rules"``, ``rules=""`` (Table 2), ``episode_steps=100``,
+    ``light_flip_p=None`` (the map's, else 0.1), ``off_road_reward=-2``,
+    ``wrong_rule_reward=-1``, ``default_reward=0``, ``move_reward=1``,
+    ``stop_reward=-0.5``, ``red_light_reward=-10``, ``attention_reward=-0.05``.
+    Learning keys (``alpha`` …) are refused with a ``TypeError`` that sends
+    them to :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
+    top-down with the agent, its field of view and the attended cell),
+    ``"ansi"`` (the same as coloured text) or ``None``; ``"human"`` is refused.
+    ``env.unwrapped.config`` reads the resolved keys back.
+
+    ## Registered ids
+
+    ``glance/Drive-v0`` (map c, rule critic: the paper's experiment) and
+    ``glance/Drive-{map}-{critic}-v0`` for every built-in map ``a``–``e`` and
+    critic ``rules``, ``traffic`` (:func:`registry_ids`); each also has the
+    native vector entry point, :class:`DriveVectorEnv`.
+
+    ## Version History
+
+    * v0: the paper's world (issue #14 added the per-map ids, ``config=``,
+      pickling and ``spec.max_episode_steps``).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
 
-    def __init__(self, render_mode: str | None = None, **config: Any):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        config: Mapping[str, Any] | None = None,
+        **keywords: Any,
+    ) -> None:
         _check_render_mode(render_mode)
         self.render_mode = render_mode
-        self._core = _core.Drive(config, 1, False, "glance/Drive-v0")
+        self._core = _core.Drive(_merged(DRIVE_ID, config, keywords), 1, False, DRIVE_ID)
         self.action_space = spaces.Discrete(_core.N_ACTIONS)
-        self.observation_space = _observation_space()
+        self.observation_space = spaces.MultiDiscrete(OBSERVATION_NVEC, dtype=np.int64)
         self._seeded = False
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        seed = _restart_seed(self, seed, options)
-        obs, states = self._core.reset(None if seed is None else [seed])
-        return obs[0], _state_info(int(states[0]))
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """Every keyword with its default (:func:`default_config`)."""
+        return default_config(DRIVE_ID)
 
-    def step(self, action):
-        a = operator.index(action)
-        obs, reward, terminated, truncated, info = self._core.step(
-            np.array([a], dtype=np.int64)
-        )
-        out = _state_info(int(info["state_index"][0]))
-        for key in ("off_road", "red_light", "signal_entry"):
-            out[key] = bool(info[key][0])
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
-
-    def render(self):
-        if self.render_mode == "rgb_array":
-            return self._core.rgb(0)
-        if self.render_mode == "ansi":
-            return self._core.ansi(0)
-        return None
+    @property
+    def config(self) -> dict[str, Any]:
+        """The resolved environment keys (the map's ``light_flip_p`` filled in)."""
+        return _resolved(self._core.config_toml, ENV_KEYS)
 
     @property
     def config_toml(self) -> str:
         """The resolved configuration, as ``glance train`` writes ``config.toml``."""
         return self._core.config_toml
 
+    @property
+    def episode_steps(self) -> int:
+        """Steps per episode: the time limit."""
+        return self._core.episode_steps
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        seed = _restart_seed(self, seed, options)
+        obs, states = self._core.reset(None if seed is None else [seed])
+        return obs[0], _state_info(int(states[0]))
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self._core.step(
+            np.array([_action(action)], dtype=np.int64)
+        )
+        out = _state_info(int(info["state_index"][0]))
+        for key in ("off_road", "red_light", "signal_entry"):
+            out[key] = bool(info[key][0])
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
+
+    def render(self) -> Any:
+        if self.render_mode == "rgb_array":
+            return self._core.rgb(0)
+        if self.render_mode == "ansi":
+            return self._core.ansi(0)
+        return None
+
     def pose(self) -> tuple[int, int, str]:
         """The agent's (row, column, heading)."""
         return self._core.pose(0)
+
+    def field_of_view(self) -> list[tuple[int, int]]:
+        """The cells ``FL FF FR L F R`` as (row, column)."""
+        return self._core.field_of_view(0)
 
 
 def _state_info(index: int) -> dict[str, Any]:
     return {"state": _core.state_code(index), "state_index": index}
 
 
-class DriveVectorEnv(VectorEnv):
+class SubEnv:
+    """Environment ``i`` of a :class:`DriveVectorEnv`, as its ``call``,
+    ``get_attr`` and ``set_attr`` see it (there is no Python object per
+    environment: they are stepped in Rust). It has what a single
+    :class:`DriveEnv` has that differs per environment or describes one:
+    ``pose()``, ``field_of_view()``, ``render()``, ``config``,
+    ``episode_steps``, ``render_mode``, ``spec``, ``metadata``, the single
+    ``action_space`` and ``observation_space``; other attributes set with
+    ``set_attr`` are kept per environment."""
+
+    _venv: DriveVectorEnv
+    index: int
+
+    def __init__(self, venv: DriveVectorEnv, index: int) -> None:
+        object.__setattr__(self, "_venv", venv)
+        object.__setattr__(self, "index", index)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if hasattr(type(self), name) or name == "index":
+            raise AttributeError(
+                f"{name} of a native vector environment's environment cannot be set "
+                "(it is the same for all of them, or read from Rust)"
+            )
+        object.__setattr__(self, name, value)
+
+    def pose(self) -> tuple[int, int, str]:
+        """The agent's (row, column, heading)."""
+        return self._venv._core.pose(self.index)
+
+    def field_of_view(self) -> list[tuple[int, int]]:
+        """The cells ``FL FF FR L F R`` as (row, column)."""
+        return self._venv._core.field_of_view(self.index)
+
+    def render(self) -> Any:
+        """This environment drawn as the vector environment's ``render_mode`` asks."""
+        mode = self._venv.render_mode
+        if mode == "rgb_array":
+            return self._venv._core.rgb(self.index)
+        if mode == "ansi":
+            return self._venv._core.ansi(self.index)
+        return None
+
+    @property
+    def config(self) -> dict[str, Any]:
+        return self._venv.config
+
+    @property
+    def episode_steps(self) -> int:
+        return self._venv.episode_steps
+
+    @property
+    def render_mode(self) -> str | None:
+        return self._venv.render_mode
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._venv.spec
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        return DriveEnv.metadata
+
+    @property
+    def action_space(self) -> gym.Space[Any]:
+        return self._venv.single_action_space
+
+    @property
+    def observation_space(self) -> gym.Space[Any]:
+        return self._venv.single_observation_space
+
+
+class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     """``glance/Drive-v0`` × ``num_envs``, stepped in Rust in one call per batch.
 
-    ``gym.make_vec("glance/Drive-v0", num_envs=N, vectorization_mode="vector_entry_point")``.
-    Autoreset is next-step (``metadata["autoreset_mode"]``): the step after an
-    episode's last one resets that environment, ignoring its action, and
-    returns reward 0. ``info`` holds NumPy arrays (``state_index``,
+    ## Description
+
+    :class:`DriveEnv`'s world, ``num_envs`` copies with a random stream each,
+    all stepped in one Rust call with the GIL released (NumPy arrays in and
+    out): ``gym.make_vec("glance/Drive-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")`` (every registered ``Drive`` id
+    has it).
+
+    ## Action Space
+
+    ``MultiDiscrete([28] * N)``: one action per environment (integers).
+
+    ## Observation Space
+
+    ``MultiDiscrete`` of shape (N, 7): one row per environment, as
+    :class:`DriveEnv`'s. ``info`` holds NumPy arrays (``state_index``,
     ``off_road``, ``red_light``, ``signal_entry``, each with its ``_key``
     mask); with ``info_strings=True`` also ``state``, the seven-digit strings.
-    ``reset(seed=s)`` seeds environment i with ``s + i``, as Gymnasium's own
-    vector environments do; a list gives one seed per environment.
+
+    ## Rewards
+
+    As :class:`DriveEnv`'s, one per environment.
+
+    ## Starting State
+
+    As :class:`DriveEnv`'s. ``reset(seed=s)`` seeds environment i with
+    ``s + i``, as Gymnasium's own vector environments do; a list gives one
+    seed per environment.
+
+    ## Episode End
+
+    Truncation after ``episode_steps`` steps, never termination. Autoreset is
+    next-step (``metadata["autoreset_mode"]``): the step after an episode's
+    last one resets that environment, ignoring its action, and returns reward
+    0 (:class:`glance_rl.sb3.DriveVecEnv` converts to SB3's same-step reset).
+
+    ## Arguments
+
+    ``num_envs=1``, ``render_mode`` (a tuple of frames, one per environment),
+    ``info_strings=False``, ``config`` and the keywords of :class:`DriveEnv`.
+    ``call(name, *args, **kwargs)``, ``get_attr(name)`` and
+    ``set_attr(name, values)`` reach each environment as a :class:`SubEnv`.
+
+    ## Registered ids
+
+    The vector entry point of every ``glance/Drive…`` id (:func:`registry_ids`).
+
+    ## Version History
+
+    * v0: as :class:`DriveEnv` (issue #14 added ``call``, ``get_attr``,
+      ``set_attr``, pickling and ``spec.max_episode_steps``).
     """
 
     metadata = {
@@ -157,40 +450,59 @@ class DriveVectorEnv(VectorEnv):
 
     def __init__(
         self,
-        num_envs: int = 1,
+        num_envs: SupportsIndex = 1,
         render_mode: str | None = None,
         info_strings: bool = False,
-        **config: Any,
-    ):
+        config: Mapping[str, Any] | None = None,
+        **keywords: Any,
+    ) -> None:
         _check_render_mode(render_mode)
         self.render_mode = render_mode
-        self.num_envs = operator.index(num_envs)
-        self._core = _core.Drive(config, self.num_envs, True, "glance/Drive-v0")
-        self._info_strings = info_strings
+        self._core = _core.Drive(_merged(DRIVE_ID, config, keywords), num_envs, True, DRIVE_ID)
+        self.num_envs = self._core.num_envs
+        self._info_strings = bool(info_strings)
         self.single_action_space = spaces.Discrete(_core.N_ACTIONS)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = _observation_space()
+        self.single_observation_space = spaces.MultiDiscrete(OBSERVATION_NVEC, dtype=np.int64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._sub = tuple(SubEnv(self, i) for i in range(self.num_envs))
         self._seeded = False
 
-    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+    @property
+    def config(self) -> dict[str, Any]:
+        """The resolved environment keys."""
+        return _resolved(self._core.config_toml, ENV_KEYS)
+
+    @property
+    def episode_steps(self) -> int:
+        """Steps per episode: the time limit."""
+        return self._core.episode_steps
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        seeds: list[int] | None
         if isinstance(seed, (list, tuple, np.ndarray)):
-            seeds = [operator.index(s) for s in seed]
+            seeds = [_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
             if len(seeds) != self.num_envs:
                 raise ValueError(
                     f"{len(seeds)} seeds for {self.num_envs} environments: give one seed per environment"
                 )
             super().reset(seed=seeds[0])
+        elif seed is None:
+            super().reset(seed=None)
+            seeds = (
+                None
+                if self._seeded
+                else [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
+            )
         else:
-            super().reset(seed=seed)
-            if seed is None:
-                seeds = (
-                    None
-                    if self._seeded
-                    else [int(s) for s in self.np_random.integers(2**63, size=self.num_envs)]
-                )
-            else:
-                seeds = [operator.index(seed) + i for i in range(self.num_envs)]
+            first = _seed(seed)
+            super().reset(seed=first)
+            seeds = [_seed(first + i, f"seed + {i}") for i in range(self.num_envs)]
         _check_options(options)
         self._seeded = True
         obs, states = self._core.reset(seeds)
@@ -198,11 +510,20 @@ class DriveVectorEnv(VectorEnv):
         self._add_strings(info, states)
         return obs, info
 
-    def step(self, actions):
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs,) or not np.issubdtype(actions.dtype, np.integer):
             raise ValueError(
                 f"actions of shape {actions.shape} and type {actions.dtype}: give {self.num_envs} integer actions"
+            )
+        if actions.dtype != np.int64 and (
+            actions.min(initial=0) < 0 or actions.max(initial=0) >= _core.N_ACTIONS
+        ):
+            bad = actions[(actions < 0) | (actions >= _core.N_ACTIONS)][0]
+            raise ValueError(
+                f"action {bad} is not an action: actions are 0 to {_core.N_ACTIONS - 1} (motor × 7 + attention)"
             )
         obs, reward, terminated, truncated, info = self._core.step(
             actions.astype(np.int64, copy=False)
@@ -210,33 +531,95 @@ class DriveVectorEnv(VectorEnv):
         self._add_strings(info, info["state_index"])
         return obs, reward, terminated, truncated, info
 
-    def _add_strings(self, info: dict, states: np.ndarray) -> None:
+    def _add_strings(self, info: dict[str, Any], states: np.ndarray) -> None:
         if self._info_strings:
             info["state"] = np.array([_core.state_code(int(s)) for s in states], dtype=object)
             info["_state"] = info["_state_index"]
 
-    def render(self):
-        if self.render_mode == "rgb_array":
-            return tuple(self._core.rgb(i) for i in range(self.num_envs))
-        if self.render_mode == "ansi":
-            return tuple(self._core.ansi(i) for i in range(self.num_envs))
-        return None
+    def render(self) -> tuple[Any, ...] | None:
+        if self.render_mode is None:
+            return None
+        return tuple(e.render() for e in self._sub)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """``name`` of every environment (a :class:`SubEnv`): called with the
+        arguments when it is a method, else its value."""
+        out = []
+        for e in self._sub:
+            attr = getattr(e, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """The attribute ``name`` of every environment."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``name`` on every environment: ``values`` one per environment
+        (a list or tuple) or one value for all."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(
+                f"{len(values)} values of {name} for {self.num_envs} environments: give one per environment"
+            )
+        for e, v in zip(self._sub, values):
+            setattr(e, name, v)
 
 
-class DriveVisualEnv(gym.Env):
+class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
     """``glance/DriveVisual-v0``: the same world seen through the visual loop.
 
-    Observation: a dict of ``fovea``, the pixels of the area of interest the
-    attention chose at the previous step (``uint8``, side × side × 3; zeros
-    when it chose ``N``), and ``periphery``, the GIST vector of the whole
-    field-of-view image (544 ``float32``). ``info["image"]`` holds that whole
-    image, for those who want to cheat knowingly, and ``info["state"]`` the
-    state the visual loop perceived (its recogniser can be wrong).
+    ## Description
 
-    Keywords: the environment keys of ``glance/Drive-v0``, plus
-    ``bottom_up`` (the AOI at the saliency winner instead of the attended
-    cell), ``train_images`` (scenes the recogniser is trained on first;
-    default 1500) and ``classifier_seed``.
+    :class:`DriveEnv`'s world, but the agent sees pixels: each step renders
+    the six field-of-view cells (96 × 64, with the sensor's noise and
+    distractors), and what the attention lets through is the observation
+    (SPEC §8). The state the visual loop perceives (its recogniser can be
+    wrong) is what the critic judges.
+
+    ## Action Space
+
+    ``Discrete(28)``, as :class:`DriveEnv`'s.
+
+    ## Observation Space
+
+    ``Dict(fovea=Box(0, 255, (48, 48, 3), uint8), periphery=Box(0, 2, (544,),
+    float32))``: ``fovea`` the pixels of the area of interest the attention
+    chose at the previous step (zeros when it chose ``N``), ``periphery`` the
+    GIST vector of the whole image (every component in [0, 2]; see
+    :data:`PERIPHERY_HIGH`). ``info["image"]`` holds the whole image (for
+    those who want to cheat knowingly), ``info["state"]`` the perceived state.
+
+    ## Rewards
+
+    As :class:`DriveEnv`'s, of the perceived state.
+
+    ## Starting State
+
+    As :class:`DriveEnv`'s; ``reset(seed=s)`` also restarts the frames' noise.
+
+    ## Episode End
+
+    Truncation after ``episode_steps`` steps, never termination.
+
+    ## Arguments
+
+    The arguments of :class:`DriveEnv`, plus ``bottom_up=False`` (the AOI at
+    the saliency winner instead of the attended cell), ``train_images=1500``
+    (rendered scenes the recogniser and layout reader are trained on when the
+    environment is made; shared by copies in one process) and
+    ``classifier_seed=1``; ``config=`` takes these too.
+
+    ## Registered ids
+
+    ``glance/DriveVisual-v0`` (map c, rule critic) and
+    ``glance/DriveVisual-{map}-{critic}-v0`` for every built-in map and critic.
+
+    ## Version History
+
+    * v0: the visual loop (issue #14 bounded the periphery's Box, added the
+      per-map ids, ``config=`` and pickling).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
@@ -245,51 +628,108 @@ class DriveVisualEnv(gym.Env):
         self,
         render_mode: str | None = None,
         bottom_up: bool = False,
-        train_images: int | None = None,
-        classifier_seed: int = 1,
-        **config: Any,
-    ):
+        train_images: SupportsIndex | None = None,
+        classifier_seed: SupportsIndex | None = None,
+        config: Mapping[str, Any] | None = None,
+        **keywords: Any,
+    ) -> None:
         _check_render_mode(render_mode)
         self.render_mode = render_mode
-        self._core = _core.DriveVisual(config, bottom_up, train_images, classifier_seed)
+        merged = _merged(VISUAL_ID, config, keywords)
+        bottom_up = bool(merged.pop("bottom_up", bottom_up))
+        train_images = merged.pop("train_images", train_images)
+        classifier_seed = merged.pop("classifier_seed", classifier_seed)
+        self._core = _core.DriveVisual(merged, bottom_up, train_images, classifier_seed)
+        self._visual = {
+            "bottom_up": bottom_up,
+            "train_images": self._core.train_images,
+            "classifier_seed": self._core.classifier_seed,
+        }
         side = self._core.fovea_side
         self.action_space = spaces.Discrete(_core.N_ACTIONS)
         self.observation_space = spaces.Dict(
             {
                 "fovea": spaces.Box(0, 255, (side, side, 3), np.uint8),
                 "periphery": spaces.Box(
-                    -np.inf, np.inf, (self._core.periphery_len,), np.float32
+                    0.0, PERIPHERY_HIGH, (self._core.periphery_len,), np.float32
                 ),
             }
         )
         self._seeded = False
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        """Every keyword with its default (:func:`default_config`)."""
+        return default_config(VISUAL_ID)
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The resolved environment keys and the visual ones."""
+        return {**_resolved(self._core.config_toml, ENV_KEYS), **self._visual}
+
+    @property
+    def episode_steps(self) -> int:
+        """Steps per episode: the time limit."""
+        return self._core.episode_steps
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, image, state = self._core.reset(_restart_seed(self, seed, options))
         info = _state_info(state)
         info["image"] = image
         return obs, info
 
-    def step(self, action):
-        obs, reward, truncated, image, info = self._core.step(operator.index(action))
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        obs, reward, truncated, image, info = self._core.step(_action(action))
         info["image"] = image
         return obs, reward, False, truncated, info
 
-    def render(self):
+    def render(self) -> Any:
         if self.render_mode == "rgb_array":
             return self._core.rgb()
         if self.render_mode == "ansi":
             return self._core.ansi()
         return None
 
+    def pose(self) -> tuple[int, int, str]:
+        """The agent's (row, column, heading)."""
+        return self._core.pose()
+
+
+def _map_names() -> list[str]:
+    return [m["name"] for m in _core.maps()]
+
+
+def registry_ids() -> list[str]:
+    """Every id glance_rl registers: ``glance/Drive-v0`` and
+    ``glance/DriveVisual-v0`` (map c, rule critic: the paper's), then
+    ``glance/Drive-{map}-{critic}-v0`` and ``glance/DriveVisual-{map}-{critic}-v0``
+    for every built-in map and critic."""
+    ids = [DRIVE_ID, VISUAL_ID]
+    for kind in ("Drive", "DriveVisual"):
+        for m in _map_names():
+            for c in CRITICS:
+                ids.append(f"glance/{kind}-{m}-{c}-v0")
+    return ids
+
 
 def register_envs() -> None:
-    """Register ``glance/Drive-v0`` (with its vector entry point) and ``glance/DriveVisual-v0``."""
-    if "glance/Drive-v0" not in gym.registry:
-        gym.register(
-            id="glance/Drive-v0",
-            entry_point="glance.envs:DriveEnv",
-            vector_entry_point="glance.envs:DriveVectorEnv",
-        )
-    if "glance/DriveVisual-v0" not in gym.registry:
-        gym.register(id="glance/DriveVisual-v0", entry_point="glance.envs:DriveVisualEnv")
+    """Register every id of :func:`registry_ids` (once): the ``Drive`` ones
+    with the native vector entry point. None has a registered ``TimeLimit``:
+    the environments truncate their episodes themselves, and
+    ``spec.max_episode_steps`` is their ``episode_steps``."""
+    drive: dict[str, Any] = {
+        "entry_point": "glance_rl.envs:DriveEnv",
+        "vector_entry_point": "glance_rl.envs:DriveVectorEnv",
+    }
+    visual: dict[str, Any] = {"entry_point": "glance_rl.envs:DriveVisualEnv"}
+    for env_id in registry_ids():
+        if env_id in gym.registry:
+            continue
+        name = env_id.split("/")[1]
+        parts = name.removesuffix("-v0").split("-")
+        kwargs = {"map": parts[1], "critic": parts[2]} if len(parts) == 3 else {}
+        gym.register(id=env_id, kwargs=kwargs, **(drive if parts[0] == "Drive" else visual))
