@@ -224,3 +224,22 @@ def test_visual_observation_is_the_fovea_and_the_gist():
     # The periphery is the GIST of the image (info holds it rounded to uint8).
     assert np.allclose(obs["periphery"], glance_rl.gist(info["image"]), rtol=0.02, atol=1e-3)
 
+
+
+def test_the_docs_page_holds_each_environments_docstring():
+    import inspect
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "python.md").read_text()
+    for cls in [glance_rl.DriveEnv, glance_rl.DriveVectorEnv, glance_rl.DriveVisualEnv]:
+        doc = inspect.cleandoc(cls.__doc__)
+        for heading in ["Description", "Action Space", "Observation Space", "Rewards",
+                        "Starting State", "Episode End", "Arguments", "Registered ids",
+                        "Version History"]:
+            assert f"## {heading}" in doc, (cls.__name__, heading)
+        first, rest = doc.split("\n", 1)
+        body = re.sub(r"^## ", "#### ", rest.strip(), flags=re.M)
+        assert f"### `glance_rl.{cls.__name__}`\n\n{first}\n\n{body}\n" in page, cls.__name__
+    for env_id in glance_rl.registry_ids():
+        assert f"`{env_id}`" in page, env_id

@@ -80,9 +80,19 @@ def build_env():
     return env
 
 
-def fresh_venv(path: Path) -> Path:
-    venv.create(path, with_pip=True)
+def fresh_venv(path: Path, interpreter: str | None = None) -> Path:
+    if interpreter is None:
+        venv.create(path, with_pip=True)
+    else:
+        subprocess.run([interpreter, "-m", "venv", str(path)], check=True)
     return path / "bin" / "python"
+
+
+def other_pythons():
+    """The oldest and newest CPython the wheel claims, where this machine has them."""
+    import shutil
+
+    return [p for p in (shutil.which("python3.10"), shutil.which("python3.13")) if p]
 
 
 SMOKE = """
@@ -138,3 +148,6 @@ def test_one_abi3_wheel_for_every_python_from_3_10(tmp_path):
     assert {"glance_rl/py.typed", "glance_rl/_core.pyi", "glance_rl/__init__.py"} <= files
     assert any(re.fullmatch(r"glance_rl/_core\.abi3\.so", f) for f in files), sorted(files)
     install_and_smoke(fresh_venv(tmp_path / "venv"), wheel)
+    # The same file on the other Pythons the machine has (3.10 needs tomli).
+    for k, interpreter in enumerate(other_pythons()):
+        install_and_smoke(fresh_venv(tmp_path / f"venv{k}", interpreter), wheel)

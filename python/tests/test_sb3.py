@@ -83,3 +83,16 @@ def test_ppo_learns_on_the_native_vector_env():
     obs = env.reset()
     actions, _ = model.predict(obs, deterministic=True)
     assert actions.shape == (16,) and all(0 <= a < glance_rl.N_ACTIONS for a in actions)
+
+
+def test_the_ppo_throughput_benchmark_runs(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "sb3_ppo.py"
+    spec = importlib.util.spec_from_file_location("sb3_ppo", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    report = bench.main(["--num-envs", "2", "--n-steps", "8", "--rollouts", "1", "--repeats", "1",
+                         "--out", str(tmp_path / "ppo.json")])
+    assert all(v > 0 for v in report["results"]["2"].values()) and len(report["results"]["2"]) == 2

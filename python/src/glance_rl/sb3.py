@@ -114,8 +114,7 @@ class DriveVecEnv(VecEnv):
         return list(self._get_indices(indices))
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        values = self.venv.get_attr(attr_name)
-        return [values[i] for i in self._targets(indices)]
+        return [getattr(self.venv._sub[i], attr_name) for i in self._targets(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         for i in self._targets(indices):
