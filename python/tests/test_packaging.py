@@ -89,10 +89,21 @@ def fresh_venv(path: Path, interpreter: str | None = None) -> Path:
 
 
 def other_pythons():
-    """The oldest and newest CPython the wheel claims, where this machine has them."""
+    """The oldest and newest CPython the wheel claims, where this machine has
+    them (on the PATH, or installed by pyenv without being active)."""
+    import glob
     import shutil
 
-    return [p for p in (shutil.which("python3.10"), shutil.which("python3.13")) if p]
+    found = []
+    for name in ("python3.10", "python3.13"):
+        candidates = [shutil.which(name)] + sorted(
+            glob.glob(os.path.expanduser(f"~/.pyenv/versions/*/bin/{name}")))
+        for c in candidates:
+            if c and subprocess.run([c, "-c", "import venv, ensurepip"],
+                                    capture_output=True).returncode == 0:
+                found.append(c)
+                break
+    return found
 
 
 SMOKE = """
