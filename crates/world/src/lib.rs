@@ -37,6 +37,7 @@ mod builtin;
 mod geom;
 mod map;
 pub mod roads;
+mod tables;
 mod world;
 
 pub use builtin::{BUILTIN, builtin, builtin_names};

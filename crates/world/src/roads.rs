@@ -1,7 +1,7 @@
 //! Other road users (issue #15; SPEC §9 "Richer worlds"): cars that drive, turn,
 //! obey lights except at a set rate, queue and re-spawn, and pedestrians on
 //! crossing cells. They compete with the traffic light for the one attended
-//! cell: what is on a cell is known only through attention ([`World::content`]).
+//! cell: what is on a cell is known only through attention ([`World::content`](crate::World::content)).
 //!
 //! Every rule, and why, is written down in `docs/road-users.md`. In short:
 //! - A road cell off a junction has two **lanes**, one per direction of travel;
@@ -22,9 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geom::{Heading, Location, Motor};
 use crate::map::{Map, Pos, step};
-use crate::world::{
-    Move, NO_LIGHT, NONE, PoseId, SignValue, StepOutcome, World, WorldState, geometric_wait,
-};
+use crate::tables::{Move, NO_LIGHT, NONE, PoseId, SignValue, geometric_wait};
 
 /// A slot nobody holds.
 pub const FREE: u8 = 0;
@@ -167,13 +165,13 @@ impl Car {
     }
 }
 
-/// The road users of one episode: part of [`WorldState`].
+/// The road users of one episode: part of [`WorldState`](crate::WorldState).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RoadUsers {
     /// The cars, in the order they move.
     #[serde(default)]
     pub cars: Vec<Car>,
-    /// Per crossing ([`World::crossing_cells`]): the step during which its
+    /// Per crossing ([`World::crossing_cells`](crate::World::crossing_cells)): the step during which its
     /// pedestrian leaves, or 0 when no pedestrian is on it.
     #[serde(default)]
     pub pedestrians: Vec<u64>,
@@ -191,13 +189,12 @@ pub struct RoadUsers {
     pub slots: Vec<u8>,
 }
 
-/// The road users of a state, created empty if it has none. A macro, not a
-/// function, so that it borrows the one field and the rest of the state stays
+/// The road users of a state (its `road_users` field), created empty if it
+/// has none. It takes the one field, so that the rest of the state stays
 /// readable beside it.
-macro_rules! users {
-    ($state:expr) => {
-        &mut **$state.road_users.get_or_insert_with(Default::default)
-    };
+#[inline(always)]
+pub(crate) fn users(road_users: &mut Option<Box<RoadUsers>>) -> &mut RoadUsers {
+    road_users.get_or_insert_with(Default::default)
 }
 
 /// What is on a field-of-view cell, as the agent would see it when attending it.
@@ -378,7 +375,7 @@ struct Hop {
     pass: u32,
     /// The slot landed on.
     land: u32,
-    /// The signalised intersections (indices of [`WorldState::phase`]) whose
+    /// The signalised intersections (indices of [`WorldState::phase`](crate::WorldState::phase)) whose
     /// lights govern the entries of this move, `NONE`-padded...
     signals: [u32; 2],
     /// ...and the phase that is green for each.
@@ -432,6 +429,7 @@ pub(crate) struct Roads {
     crossings: Vec<u32>,
     crossing_cells: Vec<Pos>,
     n_slots: usize,
+    height: i32,
     width: i32,
 }
 
@@ -623,6 +621,7 @@ impl Roads {
             crossings,
             crossing_cells,
             n_slots,
+            height: h,
             width: w,
         })
     }
@@ -636,13 +635,151 @@ impl Roads {
 
     /// The slot of a pose, `NONE` if it is none.
     #[inline(always)]
-    fn slot(&self, pose: PoseId) -> u32 {
+    pub(crate) fn slot(&self, pose: PoseId) -> u32 {
         self.rec(pose).map_or(NONE, |r| r.here)
     }
 
+    /// The road users these tables were built for (the car count bounded by the
+    /// lanes, the rates clamped to [0, 1]).
+    pub(crate) fn traffic(&self) -> Traffic {
+        self.traffic
+    }
+
+    /// The crossing cells, in the order of [`RoadUsers::pedestrians`].
+    pub(crate) fn crossing_cells(&self) -> &[Pos] {
+        &self.crossing_cells
+    }
+
+    /// The road users of a state (its `road_users`), sized for this world
+    /// first if they are not ([`Roads::repair`]).
+    #[inline(always)]
+    pub(crate) fn sized<'a>(
+        &self,
+        road_users: &'a mut Option<Box<RoadUsers>>,
+    ) -> &'a mut RoadUsers {
+        if !self.fits(road_users.as_deref()) {
+            self.repair(road_users);
+        }
+        users(road_users)
+    }
+
+    /// The road user on the field-of-view cell `loc` of `pose`: a pedestrian,
+    /// a car in either lane, or nothing (signs are the world's to read).
+    #[inline]
+    pub(crate) fn seen(&self, u: Option<&RoadUsers>, pose: PoseId, loc: Location) -> Content {
+        let Some(&d) = self.dense.get(pose as usize) else {
+            return Content::Nothing;
+        };
+        let s = self.view.get(d as usize).map_or(NONE, |v| v[loc as usize]);
+        if s == NONE {
+            return Content::Nothing;
+        }
+        user_in(u, s)
+    }
+
+    /// The road user on a cell: a pedestrian, a car in either lane, or nothing.
+    pub(crate) fn user_at(&self, u: Option<&RoadUsers>, cell: Pos) -> Content {
+        let (h, w) = (self.height, self.width);
+        if cell.0 < 0 || cell.1 < 0 || cell.0 >= h || cell.1 >= w {
+            return Content::Nothing;
+        }
+        let s = self.cell_slot[(cell.0 * w + cell.1) as usize];
+        if s == NONE {
+            return Content::Nothing;
+        }
+        user_in(u, s)
+    }
+
+    /// Add a car in `pose` at step `t`, the agent being in `agent_pose`; it
+    /// moves after the cars already there. False when `pose` is none or its
+    /// slot is held (by a road user or the agent).
+    pub(crate) fn add_car(
+        &self,
+        road_users: &mut Option<Box<RoadUsers>>,
+        agent_pose: PoseId,
+        t: u64,
+        pose: PoseId,
+    ) -> bool {
+        let u = self.sized(road_users);
+        let s = self.slot(pose);
+        if s == NONE {
+            return false;
+        }
+        let agent = self.slot(agent_pose);
+        if u.slots[s as usize] != FREE || agent == s {
+            return false;
+        }
+        u.slots[s as usize] = CAR;
+        u.cars.push(Car {
+            since: t,
+            ..Car::fresh(pose, t)
+        });
+        true
+    }
+
+    /// Put a pedestrian on the crossing at `cell` as if it had stepped on
+    /// during step `t − 1`, the agent being in `agent_pose`. False when there
+    /// is no crossing there or somebody is on it.
+    pub(crate) fn add_pedestrian(
+        &self,
+        road_users: &mut Option<Box<RoadUsers>>,
+        agent_pose: PoseId,
+        t: u64,
+        cell: Pos,
+    ) -> bool {
+        let u = self.sized(road_users);
+        let Some(i) = self.crossing_cells.iter().position(|c| *c == cell) else {
+            return false;
+        };
+        let s = self.crossings[i];
+        let agent = self.slot(agent_pose);
+        if u.slots[s as usize] != FREE
+            || u.slots[s as usize + 1] != FREE
+            || agent == s
+            || agent == s + 1
+        {
+            return false;
+        }
+        u.pedestrians[i] = (t + PEDESTRIAN_STAY).saturating_sub(1).max(1);
+        u.leaving.push_back(i as u32);
+        u.slots[s as usize] = PEDESTRIAN;
+        u.slots[s as usize + 1] = PEDESTRIAN;
+        true
+    }
+
+    /// Whether the agent's move `motor` (not `N`) from `pose` would enter a
+    /// slot a road user holds: the cell it passes or the one it lands on.
+    #[inline(always)]
+    pub(crate) fn blocks(&self, u: Option<&RoadUsers>, pose: PoseId, motor: Motor) -> bool {
+        self.rec(pose).is_some_and(|rec| {
+            let hop = &rec.hops[motor as usize];
+            let slots = u.map_or(&[][..], |u| &u.slots);
+            let held = |s: u32| slots.get(s as usize).is_some_and(|&h| h != FREE);
+            (hop.pass != NONE && held(hop.pass)) || held(hop.land)
+        })
+    }
+
+    /// The rest of a step after the agent's move (to `agent_pose`): the cars
+    /// in order, the pedestrians, then the lights (`phase`, `next_flip` and the
+    /// step count `t` of the state). True when a car ran a red light into the agent.
+    #[inline(always)]
+    pub(crate) fn step<R: Rng>(
+        &self,
+        u: &mut RoadUsers,
+        phase: &mut [u8],
+        next_flip: &mut [u64],
+        t: &mut u64,
+        agent_pose: PoseId,
+        rng: &mut R,
+    ) -> bool {
+        let hit = self.move_cars(u, phase, next_flip, *t, agent_pose, rng);
+        self.move_pedestrians(u, self.slot(agent_pose), *t, rng);
+        self.flip_lights(phase, next_flip, t, rng);
+        hit
+    }
+
     /// No road user at all, with every table of the state sized for this world.
-    pub(crate) fn empty(&self, state: &mut WorldState) {
-        let u = users!(state);
+    pub(crate) fn empty(&self, u: &mut RoadUsers) {
         u.cars.clear();
         u.slots.clear();
         u.slots.resize(self.n_slots, FREE);
@@ -654,10 +791,10 @@ impl Roads {
 
     /// A fresh episode's road users: every car on a free lane drawn uniformly
     /// (never the agent's), no pedestrian, and each crossing's first arrival.
-    pub(crate) fn reset<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
-        self.empty(state);
-        let agent = self.slot(state.pose);
-        let u = users!(state);
+    /// `agent_pose` is the agent's pose.
+    pub(crate) fn reset<R: Rng>(&self, u: &mut RoadUsers, agent_pose: PoseId, rng: &mut R) {
+        self.empty(u);
+        let agent = self.slot(agent_pose);
         for _ in 0..self.traffic.cars {
             if let Some(pose) = self.free_lane(&u.slots, agent, NONE, rng) {
                 u.slots[self.slot(pose) as usize] = CAR;
@@ -701,11 +838,11 @@ impl Roads {
             .find(|&p| free(p))
     }
 
-    /// Whether the state's tables are sized for this world (a state made for
-    /// another world, or read from an old checkpoint, is not).
+    /// Whether the state's tables (its `road_users`) are sized for this world
+    /// (a state made for another world, or read from an old checkpoint, is not).
     #[inline(always)]
-    fn fits(&self, state: &WorldState) -> bool {
-        state.road_users.as_deref().is_some_and(|u| {
+    pub(crate) fn fits(&self, road_users: Option<&RoadUsers>) -> bool {
+        road_users.is_some_and(|u| {
             u.slots.len() == self.n_slots && u.pedestrians.len() == self.crossings.len()
         })
     }
@@ -713,11 +850,11 @@ impl Roads {
     /// Size the state's tables for this world and mark its road users again,
     /// dropping any that stand where no road user can.
     #[cold]
-    fn repair(&self, state: &mut WorldState) {
-        let old = state.road_users.take().map(|b| *b).unwrap_or_default();
+    pub(crate) fn repair(&self, road_users: &mut Option<Box<RoadUsers>>) {
+        let old = road_users.take().map(|b| *b).unwrap_or_default();
         let (cars, pedestrians) = (old.cars, old.pedestrians);
-        self.empty(state);
-        let u = users!(state);
+        let u = users(road_users);
+        self.empty(u);
         u.next_pedestrian = old.next_pedestrian;
         for car in cars {
             let s = self.slot(car.pose);
@@ -759,22 +896,22 @@ impl Roads {
     /// a red light does not see the agent in a junction cell: driving into it
     /// is a collision (`true` is returned), and the car stops short.
     #[inline(always)]
-    fn move_cars<R: Rng>(&self, state: &mut WorldState, rng: &mut R) -> bool {
+    fn move_cars<R: Rng>(
+        &self,
+        u: &mut RoadUsers,
+        phase: &[u8],
+        next_flip: &[u64],
+        t: u64,
+        agent_pose: PoseId,
+        rng: &mut R,
+    ) -> bool {
         let mut hit = false;
-        let agent = self.slot(state.pose);
-        let WorldState {
-            phase,
-            next_flip,
-            t,
-            road_users,
-            ..
-        } = state;
-        let t = *t;
-        let RoadUsers { cars, slots, .. } = &mut **road_users.get_or_insert_with(Default::default);
+        let agent = self.slot(agent_pose);
+        let RoadUsers { cars, slots, .. } = u;
         let mut road = Road {
             slots: slots.as_mut_slice(),
-            phase: phase.as_slice(),
-            next_flip: next_flip.as_slice(),
+            phase,
+            next_flip,
             t,
             agent,
         };
@@ -886,17 +1023,25 @@ impl Roads {
         }
     }
 
-    /// [`World::flip_lights`] with waiting times from the table sampler.
+    /// The world's flip of the lights (each phase whose waiting time is up
+    /// flips; then the step count goes on), with waiting times from the table
+    /// sampler.
     #[inline(always)]
-    fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
-        let t = state.t;
-        for (next, phase) in state.next_flip.iter_mut().zip(state.phase.iter_mut()) {
+    fn flip_lights<R: Rng>(
+        &self,
+        phase: &mut [u8],
+        next_flip: &mut [u64],
+        step: &mut u64,
+        rng: &mut R,
+    ) {
+        let t = *step;
+        for (next, phase) in next_flip.iter_mut().zip(phase.iter_mut()) {
             if *next == t {
                 *phase ^= 1;
                 *next = t.saturating_add(self.light_gaps.sample(rng));
             }
         }
-        state.t = t + 1;
+        *step = t + 1;
     }
 
     /// Pedestrians leave when their stay is up; then, at an arrival step,
@@ -972,216 +1117,16 @@ impl Roads {
     }
 }
 
-impl World {
-    /// Whether this world has road users at all (cars, or pedestrians that can
-    /// appear): when it has none, every step and percept is the paper's.
-    #[inline]
-    pub fn has_road_users(&self) -> bool {
-        self.roads.is_some()
-    }
-
-    /// The road users of this world (all zero when it has none).
-    pub fn traffic(&self) -> Traffic {
-        self.roads
-            .as_ref()
-            .map_or(Traffic::default(), |r| r.traffic)
-    }
-
-    /// What is on the field-of-view cell `loc` of the agent's pose, as the agent
-    /// would see it when attending it: a sign facing it (with its value), a
-    /// pedestrian, a car in either lane, or nothing. At most one of these can be
-    /// there: signs are on buildings, and a pedestrian steps only onto a cell
-    /// with nobody on it, which no car then enters.
-    #[inline]
-    pub fn content(&self, state: &WorldState, loc: Location) -> Content {
-        if let Some(value) = self.sign(state, loc) {
-            return Content::Sign(value);
-        }
-        let Some(roads) = &self.roads else {
-            return Content::Nothing;
-        };
-        let Some(&d) = roads.dense.get(state.pose as usize) else {
-            return Content::Nothing;
-        };
-        let s = roads.view.get(d as usize).map_or(NONE, |v| v[loc as usize]);
-        if s == NONE {
-            return Content::Nothing;
-        }
-        Self::user_in(state, s)
-    }
-
-    /// The road user on a cell (for renderers): a pedestrian, a car in either
-    /// lane, or nothing. Lights are not road users; see [`World::content`].
-    pub fn road_user_at(&self, state: &WorldState, cell: Pos) -> Content {
-        let Some(roads) = &self.roads else {
-            return Content::Nothing;
-        };
-        let (h, w) = (self.map().height() as i32, roads.width);
-        if cell.0 < 0 || cell.1 < 0 || cell.0 >= h || cell.1 >= w {
-            return Content::Nothing;
-        }
-        let s = roads.cell_slot[(cell.0 * w + cell.1) as usize];
-        if s == NONE {
-            return Content::Nothing;
-        }
-        Self::user_in(state, s)
-    }
-
-    #[inline]
-    fn user_in(state: &WorldState, first: u32) -> Content {
-        let Some(u) = state.road_users.as_deref() else {
-            return Content::Nothing;
-        };
-        let lane = |s: u32| u.slots.get(s as usize).copied().unwrap_or(FREE);
-        match lane(first).max(lane(first + 1)) {
-            PEDESTRIAN => Content::Pedestrian,
-            CAR => Content::Car,
-            _ => Content::Nothing,
-        }
-    }
-
-    /// The slot (lane or junction cell) a road user in pose `pose` holds, if
-    /// this world has road users and `pose` is a pose. Two road users never
-    /// hold one slot.
-    pub fn slot_of(&self, pose: PoseId) -> Option<u32> {
-        let s = self.roads.as_ref()?.slot(pose);
-        (s != NONE).then_some(s)
-    }
-
-    /// The crossing cells, in the order of [`RoadUsers::pedestrians`] (empty
-    /// when the world has no road users).
-    pub fn crossing_cells(&self) -> &[Pos] {
-        self.roads.as_ref().map_or(&[], |r| &r.crossing_cells)
-    }
-
-    /// Every car's cell and heading, in the order they move.
-    pub fn car_poses<'a>(
-        &'a self,
-        state: &'a WorldState,
-    ) -> impl Iterator<Item = (Pos, Heading)> + 'a {
-        state
-            .road_users
-            .iter()
-            .flat_map(|u| u.cars.iter())
-            .map(|c| self.pose(c.pose))
-    }
-
-    /// Every cell a pedestrian stands on.
-    pub fn pedestrian_cells<'a>(&'a self, state: &'a WorldState) -> impl Iterator<Item = Pos> + 'a {
-        self.crossing_cells()
-            .iter()
-            .zip(state.road_users.iter().flat_map(|u| u.pedestrians.iter()))
-            .filter(|(_, leaves)| **leaves != 0)
-            .map(|(p, _)| *p)
-    }
-
-    /// Remove every car and pedestrian and stop pedestrians from arriving (for
-    /// tests and demonstrations); a world without road users is left as it is.
-    pub fn clear_road_users(&self, state: &mut WorldState) {
-        if let Some(roads) = &self.roads {
-            roads.empty(state);
-        }
-    }
-
-    /// Add a car in `pose` (for tests and demonstrations); it moves after the
-    /// cars already there. False when the world has no road users, `pose` is
-    /// none, or its slot is held (by a road user or the agent).
-    pub fn add_car(&self, state: &mut WorldState, pose: PoseId) -> bool {
-        let Some(roads) = &self.roads else {
-            return false;
-        };
-        if !roads.fits(state) {
-            roads.repair(state);
-        }
-        let Some(s) = self.slot_of(pose) else {
-            return false;
-        };
-        let (agent, t) = (roads.slot(state.pose), state.t);
-        let u = users!(state);
-        if u.slots[s as usize] != FREE || agent == s {
-            return false;
-        }
-        u.slots[s as usize] = CAR;
-        u.cars.push(Car {
-            since: t,
-            ..Car::fresh(pose, t)
-        });
-        true
-    }
-
-    /// Put a pedestrian on the crossing at `cell` as if it had stepped on
-    /// during the last step (for tests and demonstrations): it is in this
-    /// percept and the next [`PEDESTRIAN_STAY`] − 1, and blocks the next
-    /// [`PEDESTRIAN_STAY`] moves. False when there is no crossing there or
-    /// somebody is on it.
-    pub fn add_pedestrian(&self, state: &mut WorldState, cell: Pos) -> bool {
-        let Some(roads) = &self.roads else {
-            return false;
-        };
-        if !roads.fits(state) {
-            roads.repair(state);
-        }
-        let Some(i) = roads.crossing_cells.iter().position(|c| *c == cell) else {
-            return false;
-        };
-        let s = roads.crossings[i];
-        let (agent, t) = (roads.slot(state.pose), state.t);
-        let u = users!(state);
-        if u.slots[s as usize] != FREE
-            || u.slots[s as usize + 1] != FREE
-            || agent == s
-            || agent == s + 1
-        {
-            return false;
-        }
-        u.pedestrians[i] = (t + PEDESTRIAN_STAY).saturating_sub(1).max(1);
-        u.leaving.push_back(i as u32);
-        u.slots[s as usize] = PEDESTRIAN;
-        u.slots[s as usize + 1] = PEDESTRIAN;
-        true
-    }
-
-    /// [`World::step`] on a world with road users: the agent's move (a
-    /// collision if it enters a held slot), the cars in order, the pedestrians,
-    /// then the lights. Not inlined, so that the paper's step, which branches
-    /// around it, stays small.
-    #[inline(never)]
-    pub(crate) fn step_with_road_users<R: Rng>(
-        &self,
-        roads: &Roads,
-        state: &mut WorldState,
-        motor: Motor,
-        rng: &mut R,
-    ) -> StepOutcome {
-        if !roads.fits(state) {
-            roads.repair(state);
-        }
-        let mut out = StepOutcome::default();
-        if motor != Motor::N {
-            let mv = self.moves[state.pose as usize][motor as usize];
-            if mv.to == u32::MAX {
-                out.off_road = true;
-            } else if roads.rec(state.pose).is_some_and(|rec| {
-                let hop = &rec.hops[motor as usize];
-                let slots = state.road_users.as_deref().map_or(&[][..], |u| &u.slots);
-                let held = |s: u32| slots.get(s as usize).is_some_and(|&h| h != FREE);
-                (hop.pass != NONE && held(hop.pass)) || held(hop.land)
-            }) {
-                // Like an off-road move: the agent stays and enters nothing.
-                out.collision = true;
-            } else {
-                out.signal_entry = mv.lights[0] != NO_LIGHT || mv.lights[1] != NO_LIGHT;
-                out.red_light = out.signal_entry
-                    && mv.lights.iter().any(|&li| {
-                        li != NO_LIGHT && self.light_value(state, li as u32) == SignValue::Red
-                    });
-                state.pose = mv.to;
-            }
-        }
-        out.collision |= roads.move_cars(state, rng);
-        let (agent, t) = (roads.slot(state.pose), state.t);
-        roads.move_pedestrians(users!(state), agent, t, rng);
-        roads.flip_lights(state, rng);
-        out
+/// Who holds the cell whose first slot is `first` (either lane of it).
+#[inline]
+fn user_in(u: Option<&RoadUsers>, first: u32) -> Content {
+    let Some(u) = u else {
+        return Content::Nothing;
+    };
+    let lane = |s: u32| u.slots.get(s as usize).copied().unwrap_or(FREE);
+    match lane(first).max(lane(first + 1)) {
+        PEDESTRIAN => Content::Pedestrian,
+        CAR => Content::Car,
+        _ => Content::Nothing,
     }
 }

@@ -12,24 +12,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::geom::{Heading, Location, Motor};
 use crate::map::{Map, Pos, Tile, step};
-use crate::roads::{RoadUsers, Roads, Traffic, TrafficError};
-
-/// No slot at this place (and, in wide tables, no light).
-pub(crate) const NONE: u32 = u32::MAX;
-/// No light at this place, in the per-pose tables: light indices are 16 bits
-/// there, so that the tables of a paper map stay in the first-level cache
-/// beside the Q-table (32-bit indices cost 7% of the training loop's speed on
-/// map `c`); a map may hold at most [`crate::MAX_LIGHTS`] lights.
-pub(crate) const NO_LIGHT: u16 = u16::MAX;
-/// Index of a pose: `cell × 4 + heading`.
-pub type PoseId = u32;
-
-/// A value a sign can show. The traffic light is the first sign kind.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum SignValue {
-    Red,
-    Green,
-}
+use crate::roads::{Car, Content, RoadUsers, Roads, Traffic, TrafficError, users};
+use crate::tables::{Move, NO_LIGHT, NONE, geometric_wait};
+pub use crate::tables::{PoseId, SignValue, StepOutcome};
 
 /// A traffic light: the signalised intersection it belongs to and the axis
 /// (0 = N–S, 1 = E–W) of the approach it governs and faces.
@@ -37,31 +22,6 @@ pub enum SignValue {
 pub(crate) struct Light {
     signal: u32,
     axis: u8,
-}
-
-/// One precomputed move from a pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct Move {
-    /// Landing pose, or `u32::MAX` when the move is off-road.
-    pub(crate) to: PoseId,
-    /// Lights governing the entries of this move (at most two), `NO_LIGHT`-padded.
-    pub(crate) lights: [u16; 2],
-}
-
-/// What one motor action did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct StepOutcome {
-    /// The move was illegal: the agent stayed where it was.
-    pub off_road: bool,
-    /// The move entered an intersection against a red light.
-    pub red_light: bool,
-    /// The move entered a signalised intersection through an approach with a light.
-    pub signal_entry: bool,
-    /// The agent collided with a road user: its move would have entered a lane
-    /// or junction cell holding a car or a pedestrian (it stayed where it was,
-    /// entering nothing), or a car running a red light drove into the junction
-    /// cell it stands in. Always false on maps without road users.
-    pub collision: bool,
 }
 
 /// A map compiled into tables for fast stepping.
@@ -74,7 +34,7 @@ pub struct World {
     valid: Vec<bool>,
     occupancy: Vec<u8>,
     signs: Vec<[u16; 6]>,
-    pub(crate) moves: Vec<[Move; 3]>,
+    moves: Vec<[Move; 3]>,
     lights: Vec<Light>,
     light_cells: Vec<Pos>,
     /// Light cell → index into `lights`.
@@ -84,7 +44,7 @@ pub struct World {
     start_cells: Vec<Vec<PoseId>>,
     /// The tables of the other road users; `None` when the world has none, so
     /// that a step on the paper's maps costs one branch more than before.
-    pub(crate) roads: Option<Box<Roads>>,
+    roads: Option<Box<Roads>>,
 }
 
 /// All that changes while an agent drives: its pose, the light phases and the
@@ -303,7 +263,7 @@ impl World {
     }
 
     #[inline]
-    pub(crate) fn light_value(&self, state: &WorldState, li: u32) -> SignValue {
+    fn light_value(&self, state: &WorldState, li: u32) -> SignValue {
         let light = self.lights[li as usize];
         if state.phase[light.signal as usize] == light.axis {
             SignValue::Green
@@ -349,7 +309,7 @@ impl World {
         // Road users are drawn after everything the paper's maps draw, so that
         // a map without them consumes the same numbers as before they existed.
         match &self.roads {
-            Some(roads) => roads.reset(state, rng),
+            Some(roads) => roads.reset(users(&mut state.road_users), state.pose, rng),
             None => state.road_users = None,
         }
     }
@@ -368,7 +328,7 @@ impl World {
             road_users: None,
         };
         if let Some(roads) = &self.roads {
-            roads.empty(&mut state);
+            roads.empty(users(&mut state.road_users));
         }
         state
     }
@@ -426,7 +386,7 @@ impl World {
     /// intersection with probability `p` per step, drawn as geometric waiting
     /// times so that a step with no flip costs no random draw.
     #[inline(always)]
-    pub(crate) fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
+    fn flip_lights<R: Rng>(&self, state: &mut WorldState, rng: &mut R) {
         let t = state.t;
         for i in 0..state.next_flip.len() {
             if state.next_flip[i] == t {
@@ -475,6 +435,159 @@ impl World {
     }
 }
 
+/// The other road users ([`crate::roads`]): what the agent and the renderers
+/// see of them, the changes tests and demonstrations make, and the step with them.
+impl World {
+    /// Whether this world has road users at all (cars, or pedestrians that can
+    /// appear): when it has none, every step and percept is the paper's.
+    #[inline]
+    pub fn has_road_users(&self) -> bool {
+        self.roads.is_some()
+    }
+
+    /// The road users of this world (all zero when it has none).
+    pub fn traffic(&self) -> Traffic {
+        self.roads
+            .as_ref()
+            .map_or(Traffic::default(), |r| r.traffic())
+    }
+
+    /// What is on the field-of-view cell `loc` of the agent's pose, as the agent
+    /// would see it when attending it: a sign facing it (with its value), a
+    /// pedestrian, a car in either lane, or nothing. At most one of these can be
+    /// there: signs are on buildings, and a pedestrian steps only onto a cell
+    /// with nobody on it, which no car then enters.
+    #[inline]
+    pub fn content(&self, state: &WorldState, loc: Location) -> Content {
+        if let Some(value) = self.sign(state, loc) {
+            return Content::Sign(value);
+        }
+        let Some(roads) = &self.roads else {
+            return Content::Nothing;
+        };
+        roads.seen(state.road_users.as_deref(), state.pose, loc)
+    }
+
+    /// The road user on a cell (for renderers): a pedestrian, a car in either
+    /// lane, or nothing. Lights are not road users; see [`World::content`].
+    pub fn road_user_at(&self, state: &WorldState, cell: Pos) -> Content {
+        let Some(roads) = &self.roads else {
+            return Content::Nothing;
+        };
+        roads.user_at(state.road_users.as_deref(), cell)
+    }
+
+    /// The slot (lane or junction cell) a road user in pose `pose` holds, if
+    /// this world has road users and `pose` is a pose. Two road users never
+    /// hold one slot.
+    pub fn slot_of(&self, pose: PoseId) -> Option<u32> {
+        let s = self.roads.as_ref()?.slot(pose);
+        (s != NONE).then_some(s)
+    }
+
+    /// The crossing cells, in the order of [`RoadUsers::pedestrians`] (empty
+    /// when the world has no road users).
+    pub fn crossing_cells(&self) -> &[Pos] {
+        self.roads.as_ref().map_or(&[], |r| r.crossing_cells())
+    }
+
+    /// Every car's cell and heading, in the order they move.
+    pub fn car_poses<'a>(
+        &'a self,
+        state: &'a WorldState,
+    ) -> impl Iterator<Item = (Pos, Heading)> + 'a {
+        state
+            .road_users
+            .iter()
+            .flat_map(|u| u.cars.iter())
+            .map(|c: &Car| self.pose(c.pose))
+    }
+
+    /// Every cell a pedestrian stands on.
+    pub fn pedestrian_cells<'a>(&'a self, state: &'a WorldState) -> impl Iterator<Item = Pos> + 'a {
+        self.crossing_cells()
+            .iter()
+            .zip(state.road_users.iter().flat_map(|u| u.pedestrians.iter()))
+            .filter(|(_, leaves)| **leaves != 0)
+            .map(|(p, _)| *p)
+    }
+
+    /// Remove every car and pedestrian and stop pedestrians from arriving (for
+    /// tests and demonstrations); a world without road users is left as it is.
+    pub fn clear_road_users(&self, state: &mut WorldState) {
+        if let Some(roads) = &self.roads {
+            roads.empty(users(&mut state.road_users));
+        }
+    }
+
+    /// Add a car in `pose` (for tests and demonstrations); it moves after the
+    /// cars already there. False when the world has no road users, `pose` is
+    /// none, or its slot is held (by a road user or the agent).
+    pub fn add_car(&self, state: &mut WorldState, pose: PoseId) -> bool {
+        let Some(roads) = &self.roads else {
+            return false;
+        };
+        roads.add_car(&mut state.road_users, state.pose, state.t, pose)
+    }
+
+    /// Put a pedestrian on the crossing at `cell` as if it had stepped on
+    /// during the last step (for tests and demonstrations): it is in this
+    /// percept and the next [`PEDESTRIAN_STAY`] − 1, and blocks the next
+    /// [`PEDESTRIAN_STAY`] moves. False when there is no crossing there or
+    /// somebody is on it.
+    ///
+    /// [`PEDESTRIAN_STAY`]: crate::PEDESTRIAN_STAY
+    pub fn add_pedestrian(&self, state: &mut WorldState, cell: Pos) -> bool {
+        let Some(roads) = &self.roads else {
+            return false;
+        };
+        roads.add_pedestrian(&mut state.road_users, state.pose, state.t, cell)
+    }
+
+    /// [`World::step`] on a world with road users: the agent's move (a
+    /// collision if it enters a held slot), the cars in order, the pedestrians,
+    /// then the lights. Not inlined, so that the paper's step, which branches
+    /// around it, stays small.
+    #[inline(never)]
+    fn step_with_road_users<R: Rng>(
+        &self,
+        roads: &Roads,
+        state: &mut WorldState,
+        motor: Motor,
+        rng: &mut R,
+    ) -> StepOutcome {
+        if !roads.fits(state.road_users.as_deref()) {
+            roads.repair(&mut state.road_users);
+        }
+        let mut out = StepOutcome::default();
+        if motor != Motor::N {
+            let mv = self.moves[state.pose as usize][motor as usize];
+            if mv.to == u32::MAX {
+                out.off_road = true;
+            } else if roads.blocks(state.road_users.as_deref(), state.pose, motor) {
+                // Like an off-road move: the agent stays and enters nothing.
+                out.collision = true;
+            } else {
+                out.signal_entry = mv.lights[0] != NO_LIGHT || mv.lights[1] != NO_LIGHT;
+                out.red_light = out.signal_entry
+                    && mv.lights.iter().any(|&li| {
+                        li != NO_LIGHT && self.light_value(state, li as u32) == SignValue::Red
+                    });
+                state.pose = mv.to;
+            }
+        }
+        out.collision |= roads.step(
+            users(&mut state.road_users),
+            &mut state.phase,
+            &mut state.next_flip,
+            &mut state.t,
+            state.pose,
+            rng,
+        );
+        out
+    }
+}
+
 /// A light index in a per-pose table. A checked map has at most
 /// [`crate::MAX_LIGHTS`] lights, so every index fits; one that did not would read
 /// as no light rather than as another light.
@@ -483,20 +596,4 @@ fn narrow(li: u32) -> u16 {
         .ok()
         .filter(|&l| l != NO_LIGHT)
         .unwrap_or(NO_LIGHT)
-}
-
-/// Steps until the next event of a Bernoulli(p) process: geometric on {1, 2, …},
-/// `u64::MAX` for p = 0. `ln_keep` is ln(1 − p). One random number per event,
-/// none per step without one.
-pub(crate) fn geometric_wait<R: Rng>(p: f64, ln_keep: f64, rng: &mut R) -> u64 {
-    if p <= 0.0 {
-        return u64::MAX;
-    }
-    if p >= 1.0 {
-        return 1;
-    }
-    // u in (0, 1]: 53 random bits, never zero.
-    let u = ((rng.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
-    let k = libm::floor(libm::log(u) / ln_keep);
-    if k >= 1e18 { u64::MAX } else { k as u64 + 1 }
 }
