@@ -521,6 +521,38 @@ mod tests {
     }
 
     #[test]
+    fn frame_draws_cars_and_pedestrians_where_they_are() {
+        let (map, world) = world("e");
+        let mut rng = crate::setup::stream(5, 1);
+        let mut ws = world.reset(&mut rng);
+        world.clear_road_users(&mut ws);
+        world.place(&mut ws, world.pose_id((9, 1), Heading::N).unwrap());
+        let count = |img: &Picture, c: Rgb| img.pixels().filter(|p| *p == c).count();
+        let empty = render_frame(&map, &world, &ws, Look::NONE);
+        assert_eq!(count(&empty, CAR_COLOUR), 0);
+        assert_eq!(count(&empty, PEDESTRIAN_COLOUR), 0);
+        let car = (1, 7);
+        assert!(world.add_car(&mut ws, world.pose_id(car, Heading::E).unwrap()));
+        assert!(world.add_pedestrian(&mut ws, (5, 4)));
+        let full = render_frame(&map, &world, &ws, Look::NONE);
+        let t = FRAME_TILE as i64;
+        let inside = |img: &Picture, (r, c): glance_world::Pos, colour: Rgb| {
+            let (x, y) = cell_xy((r, c));
+            (x..x + t)
+                .flat_map(|px| (y..y + t).map(move |py| (px, py)))
+                .filter(|&(px, py)| img.get_pixel(px as u32, py as u32) == colour)
+                .count()
+        };
+        assert!(inside(&full, car, CAR_COLOUR) > 10);
+        assert_eq!(inside(&full, car, CAR_COLOUR), count(&full, CAR_COLOUR));
+        assert!(inside(&full, (5, 4), PEDESTRIAN_COLOUR) > 10);
+        assert_eq!(
+            inside(&full, (5, 4), PEDESTRIAN_COLOUR),
+            count(&full, PEDESTRIAN_COLOUR)
+        );
+    }
+
+    #[test]
     fn frame_shows_agent_fov_attention_and_light_phase() {
         let (map, world) = world("c");
         let mut ws = world.initial_state();

@@ -193,6 +193,8 @@ pub struct ArmSummary {
     pub collisions: Estimate,
     /// Red lights run per 100 evaluation episodes.
     pub red_lights: Estimate,
+    /// Entries into signalised crosses per 100 evaluation episodes (how much it drives through them).
+    pub entries: Estimate,
     /// Average reward per step over the last tenth of learning.
     pub final_reward: Estimate,
     /// Where the greedy policies looked, summed over seeds.
@@ -288,6 +290,7 @@ impl RoadUsers {
                     eval_reward: est(&|r| r.eval.avg_reward),
                     collisions: est(&|r| per100(r.eval.collisions, r.eval.episodes)),
                     red_lights: est(&|r| per100(r.eval.red_lights, r.eval.episodes)),
+                    entries: est(&|r| per100(r.eval.signal_entries, r.eval.episodes)),
                     final_reward: est(&|r| CurveStats::of(&curve(r)).final_reward),
                     looks,
                     runs,
@@ -312,7 +315,7 @@ impl RoadUsers {
     /// `road-users.csv`: one row per arm, every measure's mean and 95% half-width.
     pub fn csv(&self) -> String {
         let mut out = String::from(
-            "arm,sight,seeds,eval_reward_mean,eval_reward_ci95,collisions_per100_mean,collisions_per100_ci95,red_lights_per100_mean,red_lights_per100_ci95,final_reward_mean,final_reward_ci95\n",
+            "arm,sight,seeds,eval_reward_mean,eval_reward_ci95,collisions_per100_mean,collisions_per100_ci95,red_lights_per100_mean,red_lights_per100_ci95,final_reward_mean,final_reward_ci95,signal_entries_per100_mean,signal_entries_per100_ci95\n",
         );
         for a in &self.arms {
             let _ = write!(
@@ -322,7 +325,13 @@ impl RoadUsers {
                 a.agent.sight().name(),
                 a.runs.len()
             );
-            for e in [a.eval_reward, a.collisions, a.red_lights, a.final_reward] {
+            for e in [
+                a.eval_reward,
+                a.collisions,
+                a.red_lights,
+                a.final_reward,
+                a.entries,
+            ] {
                 let _ = write!(out, ",{},{}", e.mean, e.ci95);
             }
             out.push('\n');

@@ -20,6 +20,7 @@ pub fn table(r: &RoadUsers) -> Table {
         "eval reward/step",
         "collisions /100 ep",
         "red lights /100 ep",
+        "light entries /100 ep",
         "final reward (last tenth)",
     ]);
     for a in &r.arms {
@@ -29,6 +30,7 @@ pub fn table(r: &RoadUsers) -> Table {
             a.eval_reward.to_string(),
             one(a.collisions),
             one(a.red_lights),
+            one(a.entries),
             a.final_reward.to_string(),
         ]);
     }
@@ -94,7 +96,7 @@ pub fn answer(r: &RoadUsers) -> Vec<String> {
     if let (Some(k1), Some(oracle)) = (k1, oracle) {
         let trade = clearly_below(k1.eval_reward, oracle.eval_reward);
         let mut s = format!(
-            "**Does one attended cell force a trade-off between the light and the traffic?** {} With one cell the learned agent earns {} per step against the oracle's {}, collides {} times per 100 evaluation episodes (oracle {}) and runs {} red lights (oracle {}).",
+            "**Does one attended cell force a trade-off between the light and the traffic?** {} With one cell the learned agent earns {} per step against the oracle's {}, collides {} times per 100 evaluation episodes (oracle {}), runs {} red lights (oracle {}) and drives into a signalised cross {} times (oracle {}).",
             if trade {
                 "Yes: one cell costs reward that seeing everything would earn."
             } else {
@@ -106,6 +108,8 @@ pub fn answer(r: &RoadUsers) -> Vec<String> {
             one(oracle.collisions),
             one(k1.red_lights),
             one(oracle.red_lights),
+            one(k1.entries),
+            one(oracle.entries),
         );
         if let (Some(never), Some(light)) = (never, light) {
             let _ = std::fmt::Write::write_fmt(
