@@ -32,7 +32,7 @@ enum Command {
     Train(cmd::train::Args),
     /// Run the cross product of configuration values × seeds from a sweep file.
     Sweep(cmd::sweep::Args),
-    /// Experiments beyond the paper: every learner, knowledge transfer, the bottleneck.
+    /// Experiments beyond the paper: every learner, knowledge transfer, the bottleneck, road users.
     #[command(subcommand)]
     Experiment(cmd::experiment::Which),
     /// Print the greedy rule table of a trained run, Table 2 rows marked.
