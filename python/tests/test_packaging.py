@@ -140,7 +140,8 @@ def test_the_sdist_holds_every_included_file_and_builds_in_a_fresh_venv(tmp_path
     # Everything the crates include at compile time (include_str!) is inside.
     for m in sorted((REPO / "maps").glob("*.toml")):
         assert f"crates/world/maps/{m.name}" in names, sorted(names)
-    assert "crates/core/rules/table2.toml" in names
+    for r in sorted((REPO / "rules").glob("*.toml")):
+        assert f"crates/core/rules/{r.name}" in names, sorted(names)
     # The extension builds from the core and vision, never the lab, reports or CLI.
     assert not any(n.startswith(("crates/cli/", "crates/report/", "crates/lab/")) for n in names)
     install_and_smoke(fresh_venv(tmp_path / "venv"), sdist)

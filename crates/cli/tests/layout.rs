@@ -290,3 +290,44 @@ fn the_python_extension_builds_on_the_core_and_vision_only() {
         "crates/py depends directly on {direct:?}: the extension builds on the core and vision only"
     );
 }
+
+#[test]
+fn the_python_extensions_crates_include_only_their_own_files() {
+    // The sdist (python/, maturin) holds the crates the extension builds
+    // from, not the repository around them: a file those crates include at
+    // compile time must lie inside the crate that includes it (maps/ and
+    // rules/ are copied into crates/world and crates/core for that).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for krate in ["world", "learn", "vision", "core", "py"] {
+        let dir = root.join(krate).canonicalize().unwrap();
+        let mut stack = vec![dir.join("src")];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                    continue;
+                }
+                if p.extension().is_none_or(|x| x != "rs") {
+                    continue;
+                }
+                let text = std::fs::read_to_string(&p).unwrap();
+                for mac in ["include_str!(\"", "include_bytes!(\""] {
+                    for (i, _) in text.match_indices(mac) {
+                        let rest = &text[i + mac.len()..];
+                        let rel = &rest[..rest.find('"').unwrap()];
+                        let target = p.parent().unwrap().join(rel);
+                        let target = target
+                            .canonicalize()
+                            .unwrap_or_else(|e| panic!("{}: {rel}: {e}", p.display()));
+                        assert!(
+                            target.starts_with(&dir),
+                            "{} includes {rel}, outside crates/{krate}: copy it into the crate (the sdist holds only the crates)",
+                            p.display()
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -28,8 +28,9 @@ pub const TABLE2_RULES: &str = include_str!("../rules/table2.toml");
 pub const TABLE2_NAME: &str = "<built-in Table 2 rules>";
 
 /// The built-in rules of a map with road users, the file `rules/road-users.toml`
-/// (its states are those of [`RoadView`] with one attended cell).
-pub const ROAD_USERS_RULES: &str = include_str!("../../../rules/road-users.toml");
+/// (its states are those of [`RoadView`] with one attended cell), built in from
+/// this crate's copy `crates/core/rules/road-users.toml` as Table 2 is.
+pub const ROAD_USERS_RULES: &str = include_str!("../rules/road-users.toml");
 
 /// What the built-in road-user rules file is called in messages.
 pub const ROAD_USERS_NAME: &str = "<built-in road-user rules>";
