@@ -116,9 +116,13 @@ fn train_then_rules() {
     assert!(out.join("aliasing.csv").exists());
     let rules = ok(&["rules", s(&out)]);
     assert!(
-        rules.contains("| State | Action | Attention | Q-value | Visits | Table 2 |"),
+        rules.contains(
+            "| State | Action | Attention | Q-value | Margin | Decided | Visits | Table 2 |"
+        ),
         "{rules}"
     );
+    // Trained without decision statistics: the table cannot say, and says so.
+    assert!(rules.contains("decision_stats = true"), "{rules}");
     assert!(rules.contains("Table 2 rows matched:"), "{rules}");
 
     // An existing run is not overwritten without --force.

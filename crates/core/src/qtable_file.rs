@@ -1,13 +1,16 @@
 //! `qtable.json`: a learned table of the paper's states and actions, each
-//! visited state by its seven-digit code and its values and visits by action name.
+//! visited state by its seven-digit code and its values and visits by action
+//! name, and, when the learner kept decision statistics (`decision_stats`, or
+//! a model-based learner), whether its greedy choice is decided (`decision`).
 
 use std::path::Path;
 
-use glance_learn::QTable;
+use glance_learn::{Decision, QTable};
 use glance_world::Action;
 use serde_json::{Map, Value, json};
 
 use crate::io::read_text;
+use crate::readout::Decisions;
 use crate::state;
 
 /// The format name and version written into every Q-table file.
@@ -22,6 +25,14 @@ pub struct QTableError(pub String);
 
 /// `qtable.json` of a table over the paper's states and actions.
 pub fn qtable_json(q: &QTable) -> String {
+    qtable_json_with(q, &[])
+}
+
+/// `qtable.json` with, for every state that `decisions` covers, a `decision`
+/// object: the runner-up, the margin, the two standard errors (`null` when
+/// infinite: a pair updated fewer than twice) and whether it is decided.
+/// Without decisions the file is exactly [`qtable_json`]'s.
+pub fn qtable_json_with(q: &QTable, decisions: &[Option<Decision>]) -> String {
     let names: Vec<String> = Action::all().map(|a| a.to_string()).collect();
     let mut states = Map::new();
     for s in 0..q.n_states() {
@@ -34,15 +45,26 @@ pub fn qtable_json(q: &QTable) -> String {
             values.insert(name.clone(), json!(q.get(s, a)));
             visits.insert(name.clone(), json!(q.visits(s, a)));
         }
-        states.insert(
-            state::format(s),
-            json!({
-                "greedy": names.get(q.greedy(s)).cloned().unwrap_or_default(),
-                "visits": q.state_visits(s),
-                "q": values,
-                "action_visits": visits,
-            }),
-        );
+        let mut entry = json!({
+            "greedy": names.get(q.greedy(s)).cloned().unwrap_or_default(),
+            "visits": q.state_visits(s),
+            "q": values,
+            "action_visits": visits,
+        });
+        if let (Some(Some(d)), Some(obj)) = (decisions.get(s), entry.as_object_mut()) {
+            let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+            obj.insert(
+                "decision".into(),
+                json!({
+                    "runner_up": names.get(d.runner_up).cloned().unwrap_or_default(),
+                    "margin": finite(d.margin),
+                    "se_greedy": finite(d.se_greedy),
+                    "se_runner_up": finite(d.se_runner_up),
+                    "decided": d.decided,
+                }),
+            );
+        }
+        states.insert(state::format(s), entry);
     }
     let doc = json!({
         "format": QTABLE_FORMAT,
@@ -62,8 +84,20 @@ pub fn read_qtable(path: &Path) -> Result<QTable, QTableError> {
     parse_qtable(&path.display().to_string(), &text)
 }
 
+/// Read a `qtable.json` back with its decisions (empty when it holds none).
+pub fn read_qtable_decisions(path: &Path) -> Result<(QTable, Decisions), QTableError> {
+    let text = read_text(path)
+        .map_err(|e| QTableError(format!("{}: cannot read the Q-table: {e}", path.display())))?;
+    parse_qtable_decisions(&path.display().to_string(), &text)
+}
+
 /// Parse the text of a `qtable.json`; `name` names it in every error.
 pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
+    parse_qtable_decisions(name, text).map(|(q, _)| q)
+}
+
+/// [`parse_qtable`] with the decisions the file holds (empty when none).
+pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisions), QTableError> {
     let bad = |what: &str| QTableError(format!("{name}: {what}"));
     let doc: Value = serde_json::from_str(text)
         .map_err(|e| bad(&format!("not a glance Q-table (invalid JSON: {e})")))?;
@@ -92,6 +126,7 @@ pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
     }
     let mut values = vec![0.0; state::N_STATES * Action::COUNT];
     let mut visits = vec![0u32; state::N_STATES * Action::COUNT];
+    let mut decisions: Decisions = vec![None; state::N_STATES];
     for (code, entry) in states {
         let s = state::parse(code)
             .ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
@@ -131,7 +166,93 @@ pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
             values[s * Action::COUNT + a.index()] = v;
             visits[s * Action::COUNT + a.index()] = u32::try_from(n).unwrap_or(u32::MAX);
         }
+        if let Some(d) = entry.get("decision") {
+            decisions[s] = Some(
+                parse_decision(d, &values[s * Action::COUNT..][..Action::COUNT])
+                    .map_err(|what| bad(&format!("state {code}: decision: {what}")))?,
+            );
+        }
     }
-    QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
-        .ok_or_else(|| bad("the Q-table has the wrong shape"))
+    let q = QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
+        .ok_or_else(|| bad("the Q-table has the wrong shape"))?;
+    if decisions.iter().all(Option::is_none) {
+        decisions.clear();
+    }
+    Ok((q, decisions))
+}
+
+/// A state's `decision` object, its greedy action the row's (lowest index on ties).
+fn parse_decision(d: &Value, row: &[f64]) -> Result<Decision, String> {
+    let runner = d
+        .get("runner_up")
+        .and_then(Value::as_str)
+        .ok_or("no \"runner_up\" action name")?;
+    let runner_up = Action::parse(runner)
+        .ok_or_else(|| format!("unknown runner-up action {runner:?}"))?
+        .index();
+    // A missing or null standard error is an infinite one (fewer than two targets).
+    let num = |key: &str| match d.get(key) {
+        None | Some(Value::Null) => Ok(f64::INFINITY),
+        Some(v) => v
+            .as_f64()
+            .filter(|v| *v >= 0.0)
+            .ok_or_else(|| format!("{key} is {v}, not a number ≥ 0 or null")),
+    };
+    let decided = d
+        .get("decided")
+        .and_then(Value::as_bool)
+        .ok_or("no true/false \"decided\"")?;
+    let greedy = (0..row.len()).fold(0, |b, a| if row[a] > row[b] { a } else { b });
+    Ok(Decision {
+        greedy,
+        runner_up,
+        margin: num("margin")?,
+        se_greedy: num("se_greedy")?,
+        se_runner_up: num("se_runner_up")?,
+        decided,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decisions_are_written_and_read_back_and_absent_ones_leave_the_file_as_it_was() {
+        let mut q = QTable::new(state::N_STATES, Action::COUNT);
+        let (s, t) = (
+            state::parse("0001019").unwrap(),
+            state::parse("1011019").unwrap(),
+        );
+        q.set(s, 2, 0.5);
+        q.visit(s, 2);
+        q.set(t, 4, 1.5);
+        q.visit(t, 4);
+        let mut decisions: Decisions = vec![None; state::N_STATES];
+        decisions[s] = Some(Decision {
+            greedy: 2,
+            runner_up: 0,
+            margin: q.get(s, 2),
+            se_greedy: 0.25,
+            se_runner_up: f64::INFINITY,
+            decided: false,
+        });
+        let text = qtable_json_with(&q, &decisions);
+        assert!(text.contains("\"se_runner_up\": null"), "{text}");
+        let (back, read) = parse_qtable_decisions("t.json", &text).unwrap();
+        assert_eq!(back, q);
+        assert_eq!(read, decisions);
+        // No decisions: byte for byte the file without them (the golden digests).
+        assert_eq!(qtable_json_with(&q, &[]), qtable_json(&q));
+        assert!(!qtable_json(&q).contains("decision"));
+        assert!(
+            parse_qtable_decisions("t.json", &qtable_json(&q))
+                .unwrap()
+                .1
+                .is_empty()
+        );
+        let bad = text.replace("\"decided\": false", "\"decided\": 3");
+        let e = parse_qtable_decisions("t.json", &bad).unwrap_err();
+        assert!(e.0.contains("state 0001019: decision"), "{e}");
+    }
 }

@@ -3,7 +3,7 @@
 //! with are the run's rules file ([`crate::setup::Setup::rules`]), by default
 //! Table 2 from `rules/table2.toml`: Table 2 is written down once.
 
-use glance_learn::QTable;
+use glance_learn::{Agent, Decision, Learner, QTable};
 use glance_world::Action;
 
 use crate::critic::Rule;
@@ -80,6 +80,23 @@ pub fn check_rules(rules: &[Rule], q: &QTable) -> Result<Vec<RowMatch>, NotPaper
     rules.iter().map(|r| check_rule(r, q)).collect()
 }
 
+/// Per state (by index), whether its greedy choice is decided or noise
+/// (learn's [`Decision`]); empty when the learner kept no statistics.
+pub type Decisions = Vec<Option<Decision>>;
+
+/// The decision of every state of `agent`, or none at all when it keeps no
+/// statistics (a model-free learner without `decision_stats`).
+pub fn decisions_of(agent: &Agent) -> Decisions {
+    let d: Decisions = (0..agent.q().n_states())
+        .map(|s| agent.decision(s))
+        .collect();
+    if d.iter().all(Option::is_none) {
+        Vec::new()
+    } else {
+        d
+    }
+}
+
 /// One line of a learned rule table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuleLine {
@@ -87,19 +104,49 @@ pub struct RuleLine {
     pub action: Action,
     pub q: f64,
     pub visits: u64,
+    /// Q(greedy) − Q(runner-up), the runner-up the best other action (lowest index on ties).
+    pub margin: f64,
+    /// Whether the margin exceeds twice the standard error of the
+    /// difference ([`Decision::decided`]); `None` without statistics.
+    pub decided: Option<bool>,
+}
+
+/// The lead of the greedy action of `s` over the best other action.
+fn margin(q: &QTable, s: usize) -> f64 {
+    let row = q.row(s);
+    let g = q.greedy(s);
+    let next = row
+        .iter()
+        .enumerate()
+        .filter(|&(a, _)| a != g)
+        .map(|(_, &v)| v)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if next.is_finite() { row[g] - next } else { 0.0 }
 }
 
 /// The greedy rule of every visited state (lowest action index on ties), by state code.
 pub fn rule_table(q: &QTable) -> Result<Vec<RuleLine>, NotPaperShaped> {
+    rule_table_decided(q, &[])
+}
+
+/// [`rule_table`] with each state's decision from `decisions` (by state
+/// index; a state it does not cover reads as unknown).
+pub fn rule_table_decided(
+    q: &QTable,
+    decisions: &[Option<Decision>],
+) -> Result<Vec<RuleLine>, NotPaperShaped> {
     require_paper(q)?;
     let mut lines = Vec::new();
     for s in (0..q.n_states()).filter(|&s| q.state_visits(s) > 0) {
         let action = greedy_action(q, s)?;
+        let decision = decisions.get(s).copied().flatten();
         lines.push(RuleLine {
             state: s,
             action,
             q: q.get(s, action.index()),
             visits: q.state_visits(s),
+            margin: decision.map_or_else(|| margin(q, s), |d| d.margin),
+            decided: decision.map(|d| d.decided),
         });
     }
     lines.sort_by_key(|l| state::format(l.state));

@@ -19,6 +19,7 @@ use crate::env::{Env, Mode, Observer, Transition, run_episode};
 use crate::metrics::{EpisodeMetrics, Evaluation};
 use crate::perception::visual::{AttentionStats, Visual};
 use crate::perception::{Perception, PerceptionState, Signs, Symbolic};
+use crate::readout::{Decisions, decisions_of};
 use crate::setup::{
     Preset, Rng, STREAM_AGENT, STREAM_EVAL, STREAM_WORLD, Setup, SetupError, stream,
 };
@@ -41,6 +42,10 @@ pub struct RunResult {
     pub episodes: Vec<EpisodeMetrics>,
     /// The learned Q-table.
     pub q: QTable,
+    /// Per state, whether its greedy choice is decided or noise, when the
+    /// learner keeps statistics (`decision_stats`, model-based learners);
+    /// empty otherwise.
+    pub decisions: Decisions,
     /// The greedy policy in evaluation.
     pub eval: Evaluation,
     /// Distinct states the greedy policy acted in during evaluation.
@@ -268,6 +273,7 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
             config: self.setup.config.clone(),
             episodes: self.episodes,
             q: self.learner.q().clone(),
+            decisions: decisions_of(&self.learner),
             eval,
             eval_states,
             vision,

@@ -11,7 +11,7 @@ use glance_core::config::Config;
 use glance_core::critic::table2;
 use glance_core::metrics::{EpisodeMetrics, Evaluation};
 use glance_core::perception::visual::AttentionStats;
-use glance_core::qtable_file::{qtable_json, read_qtable};
+use glance_core::qtable_file::{qtable_json_with, read_qtable_decisions};
 use glance_core::readout::{RowMatch, check_rules, paper_shaped};
 use glance_core::setup::Setup;
 use glance_core::trainer::{RunResult, VisionStats};
@@ -171,7 +171,11 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
                     run.q.n_actions()
                 );
             }
-            write_file(dir, "qtable.json", qtable_json(&run.q).as_bytes())?;
+            write_file(
+                dir,
+                "qtable.json",
+                qtable_json_with(&run.q, &run.decisions).as_bytes(),
+            )?;
             write_file(dir, EVALUATION_FILE, evaluation_csv(&run.eval).as_bytes())?;
         }
         RunFiles::Sight => {
@@ -187,11 +191,12 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
 /// Read a finished run folder back, checking that it holds `config`'s run.
 pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
     let episodes = read_metrics(dir, config)?;
-    let q = read_qtable(&dir.join("qtable.json"))?;
+    let (q, decisions) = read_qtable_decisions(&dir.join("qtable.json"))?;
     Ok(RunResult {
         config: config.clone(),
         episodes,
         q,
+        decisions,
         eval: read_evaluation(dir)?,
         eval_states: 0,
         vision: read_vision(dir)?,

@@ -276,6 +276,7 @@ pub fn learners(
         .into_iter()
         .map(|r| RunResult {
             q: glance_learn::QTable::new(0, 4),
+            decisions: Vec::new(),
             config: r.config,
             episodes: r.episodes,
             eval: r.eval,

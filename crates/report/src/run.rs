@@ -5,44 +5,58 @@
 use std::path::Path;
 
 use glance_core::critic::Rule;
-use glance_core::readout::{check_rule, paper_shaped, rule_table};
+use glance_core::readout::{check_rule, paper_shaped, rule_table_decided};
 use glance_core::state;
 use glance_core::trainer::RunResult;
 use glance_lab::stats::{MA_WINDOW, curve, moving_average};
-use glance_learn::QTable;
+use glance_learn::{Decision, QTable};
 
 use crate::plot::{self, PALETTE, Panel, Series};
 use crate::render::{Document, Markdown, Renderer, Table};
 use crate::{Result, error::draw_error};
 
 /// The learned rule table (the greedy action of every visited state, lowest
-/// action index on ties) with the rows of `rules` marked, as a table.
-pub fn rule_table_of(q: &QTable, rules: &[Rule]) -> Result<Table> {
+/// action index on ties) with the rows of `rules` marked, as a table. Each
+/// state shows its greedy action's margin over the runner-up and, when the
+/// run kept decision statistics (`decisions`, by state; empty when none),
+/// whether that choice is decided or noise: a rule matched by noise is marked so.
+pub fn rule_table_of(q: &QTable, decisions: &[Option<Decision>], rules: &[Rule]) -> Result<Table> {
     let mut t = Table::new([
         "State",
         "Action",
         "Attention",
         "Q-value",
+        "Margin",
+        "Decided",
         "Visits",
         "Table 2",
     ]);
-    for line in rule_table(q)? {
+    for line in rule_table_decided(q, decisions)? {
         let code = state::format(line.state);
         let mark = match rules.iter().find(|r| r.state == line.state) {
             Some(rule) => {
-                if check_rule(rule, q)?.full() {
-                    format!("rule {}: matched", rule.label)
-                } else {
+                if !check_rule(rule, q)?.full() {
                     format!("rule {}: not matched (expects {})", rule.label, rule.action)
+                } else if line.decided == Some(false) {
+                    format!("rule {}: matched by noise (undecided)", rule.label)
+                } else {
+                    format!("rule {}: matched", rule.label)
                 }
             }
             None => String::new(),
+        };
+        let decided = match line.decided {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "–",
         };
         t.row([
             code,
             line.action.motor.to_string(),
             line.action.attention.to_string(),
             format!("{:.3}", line.q),
+            format!("{:.3}", line.margin),
+            decided.to_string(),
             line.visits.to_string(),
             mark,
         ]);
@@ -51,6 +65,8 @@ pub fn rule_table_of(q: &QTable, rules: &[Rule]) -> Result<Table> {
         if !check_rule(rule, q)?.visited {
             t.row([
                 state::format(rule.state),
+                "–".into(),
+                "–".into(),
                 "–".into(),
                 "–".into(),
                 "–".into(),
@@ -77,7 +93,7 @@ pub fn rules_document(run: &RunResult, rules: &[Rule]) -> Result<Document> {
     );
     if paper_shaped(&run.q) {
         doc.paragraph("The greedy action of every visited state (lowest action index on ties).")
-            .table(rule_table_of(&run.q, rules)?)
+            .table(rule_table_of(&run.q, &run.decisions, rules)?)
             .heading(2, "Table 2");
         let mut t = Table::new(["Rule", "State", "Expected", "Motor", "Attention"]);
         let yes = |b: bool| if b { "matched" } else { "not matched" };
@@ -171,4 +187,76 @@ pub fn render_runs(dir: &Path) -> Result<usize> {
         })
         .collect::<Result<Vec<()>>>()?;
     Ok(todo.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glance_core::readout::decisions_of;
+    use glance_core::setup::stream;
+    use glance_learn::{Agent, AgentParams, Learner};
+    use glance_world::Action;
+
+    /// A rule whose state's greedy action equals it only because the lights'
+    /// (here: a generator's) noise put it on top reads "matched by noise
+    /// (undecided)"; a rule with a clear lead reads "matched", decided.
+    #[test]
+    fn a_rule_matched_by_noise_is_shown_undecided() {
+        let params = AgentParams {
+            track_stats: true,
+            ..AgentParams::default()
+        };
+        let mut agent = Agent::new(&params, state::N_STATES, Action::COUNT).unwrap();
+        let mut rng = stream(7, 1);
+        let noisy = state::parse("0001019").unwrap();
+        let clear = state::parse("1010002").unwrap();
+        let sink = state::parse("0000009").unwrap();
+        // Rewards of mean 0 and sd ≈ 0.58 for every action of the noisy state.
+        let mut lcg: u64 = 12345;
+        let mut noise = || {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (lcg >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..40 {
+            for a in 0..Action::COUNT {
+                agent.learn(noisy, a, noise(), sink, &mut rng);
+                let good = Action::parse("N+FR").unwrap().index();
+                agent.learn(clear, a, if a == good { 1.0 } else { 0.0 }, sink, &mut rng);
+            }
+        }
+        let q = agent.q().clone();
+        let by_noise = Action::from_index(q.greedy(noisy)).unwrap();
+        let rule = |label: &str, s: usize, action: Action| Rule {
+            label: label.into(),
+            state: s,
+            action,
+            reward: 3.0,
+            comment: String::new(),
+        };
+        let rules = [
+            rule("1", noisy, by_noise),
+            rule("2", clear, Action::parse("N+FR").unwrap()),
+        ];
+        let decisions = decisions_of(&agent);
+        let t = rule_table_of(&q, &decisions, &rules).unwrap();
+        let row = |code: &str| {
+            t.rows
+                .iter()
+                .find(|r| r[0] == code)
+                .cloned()
+                .unwrap_or_default()
+        };
+        let n = row("0001019");
+        assert_eq!(n[5], "no", "{n:?}");
+        assert_eq!(n[7], "rule 1: matched by noise (undecided)", "{n:?}");
+        let c = row("1010002");
+        assert_eq!(c[5], "yes", "{c:?}");
+        assert_eq!(c[7], "rule 2: matched", "{c:?}");
+        // Without statistics the same table cannot say.
+        let t = rule_table_of(&q, &[], &rules).unwrap();
+        assert!(t.rows.iter().all(|r| r[5] == "–"));
+        assert!(t.rows[0][7].ends_with("matched"));
+    }
 }
