@@ -37,6 +37,8 @@ enum Command {
     Experiment(cmd::experiment::Which),
     /// Print the greedy rule table of a trained run, Table 2 rows marked.
     Rules(cmd::rules::Args),
+    /// Solve a map exactly: full information, the best memoryless policy found, Table 2's attention (docs/solver.md).
+    Solve(cmd::solve::Args),
     /// Perceptual aliasing of a trained run: states that stand for several world situations.
     Aliasing(cmd::aliasing::Args),
     /// Write DIR/report.html: one self-contained page for a run, experiment or sweep folder.
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cmd::sweep::run(args),
         Command::Experiment(which) => cmd::experiment::run(which),
         Command::Rules(args) => done(cmd::rules::run(args)),
+        Command::Solve(args) => done(cmd::solve::run(args)),
         Command::Aliasing(args) => done(cmd::aliasing::run(args)),
         Command::Report(args) => done(cmd::report::report(args)),
         Command::Replay(args) => done(cmd::report::replay(args)),

@@ -28,7 +28,8 @@
 //!
 //! Around it: [`checkpoint`], [`readout`] (rule tables, Table 2),
 //! [`qtable_file`] (`qtable.json`), [`replay`] (greedy episodes re-simulated),
-//! [`mapview`] (the top-down map). It depends on the three leaves only; the
+//! [`mapview`] (the top-down map), [`solve`] (the exact solver: the true
+//! model of a map, full information and memoryless policies). It depends on the three leaves only; the
 //! leaves know nothing of it.
 //!
 //! ```
@@ -58,5 +59,6 @@ pub mod qtable_file;
 pub mod readout;
 pub mod replay;
 pub mod setup;
+pub mod solve;
 pub mod state;
 pub mod trainer;

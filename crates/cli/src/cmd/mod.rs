@@ -6,6 +6,7 @@ pub mod map;
 pub mod report;
 pub mod reproduce;
 pub mod rules;
+pub mod solve;
 pub mod sweep;
 pub mod train;
 pub mod vision;
