@@ -562,3 +562,56 @@ fn learners_visual_adds_its_rows_refuses_bad_flags_and_changes_nothing_without_i
         "{err}"
     );
 }
+
+#[test]
+fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
+    let out = ok(&["solve", "--map", "a", "--critic", "traffic", "--json"]);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ["full_information", "memoryless", "table2"] {
+        for v in ["discounted", "reward_per_step"] {
+            assert!(doc[key][v].is_f64(), "{key}.{v}: {out}");
+        }
+    }
+    let (full, mem, t2) = (
+        doc["full_information"]["discounted"].as_f64().unwrap(),
+        doc["memoryless"]["discounted"].as_f64().unwrap(),
+        doc["table2"]["discounted"].as_f64().unwrap(),
+    );
+    assert!(t2 <= mem + 1e-9 && mem <= full + 1e-9, "{out}");
+    let policy = doc["memoryless"]["policy"].as_object().unwrap();
+    assert!(
+        policy.values().all(|a| a.as_str().unwrap().contains('+')),
+        "{out}"
+    );
+    assert!(
+        doc["table2"]["policy"].as_object().unwrap().len() > 3,
+        "{out}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    ok(&[
+        "train",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--episodes",
+        "30",
+        "--out",
+        s(&run),
+        "-q",
+    ]);
+    let text = ok(&["solve", "--policy", s(&run)]);
+    assert!(text.contains("the run's greedy policy"), "{text}");
+    assert!(
+        text.contains("of the best memoryless value found"),
+        "{text}"
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&ok(&["solve", "--policy", s(&run), "--json"])).unwrap();
+    assert!(doc["run"]["discounted"].as_f64().unwrap() <= mem + 1e-9);
+
+    let err = fails(&["solve", "--map", "e", "--critic", "traffic"]);
+    assert!(err.contains("map e has road users"), "{err}");
+}

@@ -12,7 +12,7 @@ use glance_core::config::Config;
 use glance_core::critic::table2;
 use glance_core::qtable_file::read_qtable;
 use glance_core::setup::Setup;
-use glance_core::solve::{Found, Model, Solution, Value, greedy_policy, solve};
+use glance_core::solve::{Attentions, Found, Model, Solution, Value, greedy_policy, solve};
 use glance_core::state;
 use glance_report::render::{Document, Markdown, Renderer, Table};
 use glance_world::Action;
@@ -72,9 +72,12 @@ pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let model = Model::of_setup(&setup)?;
     let sol = solve(&model);
+    // The run's policy is also one more start for the local search: a learner
+    // may have found a basin the solver's starts miss.
     let run = run_policy.map(|p| {
         let value = model.evaluate(&p);
-        (p, value)
+        let polished = model.improve(&p, Attentions::Free);
+        (p, value, polished)
     });
     let seconds = started.elapsed().as_secs_f64();
     let c = &setup.config;
@@ -98,7 +101,7 @@ pub fn run(args: Args) -> Result<()> {
                     .collect(),
             ),
         );
-        if let Some((p, v)) = &run {
+        if let Some((p, v, polished)) = &run {
             let mut o = value_json(v);
             if let Some(obj) = o.as_object_mut() {
                 obj.insert("policy".into(), policy_json(p, &model));
@@ -106,6 +109,7 @@ pub fn run(args: Args) -> Result<()> {
                     "fraction_of_memoryless".into(),
                     json!(v.discounted / sol.memoryless.value.discounted),
                 );
+                obj.insert("improved".into(), found_json(polished));
             }
             doc.insert("run".into(), o);
         }
@@ -126,12 +130,21 @@ pub fn run(args: Args) -> Result<()> {
         "{}",
         Markdown.render(&summary(&sol, run.as_ref().map(|r| &r.1)))
     );
-    if let Some((p, v)) = &run {
+    if let Some((p, v, polished)) = &run {
         println!(
             "\nThe run's greedy policy reaches {:.1}% of the best memoryless value found (discounted {:.4} of {:.4}).",
             100.0 * v.discounted / sol.memoryless.value.discounted,
             v.discounted,
             sol.memoryless.value.discounted
+        );
+        println!(
+            "Local search from the run's policy ends at {:.4}{}.",
+            polished.value.discounted,
+            if polished.value.discounted > sol.memoryless.value.discounted + 1e-9 {
+                ": better than every start of the solver (its memoryless value is a lower bound)"
+            } else {
+                ""
+            }
         );
         let visits = model.evaluate_visits(p);
         let mut t = Table::new(["State", "Run's action", "Best memoryless found", "Same"]);
