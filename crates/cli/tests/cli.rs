@@ -615,3 +615,37 @@ fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
     let err = fails(&["solve", "--map", "e", "--critic", "traffic"]);
     assert!(err.contains("map e has road users"), "{err}");
 }
+
+#[test]
+fn the_anticipation_configuration_trains_and_keeps_decision_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("ant");
+    let cfg = repo("configs/anticipation.toml");
+    ok(&[
+        "train",
+        "--config",
+        s(&cfg),
+        "--map",
+        "c",
+        "--episodes",
+        "40",
+        "--out",
+        s(&run),
+        "-q",
+    ]);
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("critic = \"traffic\"") && config.contains("alpha_schedule = \"per-pair\""),
+        "{config}"
+    );
+    let q = std::fs::read_to_string(run.join("qtable.json")).unwrap();
+    assert!(
+        q.contains("\"decision\""),
+        "the run keeps decision statistics"
+    );
+    let rules = ok(&["rules", s(&run)]);
+    assert!(
+        rules.contains("of the visited states are undecided"),
+        "{rules}"
+    );
+}
