@@ -146,6 +146,9 @@ impl Model {
     /// The chain of a run's setup: its map, critic, γ and episode length.
     pub fn of_setup(setup: &Setup) -> Result<Model, SolveError> {
         let c = &setup.config;
+        if setup.world.has_road_users() {
+            return Err(SolveError::RoadUsers(c.map.clone()));
+        }
         if setup.preset() != Preset::Paper {
             return Err(SolveError::NotPaper(format!(
                 "perception = \"{}\", attention_cells = {}",
