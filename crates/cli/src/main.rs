@@ -11,7 +11,6 @@ mod progress;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use glance_core::config::Config;
 
 #[derive(Parser)]
 #[command(
@@ -19,7 +18,7 @@ use glance_core::config::Config;
     version,
     about = "Learn where to look and what to do: the paper's attention-and-action agent in a driving grid world."
 )]
-struct Cli {
+pub struct Cli {
     #[command(subcommand)]
     command: Command,
 }
@@ -27,6 +26,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the paper's experiment (map c, both critics, many seeds) and write its report.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-reproduce]")),
+        mut_arg("seeds", |a| a.help("Seeds per critic"))
+    )]
     Reproduce(cmd::reproduce::Args),
     /// Train one agent and write its run folder.
     Train(cmd::train::Args),
@@ -49,13 +52,18 @@ enum Command {
     /// List the built-in maps.
     Maps,
     /// Print the default configuration: every key with its default value.
-    Config,
+    Config(cmd::docs::ConfigArgs),
     /// Itti–Koch–Niebur saliency of any PNG or JPEG: map, overlay, fixations.
     Saliency(cmd::vision::SaliencyArgs),
     /// The 544-number GIST vector of any PNG or JPEG.
     Gist(cmd::vision::GistArgs),
     /// Pop-out and conjunction search: fixations to the target against the number of distractors.
     SearchArray(cmd::vision::SearchArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish or powershell).
+    Completions(cmd::docs::CompletionsArgs),
+    /// Print a generated reference page (the man page or the CLI reference in Markdown).
+    #[command(hide = true)]
+    Docs(cmd::docs::DocsArgs),
 }
 
 /// A command that prints its result and has no other exit code than success.
@@ -77,13 +85,12 @@ fn main() -> ExitCode {
         Command::Replay(args) => done(cmd::report::replay(args)),
         Command::Map(command) => done(cmd::map::run(command)),
         Command::Maps => done(cmd::map::list()),
-        Command::Config => {
-            print!("{}", Config::default().to_toml());
-            Ok(ExitCode::SUCCESS)
-        }
+        Command::Config(args) => done(cmd::docs::config(args)),
         Command::Saliency(args) => done(cmd::vision::saliency(args)),
         Command::Gist(args) => done(cmd::vision::gist(args)),
         Command::SearchArray(args) => done(cmd::vision::search(args)),
+        Command::Completions(args) => done(cmd::docs::completions(args)),
+        Command::Docs(args) => done(cmd::docs::docs(args)),
     };
     match result {
         Ok(code) => code,

@@ -365,7 +365,7 @@ fn toml_message(e: &toml::de::Error) -> String {
     let m = e.message().trim().replace('\n', " ");
     if m.starts_with("unknown field") {
         let key = m.split('`').nth(1).unwrap_or("");
-        format!("unknown key `{key}`; see `glance config` or the README for the keys")
+        format!("unknown key `{key}`; see `glance config` or docs/config-reference.md for the keys")
     } else {
         m.replace("field", "key")
     }

@@ -1,6 +1,7 @@
 //! One module per subcommand: its arguments and what it does.
 
 pub mod aliasing;
+pub mod docs;
 pub mod experiment;
 pub mod map;
 pub mod report;
