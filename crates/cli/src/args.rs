@@ -32,10 +32,10 @@ pub struct ConfigArgs {
 pub struct ExperimentArgs {
     #[command(flatten)]
     pub common: ConfigArgs,
-    /// Output folder [default: glance-reproduce, or glance-experiments/NAME].
-    #[arg(long)]
+    /// Output folder (each command names its default).
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Seeds per arm (per critic for reproduce).
+    /// Seeds per arm (each command says what an arm is).
     #[arg(long, default_value_t = 10)]
     pub seeds: usize,
     /// The first seed.
@@ -50,7 +50,7 @@ pub struct ExperimentArgs {
     /// Continue the experiment in DIR: finished runs are kept, interrupted ones continue.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "seeds", "seed", "out", "force"])]
     pub resume: Option<PathBuf>,
-    /// No progress bar.
+    /// No progress bar and no status lines on standard error; results still print.
     #[arg(long, short)]
     pub quiet: bool,
 }

@@ -45,6 +45,7 @@ fn table(setup: &Setup, rows: &[Aliased]) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     let dir = &args.dir;
+    super::rules::check_run_folder(dir)?;
     let config = Config::from_file(&dir.join("config.toml")).with_context(|| {
         format!(
             "{}: not a run folder written by `glance train`",

@@ -18,6 +18,10 @@ use crate::progress::{INTERRUPTED, STOP, bar};
 #[derive(Subcommand)]
 pub enum Which {
     /// Every learner (Q-learning, SARSA, Expected SARSA, Double Q, Q(λ)) on the map under both critics.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-experiments/learners]")),
+        mut_arg("seeds", |a| a.help("Seeds per arm"))
+    )]
     Learners {
         #[command(flatten)]
         args: ExperimentArgs,
@@ -32,6 +36,10 @@ pub enum Which {
         visual_episodes: Option<usize>,
     },
     /// Learn on a chain of maps carrying the Q-table, against the last map from scratch.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-experiments/transfer]")),
+        mut_arg("seeds", |a| a.help("Seeds (one chain and one run from scratch per seed)"))
+    )]
     Transfer {
         #[command(flatten)]
         args: ExperimentArgs,
@@ -40,6 +48,10 @@ pub enum Which {
         maps: Vec<String>,
     },
     /// The bottleneck as a variable: attend at most k locations a step (k = 0…6), the oracle, and a sweep of attention_reward.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-experiments/bottleneck]")),
+        mut_arg("seeds", |a| a.help("Seeds per arm"))
+    )]
     Bottleneck {
         #[command(flatten)]
         args: ExperimentArgs,

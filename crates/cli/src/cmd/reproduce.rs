@@ -53,6 +53,12 @@ where
     Setup::new(base.clone())?;
     check(&base, &settings)?;
     let out = args.out.clone().unwrap_or(default_out);
+    if !args.force && out.join("report.html").exists() && out.join("experiment.toml").exists() {
+        bail!(
+            "{} already holds results of a finished experiment; there is nothing to resume. Replace them with --force, or choose another --out",
+            out.display()
+        );
+    }
     let options = experiment::start(
         name, base, args.seeds, out, args.force, args.jobs, &settings,
     )?;

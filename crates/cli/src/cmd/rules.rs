@@ -17,16 +17,66 @@ pub struct Args {
     dir: PathBuf,
 }
 
-pub fn run(args: Args) -> Result<()> {
-    let dir: &Path = &args.dir;
-    let path = dir.join("qtable.json");
-    if !path.exists() {
+/// Check that `dir` is a trained run's folder (it holds `qtable.json`); if it
+/// is not, say what it is: missing, a folder of runs (and one to try), or
+/// neither.
+pub fn check_run_folder(dir: &Path) -> Result<()> {
+    if dir.join("qtable.json").is_file() {
+        return Ok(());
+    }
+    if !dir.exists() {
         bail!(
-            "{}: no qtable.json here; give a run folder written by `glance train`",
+            "{}: no such folder; give a run folder written by `glance train` (e.g. glance-runs/c-rules-seed1)",
             dir.display()
         );
     }
-    let q = read_qtable(&path)?;
+    if !dir.is_dir() {
+        bail!(
+            "{}: not a folder; give a run folder written by `glance train`",
+            dir.display()
+        );
+    }
+    match first_run_inside(dir) {
+        Some(run) => bail!(
+            "{}: this folder holds runs, not one run: try {}",
+            dir.display(),
+            run.display()
+        ),
+        None => bail!(
+            "{}: no qtable.json here; give a run folder written by `glance train`",
+            dir.display()
+        ),
+    }
+}
+
+/// The first run folder (by name) below `dir`, at most four levels down.
+fn first_run_inside(dir: &Path) -> Option<PathBuf> {
+    let mut level = vec![dir.to_path_buf()];
+    for _ in 0..4 {
+        let mut next = Vec::new();
+        for d in &level {
+            let Ok(entries) = std::fs::read_dir(d) else {
+                continue;
+            };
+            let mut subs: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_dir())
+                .collect();
+            subs.sort();
+            next.extend(subs);
+        }
+        if let Some(run) = next.iter().find(|p| p.join("qtable.json").is_file()) {
+            return Some(run.clone());
+        }
+        level = next;
+    }
+    None
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let dir: &Path = &args.dir;
+    check_run_folder(dir)?;
+    let q = read_qtable(&dir.join("qtable.json"))?;
     let config = Config::from_file(&dir.join("config.toml")).ok();
     if let Some(c) = &config {
         println!(

@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["file", "resume", "shard"], requires = "out")]
     merge: Vec<PathBuf>,
     /// Output folder [default: glance-sweeps/FILE-STEM].
-    #[arg(long)]
+    #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Worker threads [default: all cores].
     #[arg(long)]
@@ -38,7 +38,7 @@ pub struct Args {
     /// Continue the sweep in DIR: finished runs are kept, interrupted ones continue.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["file", "out", "force"])]
     resume: Option<PathBuf>,
-    /// No progress bar.
+    /// No progress bar and no status lines on standard error; results still print.
     #[arg(long, short)]
     quiet: bool,
 }
@@ -82,6 +82,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .with_context(|| format!("{}: cannot read the sweep file", path.display()))?;
         let plan = Sweep::parse(&path.display().to_string(), &text)?;
         if args.resume.is_none() {
+            if !args.force && out.join("summary.csv").exists() {
+                bail!(
+                    "{} already holds results of a finished sweep; there is nothing to resume. Replace them with --force, or choose another --out",
+                    out.display()
+                );
+            }
             prepare_dir(&out, args.force, &["sweep.toml", "summary.csv"])?;
             write_file(&out, "sweep.toml", text.as_bytes())?;
             if let Some(s) = shard {

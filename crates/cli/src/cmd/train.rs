@@ -37,8 +37,9 @@ pub struct Args {
     /// Sets the configuration key `perception`.
     #[arg(long, value_parser = ["symbolic", "visual", "visual-bottom-up"])]
     world: Option<String>,
-    /// Output folder [default: glance-runs/MAP-CRITIC-seedSEED].
-    #[arg(long)]
+    /// Output folder [default: glance-runs/MAP-CRITIC-seedSEED; from pixels
+    /// glance-runs/MAP-CRITIC-WORLD-seedSEED].
+    #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Replace the results already in the output folder.
     #[arg(long)]
@@ -49,17 +50,27 @@ pub struct Args {
     /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "set", "episodes", "steps", "light_flip_p", "map", "critic", "seed", "out", "force", "world"])]
     resume: Option<PathBuf>,
-    /// No progress bar.
+    /// No progress bar and no status lines on standard error; results still print.
     #[arg(long, short)]
     quiet: bool,
 }
 
-/// The folder a run's files go to, when `--out` is not given.
+/// The folder a run's files go to, when `--out` is not given. A run from
+/// pixels names its world, so it never lands in the symbolic run's folder.
 fn default_run_dir(cfg: &Config) -> PathBuf {
     let map = Path::new(&cfg.map)
         .file_stem()
         .map_or(cfg.map.clone(), |s| s.to_string_lossy().into_owned());
-    PathBuf::from("glance-runs").join(format!("{map}-{}-seed{}", cfg.critic.name(), cfg.seed))
+    let world = if cfg.perception.is_visual() {
+        format!("-{}", cfg.perception.name())
+    } else {
+        String::new()
+    };
+    PathBuf::from("glance-runs").join(format!(
+        "{map}-{}{world}-seed{}",
+        cfg.critic.name(),
+        cfg.seed
+    ))
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -69,7 +80,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 Some(ckpt) => ckpt.config,
                 None if is_finished(dir, RunFiles::Table) => {
                     bail!(
-                        "{}: the run there is finished; there is nothing to resume",
+                        "{}: the run there is finished; there is nothing to resume. To run it again, use --force with its configuration (glance train --config {} --out {} --force) or choose another --out",
+                        dir.display(),
+                        dir.join("config.toml").display(),
                         dir.display()
                     )
                 }
@@ -108,18 +121,24 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // Everything is checked before the folder is touched.
     let setup = Setup::new(config)?;
+    let files = if setup.preset().paper_shaped() {
+        RunFiles::Table
+    } else {
+        RunFiles::Sight
+    };
     if !resume {
+        if !args.force && is_finished(&out, files) {
+            bail!(
+                "{} already holds results of a finished run; there is nothing to resume. Replace them with --force, or choose another --out",
+                out.display()
+            );
+        }
         prepare_dir(
             &out,
             args.force,
             &["config.toml", "metrics.csv", CHECKPOINT_FILE],
         )?;
     }
-    let files = if setup.preset().paper_shaped() {
-        RunFiles::Table
-    } else {
-        RunFiles::Sight
-    };
     let cfg = &setup.config;
     let pb = bar(cfg.episodes as u64, args.quiet, "training");
     let options = SessionOptions {
@@ -147,16 +166,29 @@ pub fn run(args: Args) -> Result<ExitCode> {
         glance_report::run::write_run(&out, &result, &setup.rules)?;
     }
     if let Preset::Visual(_) = setup.preset() {
-        vision_note(&setup, &out, &result, args.quiet)?;
+        vision_note(&setup, &out, &result)?;
     }
-    if !args.quiet {
-        summary(&setup, &out, &result)?;
+    summary(&setup, &out, &result)?;
+    if let Some(warning) = no_light_warning(&setup, &result) {
+        eprintln!("{warning}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// A warning when the greedy agent never met a light in evaluation although the
+/// map has lights: then "no red light run" says nothing about its attention.
+fn no_light_warning(setup: &Setup, run: &RunResult) -> Option<String> {
+    let lights = setup.world.map().lights().len();
+    (lights > 0 && run.eval.episodes > 0 && run.eval.signal_entries == 0).then(|| {
+        format!(
+            "warning: in {} greedy evaluation episodes the agent never entered a signalised intersection (the map has {lights} lights): it learned to avoid them, so \"no red light\" says nothing about where it looks",
+            run.eval.episodes
+        )
+    })
+}
+
 /// `vision.md` of a visual run: higher vision's accuracy and what attention did.
-fn vision_note(setup: &Setup, out: &Path, run: &RunResult, quiet: bool) -> Result<()> {
+fn vision_note(setup: &Setup, out: &Path, run: &RunResult) -> Result<()> {
     let (Some(classifiers), Some(stats)) = (setup.classifiers(), run.vision) else {
         return Ok(());
     };
@@ -168,17 +200,15 @@ fn vision_note(setup: &Setup, out: &Path, run: &RunResult, quiet: bool) -> Resul
         "vision.md",
         glance_report::experiments::visual::run_note(world, &vp, &clean, &noisy, &stats).as_bytes(),
     )?;
-    if !quiet {
-        println!(
-            "{world}: sign accuracy {:.1}% noise-free, {:.1}% with noise; occupancy digits {:.1}% / {:.1}%; AOI on the light in {} of {} looks with a light in view",
-            100.0 * clean.sign,
-            100.0 * noisy.sign,
-            100.0 * clean.digits,
-            100.0 * noisy.digits,
-            stats.learning.aoi_on_light,
-            stats.learning.looks_with_light
-        );
-    }
+    println!(
+        "{world}: sign accuracy {:.1}% noise-free, {:.1}% with noise; occupancy digits {:.1}% / {:.1}%; AOI on the light in {} of {} looks with a light in view",
+        100.0 * clean.sign,
+        100.0 * noisy.sign,
+        100.0 * clean.digits,
+        100.0 * noisy.digits,
+        stats.learning.aoi_on_light,
+        stats.learning.looks_with_light
+    );
     Ok(())
 }
 
