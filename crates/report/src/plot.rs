@@ -56,6 +56,33 @@ pub fn register_font() {
 
 pub type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// A tick label with `decimals` decimals; a value that rounds to zero reads
+/// `0`, never `-0` or `-0.00`.
+pub fn tick_label(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
+/// Decimals enough to tell apart ticks about a tenth of `range` apart.
+pub fn tick_decimals(range: f64) -> usize {
+    let step = range / 10.0;
+    if !step.is_finite() || step <= 0.0 || step >= 1.0 {
+        0
+    } else {
+        ((-step.log10()).ceil() as usize).min(6)
+    }
+}
+
+/// An interval (mean ± half-width) kept at or above `floor`: a count's
+/// interval never reaches below zero.
+pub fn bounded(mean: f64, half: f64, floor: Option<f64>) -> (f64, f64) {
+    let low = mean - half;
+    (floor.map_or(low, |f| low.max(f)), mean + half)
+}
+
 /// A panel that draws itself into its area of a stacked figure.
 pub trait Figure {
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<()>
@@ -167,10 +194,12 @@ impl Figure for Panel {
             .x_label_area_size(34)
             .y_label_area_size(52)
             .build_cartesian_2d(1f64..n as f64, (lo - pad)..(hi + pad))?;
+        let y_decimals = tick_decimals(hi - lo + 2.0 * pad);
         chart
             .configure_mesh()
             .x_desc("episode")
-            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_label_formatter(&|x| tick_label(*x, 0))
+            .y_label_formatter(&|y| tick_label(*y, y_decimals))
             .y_desc(&panel.y_label)
             .label_style(("sans-serif", 12))
             .light_line_style(RGBColor(235, 235, 235))
@@ -223,6 +252,9 @@ pub struct PointPanel {
     pub y_label: String,
     pub series: Vec<PointSeries>,
     pub references: Vec<(String, f64)>,
+    /// The least value the measure can take (`Some(0.0)` for counts):
+    /// intervals and the axis stop there.
+    pub floor: Option<f64>,
 }
 
 impl Figure for PointPanel {
@@ -247,8 +279,12 @@ impl Figure for PointPanel {
             ((x1 - x0) * 0.06).max(1e-3)
         };
         let half = |p: &(f64, f64, f64)| if p.2.is_finite() { p.2 } else { 0.0 };
+        let bar = |p: &(f64, f64, f64)| bounded(p.1, half(p), panel.floor);
         let ys: Vec<f64> = pts()
-            .flat_map(|p| [p.1 - half(p), p.1 + half(p)])
+            .flat_map(|p| {
+                let (low, high) = bar(p);
+                [low, high]
+            })
             .chain(panel.references.iter().map(|r| r.1))
             .filter(finite)
             .collect();
@@ -259,23 +295,24 @@ impl Figure for PointPanel {
             });
         let (y0, y1) = if y0.is_finite() { (y0, y1) } else { (0.0, 1.0) };
         let ypad = ((y1 - y0) * 0.08).max(1e-3);
+        // A count's axis starts at its floor, not below it.
+        let y_low = match panel.floor {
+            Some(f) if y0 >= f => f.max(y0 - ypad),
+            _ => y0 - ypad,
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 16))
             .margin(8)
             .x_label_area_size(34)
             .y_label_area_size(60)
-            .build_cartesian_2d((x0 - xpad)..(x1 + xpad), (y0 - ypad)..(y1 + ypad))?;
-        let x_fmt = |x: &f64| {
-            if integer_x {
-                format!("{x:.0}")
-            } else {
-                format!("{x:.2}")
-            }
-        };
+            .build_cartesian_2d((x0 - xpad)..(x1 + xpad), y_low..(y1 + ypad))?;
+        let x_fmt = |x: &f64| tick_label(*x, if integer_x { 0 } else { 2 });
+        let y_decimals = tick_decimals(y1 + ypad - y_low);
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
             .x_label_formatter(&x_fmt)
+            .y_label_formatter(&|y| tick_label(*y, y_decimals))
             .y_desc(&panel.y_label)
             .label_style(("sans-serif", 12))
             .light_line_style(RGBColor(235, 235, 235))
@@ -300,9 +337,88 @@ impl Figure for PointPanel {
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                 });
             chart.draw_series(s.points.iter().map(|p| {
-                ErrorBar::new_vertical(p.0, p.1 - half(p), p.1, p.1 + half(p), color.filled(), 8)
+                let (low, high) = bar(p);
+                ErrorBar::new_vertical(p.0, low, p.1, high, color.filled(), 8)
             }))?;
         }
         legend(&mut chart, SeriesLabelPosition::UpperRight)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_tick_label_reads_minus_zero() {
+        for (v, d) in [(-0.0, 1), (-0.004, 2), (-0.4, 0), (-1e-9, 3)] {
+            let label = tick_label(v, d);
+            assert!(!label.starts_with('-'), "{v} → {label}");
+        }
+        assert_eq!(tick_label(-0.5, 1), "-0.5");
+        assert_eq!(tick_label(-0.06, 1), "-0.1");
+        assert_eq!(tick_decimals(0.5), 2);
+        assert_eq!(tick_decimals(40.0), 0);
+    }
+
+    /// The numbers of every `<text>` element of an SVG.
+    fn labels(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+            .map(|(label, _)| label.trim().to_string())
+            .collect()
+    }
+
+    #[test]
+    fn a_count_panel_draws_no_interval_or_tick_below_zero() {
+        let panel = PointPanel {
+            title: "red lights".into(),
+            x_label: "k".into(),
+            y_label: "red lights".into(),
+            series: vec![PointSeries {
+                label: "per 100 episodes".into(),
+                // Means near zero with intervals wider than the means.
+                points: vec![(0.0, 387.0, 40.0), (1.0, 45.0, 102.0), (2.0, 0.0, 0.0)],
+                color: PALETTE[0],
+            }],
+            references: vec![],
+            floor: Some(0.0),
+        };
+        assert_eq!(bounded(45.0, 102.0, panel.floor), (0.0, 147.0));
+        let svg = svg_string("t", std::slice::from_ref(&panel)).unwrap();
+        let numbers: Vec<f64> = labels(&svg).iter().filter_map(|l| l.parse().ok()).collect();
+        assert!(!numbers.is_empty(), "{svg}");
+        assert!(numbers.iter().all(|&n| n >= 0.0), "{numbers:?}");
+        for l in labels(&svg) {
+            assert!(!l.starts_with("-0"), "{l}");
+        }
+        // Without the floor, the same panel's axis would reach below zero.
+        let free = PointPanel {
+            floor: None,
+            ..panel
+        };
+        let svg = svg_string("t", &[free]).unwrap();
+        let numbers: Vec<f64> = labels(&svg).iter().filter_map(|l| l.parse().ok()).collect();
+        assert!(numbers.iter().any(|&n| n < 0.0), "{numbers:?}");
+    }
+
+    #[test]
+    fn curve_panels_label_zero_as_zero() {
+        let panel = Panel {
+            title: "t".into(),
+            y_label: "avg reward".into(),
+            series: vec![Series {
+                label: "x".into(),
+                mean: (0..50).map(|i| -0.05 + 0.002 * i as f64).collect(),
+                band: None,
+                color: PALETTE[0],
+            }],
+        };
+        let svg = svg_string("t", &[panel]).unwrap();
+        for l in labels(&svg) {
+            assert!(!(l.starts_with("-0") && l.parse::<f64>() == Ok(0.0)), "{l}");
+            assert_ne!(l, "-0");
+        }
     }
 }

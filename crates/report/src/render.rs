@@ -211,6 +211,73 @@ pub fn text_table(head: &[String], rows: &[Vec<String>]) -> String {
     out
 }
 
+/// The columns' widths of a plain-text table.
+fn column_widths(head: &[String], rows: &[Vec<String>]) -> Vec<usize> {
+    (0..head.len())
+        .map(|i| {
+            rows.iter()
+                .filter_map(|r| r.get(i))
+                .map(|c| c.chars().count())
+                .chain([head[i].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect()
+}
+
+/// [`text_table`] within `width` columns: a table wider than that is printed
+/// in parts, each repeating the leading columns that name a row (those whose
+/// cells hold no digit, such as learner and critic), each part as wide as fits.
+pub fn fitted_table(head: &[String], rows: &[Vec<String>], width: usize) -> String {
+    let widths = column_widths(head, rows);
+    let total = |cols: &[usize]| -> usize {
+        cols.iter().map(|&i| widths[i]).sum::<usize>() + 2 * cols.len().saturating_sub(1)
+    };
+    let all: Vec<usize> = (0..head.len()).collect();
+    if total(&all) <= width {
+        return text_table(head, rows);
+    }
+    let names_rows = |i: usize| {
+        rows.iter()
+            .filter_map(|r| r.get(i))
+            .all(|c| !c.chars().any(|ch| ch.is_ascii_digit()))
+    };
+    let mut keys: Vec<usize> = Vec::new();
+    for i in 0..head.len().saturating_sub(1) {
+        let mut with = keys.clone();
+        with.push(i);
+        if !names_rows(i) || total(&with) > width / 2 {
+            break;
+        }
+        keys = with;
+    }
+    let pick = |cells: &[String], cols: &[usize]| -> Vec<String> {
+        cols.iter()
+            .map(|&i| cells.get(i).cloned().unwrap_or_default())
+            .collect()
+    };
+    let mut parts = Vec::new();
+    let mut next = keys.len();
+    while next < head.len() {
+        let mut cols = keys.clone();
+        // At least one column a part, even one wider than the terminal.
+        cols.push(next);
+        next += 1;
+        while next < head.len() {
+            let mut with = cols.clone();
+            with.push(next);
+            if total(&with) > width {
+                break;
+            }
+            cols = with;
+            next += 1;
+        }
+        let part_rows: Vec<Vec<String>> = rows.iter().map(|r| pick(r, &cols)).collect();
+        parts.push(text_table(&pick(head, &cols), &part_rows));
+    }
+    parts.join("\n")
+}
+
 impl Renderer for Terminal {
     fn render(&self, doc: &Document) -> String {
         let mut out = String::new();
@@ -223,7 +290,7 @@ impl Renderer for Terminal {
                 Block::Paragraph(text) => {
                     out.push_str(&wrap(&plain(text), self.width, ""));
                 }
-                Block::Table(t) => out.push_str(&text_table(&t.head, &t.rows)),
+                Block::Table(t) => out.push_str(&fitted_table(&t.head, &t.rows, self.width)),
                 Block::Image { .. } => {}
             }
         }
@@ -340,6 +407,56 @@ mod tests {
         assert!(
             html.contains("<code>code</code>") && html.contains("<td>&lt;2&gt;</td>"),
             "{html}"
+        );
+    }
+
+    #[test]
+    fn a_wide_table_is_printed_in_parts_that_fit_and_repeat_the_row_names() {
+        let head: Vec<String> = ["learner", "critic"]
+            .into_iter()
+            .map(String::from)
+            .chain((0..12).map(|i| format!("measure {i}")))
+            .collect();
+        let rows: Vec<Vec<String>> = ["q-learning", "expected-sarsa"]
+            .into_iter()
+            .map(|l| {
+                [l.to_string(), "traffic".to_string()]
+                    .into_iter()
+                    .chain((0..12).map(|i| format!("0.{i}00 ± 0.017")))
+                    .collect()
+            })
+            .collect();
+        assert!(
+            text_table(&head, &rows)
+                .lines()
+                .any(|l| l.chars().count() > 100)
+        );
+        let fitted = fitted_table(&head, &rows, 100);
+        for line in fitted.lines() {
+            assert!(line.chars().count() <= 100, "{line}");
+        }
+        // Every cell is still there, and each part names its rows.
+        for i in 0..12 {
+            assert!(fitted.contains(&format!("measure {i}")), "{fitted}");
+        }
+        let parts = fitted.split("\n\n").count();
+        assert!(parts >= 2, "{fitted}");
+        assert_eq!(
+            fitted.matches("expected-sarsa  traffic").count(),
+            parts,
+            "{fitted}"
+        );
+        // A table that fits is left as it is.
+        assert_eq!(
+            fitted_table(
+                &head[..4],
+                &rows.iter().map(|r| r[..4].to_vec()).collect::<Vec<_>>(),
+                100
+            ),
+            text_table(
+                &head[..4],
+                &rows.iter().map(|r| r[..4].to_vec()).collect::<Vec<_>>()
+            )
         );
     }
 

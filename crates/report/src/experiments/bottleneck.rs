@@ -107,6 +107,7 @@ fn point_panels(b: &Bottleneck) -> (Vec<PointPanel>, Vec<PointPanel>) {
                 series("greedy evaluation", b.against_k(|a| a.eval_reward), 1),
             ],
             references: oracle(|a| a.eval_reward),
+            floor: None,
         },
         PointPanel {
             title: "red lights run in greedy evaluation".into(),
@@ -114,6 +115,7 @@ fn point_panels(b: &Bottleneck) -> (Vec<PointPanel>, Vec<PointPanel>) {
             y_label: "red lights".into(),
             series: vec![series("red lights", b.against_k(|a| a.red_lights), 2)],
             references: oracle(|a| a.red_lights),
+            floor: Some(0.0),
         },
     ];
     let speed = vec![
@@ -130,6 +132,7 @@ fn point_panels(b: &Bottleneck) -> (Vec<PointPanel>, Vec<PointPanel>) {
                 0,
             )],
             references: oracle(|a| a.to_criterion),
+            floor: Some(0.0),
         },
         PointPanel {
             title: "distinct states visited while learning".into(),
@@ -137,6 +140,7 @@ fn point_panels(b: &Bottleneck) -> (Vec<PointPanel>, Vec<PointPanel>) {
             y_label: "states".into(),
             series: vec![series("states", b.against_k(|a| a.states_visited), 3)],
             references: oracle(|a| a.states_visited),
+            floor: Some(0.0),
         },
     ];
     (reward, speed)
@@ -174,6 +178,7 @@ fn sweep_panels(b: &Bottleneck) -> Vec<PointPanel> {
             y_label: "avg reward".into(),
             series: per_k(|a| a.eval_reward),
             references: vec![],
+            floor: None,
         },
         PointPanel {
             title: "red lights run in greedy evaluation".into(),
@@ -181,6 +186,7 @@ fn sweep_panels(b: &Bottleneck) -> Vec<PointPanel> {
             y_label: "red lights".into(),
             series: per_k(|a| a.red_lights),
             references: vec![],
+            floor: Some(0.0),
         },
         PointPanel {
             title: "cells attended per step (last tenth of learning)".into(),
@@ -188,6 +194,7 @@ fn sweep_panels(b: &Bottleneck) -> Vec<PointPanel> {
             y_label: "cells/step".into(),
             series: per_k(|a| a.cells_per_step),
             references: vec![],
+            floor: Some(0.0),
         },
     ]
 }

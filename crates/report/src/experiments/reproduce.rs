@@ -41,12 +41,34 @@ fn recovery_table(r: &Reproduction, c: &CriticSummary) -> Table {
     t
 }
 
-/// The verdict line of one critic.
+/// The verdict line of one critic: the verdict, then exactly what was
+/// counted, so that "no red light" is never read as "no red light on any
+/// seed" when a few seeds ran many.
 pub fn verdict(c: &CriticSummary) -> String {
+    let n = c.runs.len();
     let what = match c.critic {
-        CriticKind::Rules => "every Table 2 row matched in ≥ 90% of seeds",
+        CriticKind::Rules => {
+            let all = c.recovery.iter().map(|r| r.both).min().unwrap_or(0);
+            format!(
+                "every Table 2 row matched in ≥ 90% of seeds (each row on at least {all} of {n})"
+            )
+        }
         CriticKind::Traffic => {
-            "every row's motor action matched and no red light run, each in ≥ 90% of seeds"
+            let motor = c.recovery.iter().map(|r| r.motor).min().unwrap_or(0);
+            let with_reds = c.runs.iter().filter(|r| r.eval.red_lights > 0).count();
+            let red_line = if with_reds == 0 {
+                format!("no red light on {} of {n} seeds", c.no_red_seeds)
+            } else {
+                format!(
+                    "no red light on {} of {n} seeds; mean {:.1} red lights per seed, all from {with_reds} seed{}",
+                    c.no_red_seeds,
+                    c.mean_red_lights,
+                    if with_reds == 1 { "" } else { "s" }
+                )
+            };
+            format!(
+                "every row's motor action and no red light, each in ≥ 90% of seeds: each row's motor action on at least {motor} of {n} seeds; {red_line}"
+            )
         }
     };
     format!(
