@@ -86,7 +86,11 @@ fn train_then_rules() {
         s(&out),
         "-q",
     ]);
-    assert!(text.is_empty(), "--quiet prints nothing: {text}");
+    // --quiet hides the progress bar and status lines; the results still print.
+    assert!(
+        text.contains("Table 2 rows matched:") && text.contains("wrote "),
+        "--quiet prints the results: {text}"
+    );
     for f in [
         "config.toml",
         "metrics.csv",

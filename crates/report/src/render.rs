@@ -226,8 +226,9 @@ fn column_widths(head: &[String], rows: &[Vec<String>]) -> Vec<usize> {
 }
 
 /// [`text_table`] within `width` columns: a table wider than that is printed
-/// in parts, each repeating the leading columns that name a row (those whose
-/// cells hold no digit, such as learner and critic), each part as wide as fits.
+/// in parts, each repeating the leading columns that name a row (the first,
+/// and after it those whose cells hold no digit, such as learner and critic),
+/// each part as wide as fits.
 pub fn fitted_table(head: &[String], rows: &[Vec<String>], width: usize) -> String {
     let widths = column_widths(head, rows);
     let total = |cols: &[usize]| -> usize {
@@ -246,7 +247,8 @@ pub fn fitted_table(head: &[String], rows: &[Vec<String>], width: usize) -> Stri
     for i in 0..head.len().saturating_sub(1) {
         let mut with = keys.clone();
         with.push(i);
-        if !names_rows(i) || total(&with) > width / 2 {
+        // The first column always names the rows; the next ones when they hold words.
+        if (i > 0 && !names_rows(i)) || total(&with) > width / 2 {
             break;
         }
         keys = with;
