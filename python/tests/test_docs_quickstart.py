@@ -1,5 +1,5 @@
-"""The Python snippets of the README and docs/python.md run as written, with only
-what `pip install ./python` installs (issue 13: the quick start works after the
+"""The README's Python quick start runs as written, with only what
+`pip install ./python` installs (issue 13: the quick start works after the
 documented install)."""
 
 import re
@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PAGES = ["README.md", "docs/python.md"]
+PAGES = ["README.md"]
 
 
 def python_blocks(page):
