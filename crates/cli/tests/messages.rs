@@ -43,7 +43,7 @@ fn each_subcommand_names_only_its_own_defaults() {
         (
             &["experiment", "transfer", "--help"][..],
             "glance-experiments/transfer",
-            &["glance-reproduce", "per critic", "glance-experiments/NAME"][..],
+            &["glance-reproduce", "per critic", "glance-experiments/NAME", "each command"][..],
         ),
         (
             &["experiment", "learners", "--help"],
@@ -54,6 +54,11 @@ fn each_subcommand_names_only_its_own_defaults() {
             &["experiment", "bottleneck", "--help"],
             "glance-experiments/bottleneck",
             &["glance-reproduce", "per critic"],
+        ),
+        (
+            &["experiment", "road-users", "--help"],
+            "glance-experiments/road-users",
+            &["glance-reproduce", "per critic", "each command"],
         ),
         (
             &["reproduce", "--help"],

@@ -85,6 +85,10 @@ pub enum Which {
         no_sweep: bool,
     },
     /// Cars and pedestrians compete with the light for the attended cell (map e): learned sets of k cells, always-N, random, fixed on the light, and the oracle.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-experiments/road-users]")),
+        mut_arg("seeds", |a| a.help("Seeds per arm"))
+    )]
     RoadUsers {
         #[command(flatten)]
         args: ExperimentArgs,
