@@ -43,7 +43,12 @@ fn each_subcommand_names_only_its_own_defaults() {
         (
             &["experiment", "transfer", "--help"][..],
             "glance-experiments/transfer",
-            &["glance-reproduce", "per critic", "glance-experiments/NAME", "each command"][..],
+            &[
+                "glance-reproduce",
+                "per critic",
+                "glance-experiments/NAME",
+                "each command",
+            ][..],
         ),
         (
             &["experiment", "learners", "--help"],
