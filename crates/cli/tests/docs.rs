@@ -1,8 +1,9 @@
 //! The documentation tells the truth about the command (issue 13).
 //!
 //! 1. Every command shown in `README.md` and `docs/*.md` runs: page by page, in
-//!    page order, every line of a ```` ```sh ```` block and every inline code
-//!    span that starts with `glance `, each page in a fresh copy of the
+//!    page order, every line of a ```` ```sh ```` block that starts with
+//!    `glance ` (or makes a file it needs: `cp`, `mkdir`, `printf`; see
+//!    [`runnable`]) and every inline code span that starts with `glance `, each page in a fresh copy of the
 //!    repository (the files git tracks, where a user who cloned it stands) with
 //!    the built `glance` first on `PATH` (the fuzz corpora left out). A synopsis with placeholders goes in a
 //!    ```` ```text ```` block; a block, paragraph or table that must not run has
@@ -27,6 +28,16 @@ struct Shown {
 }
 
 const NO_RUN: &str = "<!-- no-run -->";
+
+/// What the runner runs of a ```` ```sh ```` block's lines: `glance` commands,
+/// and the few commands that make the files they read (`cp`, `mkdir`,
+/// `printf`). Installs, builds, `python`, `pip` and cluster scripts never run,
+/// marked or not: the test must not change the machine it runs on.
+fn runnable(line: &str) -> bool {
+    ["glance ", "cp ", "mkdir ", "printf "]
+        .iter()
+        .any(|p| line.starts_with(p))
+}
 
 /// The commands of one Markdown page, in page order.
 fn shown_commands(text: &str) -> Vec<Shown> {
@@ -57,7 +68,7 @@ fn shown_commands(text: &str) -> Vec<Shown> {
                     } else {
                         text.push_str(l);
                         let t = text.trim();
-                        if !t.is_empty() && !t.starts_with('#') {
+                        if runnable(t) {
                             out.push(Shown {
                                 line: start,
                                 command: t.to_string(),
@@ -283,6 +294,8 @@ glance train \\
   --episodes 5
 # a comment
 cp a b
+pip install ./python
+cargo build --release
 ```
 
 ```text
