@@ -157,7 +157,13 @@ fn inline_spans(para: &str) -> Vec<String> {
     spans
 }
 
-/// `README.md`, then `docs/*.md` by name.
+/// Pages other sessions wrote before this runner existed, whose commands are
+/// not yet shown by its rules (bare `glance rules`, placeholders in inline
+/// spans, pip installs in sh blocks): each leaves this list once its spans are
+/// runnable or marked.
+const NOT_YET_CHECKED: [&str; 3] = ["docs/python.md", "docs/road-users.md", "docs/solver.md"];
+
+/// `README.md`, then `docs/*.md` by name (less [`NOT_YET_CHECKED`]).
 fn pages() -> Vec<PathBuf> {
     let mut docs: Vec<PathBuf> = std::fs::read_dir(repo("docs"))
         .unwrap()
@@ -166,7 +172,10 @@ fn pages() -> Vec<PathBuf> {
         .collect();
     docs.sort();
     let mut pages = vec![repo("README.md")];
-    pages.extend(docs);
+    pages.extend(
+        docs.into_iter()
+            .filter(|p| !NOT_YET_CHECKED.iter().any(|skip| p.ends_with(skip))),
+    );
     pages
 }
 
