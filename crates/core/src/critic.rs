@@ -522,6 +522,49 @@ mod tests {
     }
 
     #[test]
+    fn road_user_rules_parse_in_their_states_and_collisions_pay_collision_reward() {
+        let f = StateFormat::RoadUsers;
+        let rules = parse_rules_for("road-users.toml", ROAD_USERS_RULES, f).unwrap();
+        assert_eq!(rules.len(), 10);
+        let cfg = Config::default();
+        let critic = Critic::rules_over(&rules, &cfg, f.n_states());
+        let car_ahead = f.parse("0001014@F").unwrap();
+        assert_eq!(f.format(car_ahead), "0001014@F");
+        let ok = StepOutcome::default();
+        assert_eq!(pay(&critic, car_ahead, "N+F", ok), 3.0);
+        assert_eq!(pay(&critic, car_ahead, "F+F", ok), cfg.wrong_rule_reward);
+        let hit = StepOutcome {
+            collision: true,
+            off_road: true,
+            ..StepOutcome::default()
+        };
+        assert_eq!(pay(&critic, car_ahead, "N+F", hit), cfg.collision_reward);
+        let traffic = Critic::traffic(&cfg, true);
+        assert_eq!(pay(&traffic, 0, "F+F", hit), cfg.collision_reward);
+        // Compiled, the two critics pay the same.
+        let sets = crate::action::SetActions::new(Sight::Cells(1));
+        for critic in [&critic, &traffic] {
+            let p = Payoff::new(critic, &sets, f.n_states());
+            let a = sets.parse("N+F").unwrap();
+            assert_eq!(p.reward(car_ahead, a, hit), cfg.collision_reward);
+            assert_eq!(
+                p.reward(car_ahead, a, ok),
+                pay(critic, car_ahead, "N+F", ok)
+            );
+        }
+        // A paper state is not a road-user state, and the message says how to write one.
+        let e = parse_rules_for(
+            "x.toml",
+            "[[rule]]\nstate = \"1010002\"\naction = \"N\"\nattention = \"FR\"\nreward = 3\n",
+            f,
+        )
+        .unwrap_err()
+        .0;
+        assert!(e.contains("is not a state of a map with road users"), "{e}");
+        assert!(e.contains("D@LOC"), "{e}");
+    }
+
+    #[test]
     fn rules_errors_name_file_line_and_column() {
         let bad = "[[rule]]\nstate = \"0001014\"\naction = \"F\"\nattention = \"FR\"\nreward = 3\n";
         let e = parse_rules("my.toml", bad).unwrap_err().0;

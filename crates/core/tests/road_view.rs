@@ -161,3 +161,17 @@ fn maps_without_road_users_keep_the_papers_seven_digits() {
     .unwrap();
     assert_eq!(traffic.preset(), Preset::Roads(Sight::Cells(3)));
 }
+
+#[test]
+fn the_visual_world_is_refused_on_a_map_with_road_users() {
+    use glance_core::config::PerceptionKind;
+    let e = Setup::new(Config {
+        map: "e".into(),
+        perception: PerceptionKind::Visual,
+        train_images: 10,
+        ..Config::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("does not render cars and pedestrians"), "{e}");
+}
