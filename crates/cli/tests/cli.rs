@@ -116,9 +116,13 @@ fn train_then_rules() {
     assert!(out.join("aliasing.csv").exists());
     let rules = ok(&["rules", s(&out)]);
     assert!(
-        rules.contains("| State | Action | Attention | Q-value | Visits | Table 2 |"),
+        rules.contains(
+            "| State | Action | Attention | Q-value | Margin | Decided | Visits | Table 2 |"
+        ),
         "{rules}"
     );
+    // Trained without decision statistics: the table cannot say, and says so.
+    assert!(rules.contains("decision_stats = true"), "{rules}");
     assert!(rules.contains("Table 2 rows matched:"), "{rules}");
 
     // An existing run is not overwritten without --force.
@@ -556,5 +560,92 @@ fn learners_visual_adds_its_rows_refuses_bad_flags_and_changes_nothing_without_i
     assert!(
         err.contains("--visual") && err.contains("--resume"),
         "{err}"
+    );
+}
+
+#[test]
+fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
+    let out = ok(&["solve", "--map", "a", "--critic", "traffic", "--json"]);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in ["full_information", "memoryless", "table2"] {
+        for v in ["discounted", "reward_per_step"] {
+            assert!(doc[key][v].is_f64(), "{key}.{v}: {out}");
+        }
+    }
+    let (full, mem, t2) = (
+        doc["full_information"]["discounted"].as_f64().unwrap(),
+        doc["memoryless"]["discounted"].as_f64().unwrap(),
+        doc["table2"]["discounted"].as_f64().unwrap(),
+    );
+    assert!(t2 <= mem + 1e-9 && mem <= full + 1e-9, "{out}");
+    let policy = doc["memoryless"]["policy"].as_object().unwrap();
+    assert!(
+        policy.values().all(|a| a.as_str().unwrap().contains('+')),
+        "{out}"
+    );
+    assert!(
+        doc["table2"]["policy"].as_object().unwrap().len() > 3,
+        "{out}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    ok(&[
+        "train",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--episodes",
+        "30",
+        "--out",
+        s(&run),
+        "-q",
+    ]);
+    let text = ok(&["solve", "--policy", s(&run)]);
+    assert!(text.contains("the run's greedy policy"), "{text}");
+    assert!(
+        text.contains("of the best memoryless value found"),
+        "{text}"
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&ok(&["solve", "--policy", s(&run), "--json"])).unwrap();
+    assert!(doc["run"]["discounted"].as_f64().unwrap() <= mem + 1e-9);
+
+    let err = fails(&["solve", "--map", "e", "--critic", "traffic"]);
+    assert!(err.contains("map e has road users"), "{err}");
+}
+
+#[test]
+fn the_anticipation_configuration_trains_and_keeps_decision_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("ant");
+    let cfg = repo("configs/anticipation.toml");
+    ok(&[
+        "train",
+        "--config",
+        s(&cfg),
+        "--map",
+        "c",
+        "--episodes",
+        "40",
+        "--out",
+        s(&run),
+        "-q",
+    ]);
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("critic = \"traffic\"") && config.contains("alpha_schedule = \"per-pair\""),
+        "{config}"
+    );
+    let q = std::fs::read_to_string(run.join("qtable.json")).unwrap();
+    assert!(
+        q.contains("\"decision\""),
+        "the run keeps decision statistics"
+    );
+    let rules = ok(&["rules", s(&run)]);
+    assert!(
+        rules.contains("of the visited states are undecided"),
+        "{rules}"
     );
 }
