@@ -42,15 +42,3 @@ fn the_crates_rules_are_the_repositorys() {
         repo["road-users.toml"]
     );
 }
-
-#[test]
-fn the_crates_road_user_rules_are_the_repositorys() {
-    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let repo = std::fs::read_to_string(here.join("../../rules/road-users.toml")).unwrap();
-    let ours = std::fs::read_to_string(here.join("rules/road-users.toml")).unwrap();
-    assert!(
-        ours == repo,
-        "crates/core/rules/road-users.toml differs from rules/road-users.toml: copy it over"
-    );
-    assert_eq!(glance_core::critic::ROAD_USERS_RULES, repo);
-}
