@@ -10,11 +10,18 @@ if os.environ.get("GLANCE_REQUIRE_RLLIB") != "1":
     pytest.importorskip("ray.rllib", reason="RLlib is not installed (the rllib extra: ray[rllib])")
 
 
-def test_register_env_refuses_other_ids():
+def test_register_env_refuses_other_ids_and_flattens():
+    import numpy as np
+
     import glance_rl.rllib
 
     with pytest.raises(ValueError, match="CartPole-v1 is not a glance_rl id"):
         glance_rl.rllib.register_env("CartPole-v1")
+    env = glance_rl.rllib.make("glance/Drive-a-rules-v0", {"episode_steps": 5})
+    obs, info = env.reset(seed=1)
+    assert obs.shape == (15,) and obs.sum() == 7  # seven one-hot digits
+    digits = [int(np.argmax(part)) for part in np.split(obs, [2, 4, 6, 8, 10, 12])]
+    assert "".join(map(str, digits[:6])) + "923"[digits[6]] == info["state"]
 
 
 def test_a_tiny_rllib_ppo_runs_on_a_registered_env():

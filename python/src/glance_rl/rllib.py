@@ -5,7 +5,10 @@ RLlib builds environments in its own worker processes, where nothing has
 imported ``glance_rl`` yet, so a Gymnasium id alone may be unknown there.
 :func:`register_env` registers a creator with Ray's ``tune.registry`` that
 imports ``glance_rl`` (registering the ids) and makes the environment from
-RLlib's ``env_config`` (the environment's keywords)::
+RLlib's ``env_config`` (the environment's keywords). RLlib's default models
+take ``Box`` observations only, so by default the observation is flattened
+with Gymnasium's ``FlattenObservation`` (the seven digits one-hot: 15 zeros
+and ones; the visual dict as one vector), as float32::
 
     from ray.rllib.algorithms.ppo import PPOConfig
     import glance_rl.rllib
@@ -20,20 +23,31 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 
-def make(env_id: str, env_config: dict[str, Any] | None = None) -> gym.Env[Any, Any]:
+def make(
+    env_id: str, env_config: dict[str, Any] | None = None, flatten: bool = True
+) -> gym.Env[Any, Any]:
     """``gym.make(env_id, **env_config)`` after importing ``glance_rl`` (what a
-    worker runs). RLlib's ``EnvContext`` is a dict: its keys are the keywords."""
+    worker runs), its observation flattened with ``flatten``. RLlib's
+    ``EnvContext`` is a dict: its keys are the keywords."""
     import glance_rl  # noqa: F401  (registers the ids in this process)
 
-    return gym.make(env_id, **dict(env_config or {}))
+    env = gym.make(env_id, **dict(env_config or {}))
+    if not flatten:
+        return env
+    # One vector of float32, as RLlib's default models (torch) take.
+    return gym.wrappers.DtypeObservation(gym.wrappers.FlattenObservation(env), np.float32)
 
 
-def register_env(env_id: str = "glance/Drive-v0", name: str | None = None) -> str:
+def register_env(
+    env_id: str = "glance/Drive-v0", name: str | None = None, flatten: bool = True
+) -> str:
     """Register ``env_id`` (any id of :func:`glance_rl.registry_ids`) with
     Ray's ``tune.registry`` under ``name`` (default: ``env_id`` itself) and
-    return the name to give ``AlgorithmConfig.environment``."""
+    return the name to give ``AlgorithmConfig.environment``. ``flatten=False``
+    keeps the environment's own observation space (for a model of your own)."""
     import glance_rl
     from ray.tune.registry import register_env as ray_register_env
 
@@ -42,5 +56,5 @@ def register_env(env_id: str = "glance/Drive-v0", name: str | None = None) -> st
             f"{env_id} is not a glance_rl id: give one of {', '.join(glance_rl.registry_ids())}"
         )
     name = name or env_id
-    ray_register_env(name, lambda config: make(env_id, config))
+    ray_register_env(name, lambda config: make(env_id, config, flatten))
     return name
