@@ -62,7 +62,6 @@ def learn(
             # The time limit is not a terminal state: always bootstrap.
             q[s, a] += alpha * (r + gamma * q[s2].max() - q[s, a])
             s = s2
-    env.close()
     return q
 
 

@@ -63,8 +63,9 @@ def sweep(alphas: list[float], critics: list[str], seeds: int, episodes: int,
             run_config=tune.RunConfig(storage_path=storage, name="glance", verbose=0),
         ).fit()
     rows = []
-    for r in results:
-        if r.error:
+    for i in range(len(results)):
+        r = results[i]
+        if r.error or r.config is None or r.metrics is None:
             raise RuntimeError(f"a trial failed: {r.error}")
         rows.append({**{k: r.config[k] for k in ("critic", "alpha", "seed")},
                      **{k: r.metrics[k] for k in COLUMNS[3:]}})
