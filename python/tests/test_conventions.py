@@ -157,7 +157,7 @@ def test_a_copy_mid_episode_continues_identically(how, env_id, kwargs):
 @pytest.mark.parametrize("how", COPIES)
 def test_a_vector_copy_mid_episode_continues_identically(how):
     venv = gym.make_vec("glance/Drive-v0", num_envs=5, vectorization_mode="vector_entry_point",
-                        episode_steps=7, map="e")
+                        episode_steps=7, map="e", critic="traffic")
     venv.reset(seed=1)
     rng = np.random.default_rng(2)
     vector_trace(venv, rng.integers(0, 28, size=(13, 5)))  # two of them pending an autoreset

@@ -24,9 +24,12 @@ def test_the_presets_are_the_papers_four_maps_and_the_city():
 def test_one_id_per_map_and_critic_is_registered_with_its_preset():
     ids = glance_rl.registry_ids()
     assert ids[:2] == ["glance/Drive-v0", "glance/DriveVisual-v0"]
+    # Map e has road users, which the environments do not perceive: only
+    # its traffic-critic DriveEnv is registered.
     expected = [f"glance/{kind}-{m}-{c}-v0" for kind in ["Drive", "DriveVisual"]
-                for m in PRESETS for c in ["rules", "traffic"]]
-    assert ids[2:] == expected and len(ids) == 22
+                for m in PRESETS for c in ["rules", "traffic"]
+                if m != "e" or (kind, c) == ("Drive", "traffic")]
+    assert ids[2:] == expected and len(ids) == 19
     for env_id in ids:
         spec = gym.spec(env_id)
         assert spec.max_episode_steps is None  # no registered TimeLimit
@@ -243,3 +246,12 @@ def test_the_docs_page_holds_each_environments_docstring():
         assert f"### `glance_rl.{cls.__name__}`\n\n{first}\n\n{body}\n" in page, cls.__name__
     for env_id in glance_rl.registry_ids():
         assert f"`{env_id}`" in page, env_id
+
+
+def test_map_e_refuses_what_the_environments_cannot_perceive():
+    with pytest.raises(ValueError, match="road users"):
+        glance_rl.DriveEnv(map="e", critic="rules")
+    with pytest.raises(ValueError, match="does not render them"):
+        glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20)
+    env = glance_rl.DriveEnv(map="e", critic="traffic")
+    env.reset(seed=1)

@@ -100,7 +100,8 @@ fn state_index(code: &str) -> PyResult<usize> {
     })
 }
 
-/// The built-in maps: name, description, size, light timing, a summary and the drawing.
+/// The built-in maps: name, description, size, light timing, whether it has
+/// road users, a summary and the drawing.
 #[pyfunction]
 fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
     glance_core::world::builtin_names()
@@ -112,6 +113,7 @@ fn maps(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
             d.set_item("width", map.width())?;
             d.set_item("height", map.height())?;
             d.set_item("light_flip_p", map.light_flip_p)?;
+            d.set_item("road_users", map.cars > 0 || map.pedestrian_p > 0.0)?;
             d.set_item("summary", glance_core::mapview::summary(&map))?;
             d.set_item("text", glance_core::mapview::render_text(&map, false))?;
             Ok(d)

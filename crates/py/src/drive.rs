@@ -191,6 +191,7 @@ impl Drive {
             return Err(PyValueError::new_err("a saved Drive without environments"));
         }
         let setup = Setup::new(s.config).map_err(setup_error)?;
+        paper_percepts(&setup, false)?;
         let episode_steps = setup.config.episode_steps as u64;
         let cell = Cell::try_new(setup, |setup| -> PyResult<Lanes<'_>> {
             let mut lanes = Vec::with_capacity(n);
@@ -268,6 +269,7 @@ impl Drive {
         };
         let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
         let setup = Setup::new(config).map_err(setup_error)?;
+        paper_percepts(&setup, false)?;
         let episode_steps = setup.config.episode_steps as u64;
         let cell = Cell::try_new(setup, |s| lanes(s, num_envs))?;
         Ok(Drive {
@@ -546,4 +548,29 @@ impl Drive {
         });
         b
     }
+}
+
+/// The Python environments perceive the paper's seven digits. On a map with
+/// road users the rule critic's rules are over the road-user states (the
+/// attended cell and what is on it), and the visual world draws no cars, so
+/// both are refused here rather than run with rewards or images that do not
+/// match; the traffic critic's rewards do not depend on the state and run
+/// (the cars are then felt through collisions, not seen).
+pub(crate) fn paper_percepts(setup: &Setup, visual: bool) -> PyResult<()> {
+    use glance_core::config::CriticKind;
+    if !setup.world.has_road_users() {
+        return Ok(());
+    }
+    let map = &setup.config.map;
+    if visual {
+        return Err(PyValueError::new_err(format!(
+            "map {map} has road users (cars, pedestrians): the visual environment does not render them; use DriveEnv with critic='traffic', or the command line (glance train --map {map})"
+        )));
+    }
+    if setup.config.critic == CriticKind::Rules {
+        return Err(PyValueError::new_err(format!(
+            "map {map} has road users: its rules are over the road-user states (the attended cell and what is on it), which the Python environments do not perceive (their observation is the paper's seven digits); use critic='traffic', or the command line (glance train --map {map} --critic rules)"
+        )));
+    }
+    Ok(())
 }

@@ -707,12 +707,17 @@ def registry_ids() -> list[str]:
     """Every id glance_rl registers: ``glance/Drive-v0`` and
     ``glance/DriveVisual-v0`` (map c, rule critic: the paper's), then
     ``glance/Drive-{map}-{critic}-v0`` and ``glance/DriveVisual-{map}-{critic}-v0``
-    for every built-in map and critic."""
+    for every built-in map and critic, except on maps with road users (``e``):
+    there only ``Drive-e-traffic-v0``, since the environments perceive the
+    paper's seven digits (the rule critic's rules there are over road-user
+    states, and the visual world does not draw cars)."""
     ids = [DRIVE_ID, VISUAL_ID]
     for kind in ("Drive", "DriveVisual"):
-        for m in _map_names():
+        for m in _core.maps():
             for c in CRITICS:
-                ids.append(f"glance/{kind}-{m}-{c}-v0")
+                if m.get("road_users") and (kind == "DriveVisual" or c == "rules"):
+                    continue
+                ids.append(f"glance/{kind}-{m['name']}-{c}-v0")
     return ids
 
 
