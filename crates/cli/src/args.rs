@@ -55,6 +55,17 @@ pub struct ExperimentArgs {
     pub quiet: bool,
 }
 
+/// The command line, for a run folder's lock and manifest.
+pub fn command_line() -> String {
+    let args: Vec<String> = std::env::args().collect();
+    let mut line = String::from("glance");
+    for a in args.iter().skip(1) {
+        line.push(' ');
+        line.push_str(a);
+    }
+    line
+}
+
 /// Defaults < configuration file < flags.
 pub fn build_config(args: &ConfigArgs, extra: &[(&str, Option<String>)]) -> Result<Config> {
     build_config_over(&Config::default(), args, extra)

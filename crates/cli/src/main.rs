@@ -63,7 +63,18 @@ fn done(r: anyhow::Result<()>) -> anyhow::Result<ExitCode> {
     r.map(|()| ExitCode::SUCCESS)
 }
 
+/// A closed pipe ends the command quietly (`glance maps | head -1`), as it
+/// ends any Unix tool, instead of a panic in the first print after it.
+fn quiet_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     progress::install_interrupt_handler();
     let result = match cli.command {

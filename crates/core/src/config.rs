@@ -493,6 +493,31 @@ impl Config {
                 "episodes = 0: a run needs at least one episode".into(),
             ));
         }
+        use crate::limits::{MAX_EPISODES, MAX_EVAL_EPISODES, SEED_LIMIT};
+        if self.episodes > MAX_EPISODES {
+            return Err(ConfigError(format!(
+                "episodes = {}: more than the {MAX_EPISODES} episodes a run may have (see docs/limits.md)",
+                self.episodes
+            )));
+        }
+        if self.eval_episodes > MAX_EVAL_EPISODES {
+            return Err(ConfigError(format!(
+                "eval_episodes = {}: more than the {MAX_EVAL_EPISODES} a run may have (see docs/limits.md)",
+                self.eval_episodes
+            )));
+        }
+        for (key, seed) in [
+            ("seed", Some(self.seed)),
+            ("classifier_seed", self.classifier_seed),
+        ] {
+            if let Some(s) = seed
+                && s >= SEED_LIMIT
+            {
+                return Err(ConfigError(format!(
+                    "{key} = {s}: seeds are 0 ≤ seed < 2^63 ({SEED_LIMIT})"
+                )));
+            }
+        }
         if self.episode_steps > u32::MAX as usize {
             return Err(ConfigError(format!(
                 "episode_steps = {} is more than the {} steps an episode may have",
@@ -704,6 +729,35 @@ mod tests {
         assert_eq!((c.alpha, c.gamma, c.map.as_str()), (0.3, 0.9, "c"));
         c.validate().unwrap();
         // A resolved configuration reads back as itself.
+        assert_eq!(Config::from_toml("x", &c.to_toml()).unwrap(), c);
+    }
+
+    #[test]
+    fn episodes_and_seeds_are_bounded_naming_the_key() {
+        let c = Config {
+            episodes: 1 << 40,
+            episode_steps: 1,
+            ..Config::default()
+        };
+        let e = c.validate().unwrap_err().0;
+        assert!(
+            e.starts_with("episodes = 1099511627776: more than the 10000000"),
+            "{e}"
+        );
+        let c = Config {
+            seed: 1 << 63,
+            ..Config::default()
+        };
+        let e = c.validate().unwrap_err().0;
+        assert!(
+            e.contains("seed = 9223372036854775808: seeds are 0 ≤ seed < 2^63"),
+            "{e}"
+        );
+        let c = Config {
+            seed: (1 << 63) - 1,
+            ..Config::default()
+        };
+        c.validate().unwrap();
         assert_eq!(Config::from_toml("x", &c.to_toml()).unwrap(), c);
     }
 

@@ -51,6 +51,7 @@ pub mod config;
 pub mod critic;
 pub mod env;
 pub mod io;
+pub mod limits;
 pub mod mapview;
 pub mod metrics;
 pub mod perception;

@@ -129,9 +129,87 @@ pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
                 })?,
             };
             values[s * Action::COUNT + a.index()] = v;
-            visits[s * Action::COUNT + a.index()] = u32::try_from(n).unwrap_or(u32::MAX);
+            visits[s * Action::COUNT + a.index()] = u32::try_from(n).map_err(|_| {
+                bad(&format!(
+                    "state {code}: the visit count of action {name} is {n}, more than the {} a table counts",
+                    u32::MAX
+                ))
+            })?;
         }
     }
     QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
         .ok_or_else(|| bad("the Q-table has the wrong shape"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table of one visited state, its JSON edited by `edit`.
+    fn edited(edit: impl Fn(&mut Value)) -> Result<QTable, QTableError> {
+        let mut q = QTable::new(state::N_STATES, Action::COUNT);
+        q.set(5, 3, 1.5);
+        q.visit(5, 3);
+        let mut doc: Value = serde_json::from_str(&qtable_json(&q)).unwrap();
+        edit(&mut doc);
+        parse_qtable("q.json", &doc.to_string())
+    }
+
+    fn first_state(doc: &mut Value) -> &mut Value {
+        doc["states"]
+            .as_object_mut()
+            .unwrap()
+            .values_mut()
+            .next()
+            .unwrap()
+    }
+
+    #[test]
+    fn a_table_written_reads_back() {
+        let q = edited(|_| {}).unwrap();
+        assert_eq!((q.get(5, 3), q.visits(5, 3)), (1.5, 1));
+    }
+
+    #[test]
+    fn unknown_actions_empty_tables_and_bad_visit_counts_are_refused() {
+        let e = edited(|d| {
+            first_state(d)["q"]["JUMP"] = json!(1.0);
+        })
+        .unwrap_err()
+        .0;
+        assert!(
+            e.contains("q.json: state") && e.contains("unknown action \"JUMP\""),
+            "{e}"
+        );
+        let e = edited(|d| d["states"] = json!({})).unwrap_err().0;
+        assert!(e.contains("holds no state"), "{e}");
+        let e = edited(|d| {
+            let s = first_state(d);
+            let name = s["action_visits"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .next()
+                .unwrap()
+                .clone();
+            s["action_visits"][&name] = json!(-3);
+        })
+        .unwrap_err()
+        .0;
+        assert!(e.contains("is -3, not a whole number ≥ 0"), "{e}");
+        let e = edited(|d| {
+            let s = first_state(d);
+            let name = s["action_visits"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .next()
+                .unwrap()
+                .clone();
+            s["action_visits"][&name] = json!(1u64 << 40);
+        })
+        .unwrap_err()
+        .0;
+        assert!(e.contains("more than the 4294967295"), "{e}");
+    }
 }

@@ -39,6 +39,15 @@ pub struct Aliased {
 /// Run `episodes` greedy episodes of `q` on the evaluation stream and collect
 /// every state that more than one situation maps to, most frequent first.
 pub fn aliasing(setup: &Setup, q: &QTable, episodes: usize) -> Result<Vec<Aliased>> {
+    use glance_core::limits::{MAX_ALIASING_EPISODES, MAX_RECORDED_STEPS, count};
+    count("--episodes", episodes, MAX_ALIASING_EPISODES)?;
+    let steps = episodes.saturating_mul(setup.config.episode_steps);
+    if steps > MAX_RECORDED_STEPS {
+        crate::bail!(
+            "--episodes {episodes}: {episodes} episodes of {} steps are {steps} steps, more than the {MAX_RECORDED_STEPS} an aliasing table observes (see docs/limits.md); ask for fewer episodes",
+            setup.config.episode_steps
+        );
+    }
     let world = &setup.world;
     let mut seen: BTreeMap<usize, BTreeMap<String, u64>> = BTreeMap::new();
     for ep in greedy_episodes(setup, q, episodes)? {

@@ -32,6 +32,8 @@ pub enum LabError {
     NotPaperShaped(#[from] NotPaperShaped),
     #[error(transparent)]
     Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Limit(#[from] glance_core::limits::LimitError),
     /// A request that cannot be carried out; the message says what to do instead.
     #[error("{0}")]
     Refused(String),

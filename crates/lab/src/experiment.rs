@@ -5,10 +5,11 @@
 use std::path::{Path, PathBuf};
 
 use glance_core::config::Config;
+use glance_core::limits;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::folder::{prepare_dir, write_file};
+use crate::folder::write_file;
 use crate::{Context, Result, bail};
 
 /// What an experiment runs with.
@@ -39,24 +40,30 @@ struct Record<S> {
     settings: S,
 }
 
-/// Start experiment `name` in `out`: refuse a folder that holds results
-/// (unless `force`), then record `base` and the settings there.
-pub fn start<S: Serialize>(
-    name: &str,
-    mut base: Config,
-    seeds: usize,
-    out: PathBuf,
-    force: bool,
-    jobs: Option<usize>,
-    settings: &S,
-) -> Result<Options> {
+/// Refuse seeds and worker counts an experiment cannot run with (before its folder is claimed).
+pub fn check(seeds: usize, first_seed: u64, jobs: Option<usize>) -> Result<()> {
     if jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
     if seeds == 0 {
         bail!("--seeds 0: the experiment needs at least one seed");
     }
-    prepare_dir(&out, force, &[EXPERIMENT_FILE, "report.md"])?;
+    limits::count("--seeds", seeds, limits::MAX_SEEDS)?;
+    limits::seed_range("--seed", first_seed, seeds)?;
+    Ok(())
+}
+
+/// Start experiment `name` in `out` (claimed by the caller with
+/// [`crate::folder::RunFolder::make`]): record `base` and the settings there.
+pub fn start<S: Serialize>(
+    name: &str,
+    mut base: Config,
+    seeds: usize,
+    out: PathBuf,
+    jobs: Option<usize>,
+    settings: &S,
+) -> Result<Options> {
+    check(seeds, base.seed, jobs)?;
     write_file(&out, "config.toml", base.to_toml().as_bytes())?;
     let record = Record {
         experiment: name.to_string(),

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use glance_core::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance_core::setup::Setup;
@@ -13,11 +14,20 @@ use crate::files::{RunFiles, SightRun, is_finished, read_run, read_sight_run, wr
 use crate::folder::write_file;
 use crate::{Context, LabError, Result, bail};
 
+/// How often a run checkpoints when no episode count is given: at the end of
+/// the first episode that ends this long after the last checkpoint (or the
+/// start), so that a crash or a full disk loses at most about this much work.
+pub const CHECKPOINT_INTERVAL: Duration = Duration::from_secs(60);
+
 /// How a run in a folder is driven.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SessionOptions {
-    /// Write a checkpoint every this many episodes.
+    /// Write a checkpoint every this many episodes; when `None`, every
+    /// `checkpoint_interval` of training.
     pub checkpoint_every: Option<usize>,
+    /// The time between checkpoints when `checkpoint_every` is `None`
+    /// ([`CHECKPOINT_INTERVAL`] by default).
+    pub checkpoint_interval: Duration,
     /// Continue what the folder holds: a finished run is read back, a
     /// checkpoint is continued, an empty folder starts fresh.
     pub resume: bool,
@@ -29,6 +39,7 @@ impl Default for SessionOptions {
     fn default() -> SessionOptions {
         SessionOptions {
             checkpoint_every: None,
+            checkpoint_interval: CHECKPOINT_INTERVAL,
             resume: false,
             files: RunFiles::Table,
         }
@@ -104,20 +115,22 @@ pub fn run_in_dir(
         }
     };
     let write_checkpoint = |t: &Trainer| {
-        t.checkpoint()
-            .write(dir)
+        write_file(dir, CHECKPOINT_FILE, &t.checkpoint().encode())
+            .map(|_| ())
             .with_context(|| format!("{}: cannot write the checkpoint", dir.display()))
     };
     let mut last_checkpoint = None;
+    let mut checkpointed_at = Instant::now();
     let ended = trainer.run(stop, |t| -> Result<()> {
         progress(1);
-        if let Some(n) = options.checkpoint_every
-            && n > 0
-            && t.done() % n == 0
-            && !t.finished()
-        {
+        let due = match options.checkpoint_every {
+            Some(n) => n > 0 && t.done() % n == 0,
+            None => checkpointed_at.elapsed() >= options.checkpoint_interval,
+        };
+        if due && !t.finished() {
             write_checkpoint(t)?;
             last_checkpoint = Some(t.done());
+            checkpointed_at = Instant::now();
         }
         Ok(())
     });
@@ -138,7 +151,7 @@ pub fn run_in_dir(
                     "the checkpoint after episode {ep} is kept in {}",
                     dir.display()
                 ),
-                None => "no checkpoint was written (see --checkpoint-every)".to_string(),
+                None => "no checkpoint was written yet (see --checkpoint-every)".to_string(),
             };
             bail!("{}: {e}; the run stopped; {kept}", dir.display());
         }
@@ -160,5 +173,60 @@ impl Finished {
                 s.config.seed
             ))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicU64;
+
+    use glance_core::config::Config;
+
+    use super::*;
+
+    #[test]
+    fn runs_checkpoint_by_default_at_a_time_interval() {
+        let defaults = SessionOptions::default();
+        assert_eq!(defaults.checkpoint_every, None);
+        assert_eq!(defaults.checkpoint_interval, Duration::from_secs(60));
+        let setup = Setup::new(Config {
+            episodes: 6,
+            eval_episodes: 1,
+            ..Config::default()
+        })
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let options = SessionOptions {
+            checkpoint_interval: Duration::ZERO,
+            ..defaults
+        };
+        let episodes = AtomicU64::new(0);
+        let seen = AtomicU64::new(0);
+        let path = dir.path().join(CHECKPOINT_FILE);
+        let progress = |n: u64| {
+            let done = episodes.fetch_add(n, Ordering::SeqCst);
+            // Before episode `done + 1`'s checkpoint: episode `done`'s is there.
+            if done >= 1
+                && Checkpoint::read(dir.path())
+                    .unwrap()
+                    .is_some_and(|c| c.episode as u64 == done)
+            {
+                seen.fetch_add(1, Ordering::SeqCst);
+            }
+        };
+        let ended = run_in_dir(
+            &setup,
+            dir.path(),
+            options,
+            &AtomicBool::new(false),
+            &progress,
+        );
+        assert!(matches!(ended.unwrap(), Outcome::Finished(_)));
+        assert_eq!(
+            seen.load(Ordering::SeqCst),
+            5,
+            "a checkpoint after every episode but the last"
+        );
+        assert!(!path.exists(), "removed when the run finishes");
     }
 }

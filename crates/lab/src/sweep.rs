@@ -31,7 +31,7 @@ use glance_core::trainer::RunResult;
 use serde::Deserialize;
 
 use crate::files::{EPISODE_COLUMNS, RunFiles, episode_rows, is_finished};
-use crate::folder::{prepare_dir, write_file};
+use crate::folder::{RunFolder, copy_file, write_file};
 use crate::pool::{Arm, Ended, run_arms, seed_dir};
 use crate::stats::{Estimate, final_reward};
 use crate::{Context, LabError, Result, bail};
@@ -68,7 +68,7 @@ pub struct Sweep {
 }
 
 /// The largest number of runs one sweep may ask for.
-pub const MAX_RUNS: usize = 100_000;
+pub const MAX_RUNS: usize = glance_core::limits::MAX_RUNS;
 
 impl Sweep {
     /// Parse a sweep file; `file` names it in every error.
@@ -83,6 +83,12 @@ impl Sweep {
         if parsed.seeds == 0 {
             bail!("{file}: seeds = 0: a sweep needs at least one seed");
         }
+        glance_core::limits::count(
+            &format!("{file}: seeds ="),
+            parsed.seeds,
+            glance_core::limits::MAX_SEEDS,
+        )?;
+        glance_core::limits::seed_range(&format!("{file}: seed ="), parsed.seed, parsed.seeds)?;
         let mut base = toml::Table::try_from(Config::default())
             .map_err(|e| LabError::Refused(format!("{file}: {e}")))?;
         base.extend(parsed.base);
@@ -135,12 +141,14 @@ impl Sweep {
             let mut k = values.len();
             loop {
                 if k == 0 {
-                    return Ok(Sweep {
+                    let sweep = Sweep {
                         keys,
                         points,
                         seeds: parsed.seeds,
                         seed: parsed.seed,
-                    });
+                    };
+                    sweep.check_labels(file)?;
+                    return Ok(sweep);
                 }
                 k -= 1;
                 index[k] += 1;
@@ -150,6 +158,22 @@ impl Sweep {
                 index[k] = 0;
             }
         }
+    }
+
+    /// Refuse two points whose folders would be one (values that print the same).
+    fn check_labels(&self, file: &str) -> Result<()> {
+        let mut seen: std::collections::HashMap<String, &[String]> = Default::default();
+        for (shown, _) in &self.points {
+            let label = self.label(shown);
+            if let Some(other) = seen.insert(label.clone(), shown) {
+                bail!(
+                    "{file}: the points {} and {} would share the folder {label:?}; give each value once, and values that differ in their names",
+                    describe(&self.keys, other),
+                    describe(&self.keys, shown)
+                );
+            }
+        }
+        Ok(())
     }
 
     /// The folder name of a point: `key-value_key-value`, safe on any file system.
@@ -319,8 +343,13 @@ pub fn read_shard(dir: &Path) -> Result<Option<Shard>> {
 /// file's text and the sweep. Refused, before anything is written, when a
 /// folder is not a shard, the shards are of different sweeps, a shard is
 /// missing or given twice, or a run is unfinished. The shards' folders are
-/// only read.
-pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(String, Sweep)> {
+/// only read; `claim` claims `out` once they are checked (see
+/// [`RunFolder::make`]), given the sweep file's text.
+pub fn merge(
+    shards: &[PathBuf],
+    out: &Path,
+    claim: impl FnOnce(&str) -> Result<RunFolder>,
+) -> Result<(String, Sweep, RunFolder)> {
     let Some(first) = shards.first() else {
         bail!("--merge needs the folders of the shards");
     };
@@ -400,12 +429,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(String, Swe
             copies.push((from, run_dir(out, &arm)));
         }
     }
-    prepare_dir(out, force, &["sweep.toml", "summary.csv"])?;
+    let folder = claim(&text)?;
     for (from, to) in &copies {
         copy_dir(from, to)?;
     }
     write_file(out, "sweep.toml", text.as_bytes())?;
-    Ok((text, sweep))
+    Ok((text, sweep, folder))
 }
 
 /// Copy the files of folder `from` (one level: a run folder has no subfolders) into `to`.
@@ -416,14 +445,9 @@ fn copy_dir(from: &Path, to: &Path) -> Result<()> {
         std::fs::read_dir(from).with_context(|| format!("{}: cannot read", from.display()))?
     {
         let entry = entry.with_context(|| format!("{}: cannot read", from.display()))?;
-        if entry.file_type().is_ok_and(|t| t.is_file()) {
-            std::fs::copy(entry.path(), to.join(entry.file_name())).with_context(|| {
-                format!(
-                    "{}: cannot copy into {}",
-                    entry.path().display(),
-                    to.display()
-                )
-            })?;
+        let temp = glance_core::io::is_temp_name(&entry.file_name().to_string_lossy());
+        if entry.file_type().is_ok_and(|t| t.is_file()) && !temp {
+            copy_file(&entry.path(), &to.join(entry.file_name()))?;
         }
     }
     Ok(())
@@ -536,7 +560,7 @@ mod tests {
     fn the_grid_is_the_cross_product_in_file_order() {
         let s = Sweep::parse(
             "s.toml",
-            "seeds = 2\n[base]\nepisodes = 5\n[grid]\nalpha = [0.1, 0.5]\ncritic = [\"rules\", \"traffic\", \"rules\"]\n",
+            "seeds = 2\n[base]\nepisodes = 5\n[grid]\nalpha = [0.1, 0.5, 0.9]\ncritic = [\"rules\", \"traffic\"]\n",
         )
         .unwrap();
         assert_eq!(s.points.len(), 6);
@@ -544,7 +568,7 @@ mod tests {
             s.points[1].0,
             vec!["0.1".to_string(), "traffic".to_string()]
         );
-        assert_eq!(s.points[5].1.alpha, 0.5);
+        assert_eq!(s.points[5].1.alpha, 0.9);
         assert_eq!(s.points[0].1.episodes, 5);
         assert_eq!(s.label(&s.points[1].0), "alpha-0.1_critic-traffic");
     }
@@ -563,6 +587,22 @@ mod tests {
             ),
             ("seeds = 0\n[grid]\nalpha = [0.1]\n", "seeds = 0"),
             ("[base]\nalpha = 0.2\n", "missing key `grid`"),
+            (
+                "[grid]\nalpha = [0.3, 0.3]\n",
+                "the points alpha = 0.3 and alpha = 0.3 would share the folder",
+            ),
+            (
+                "[grid]\nmap = [\"m1/a.toml\", \"m1_a.toml\"]\n",
+                "would share the folder",
+            ),
+            (
+                "seeds = 1000000\n[grid]\nalpha = [0.1]\n",
+                "seeds = 1000000: more than the 10000",
+            ),
+            (
+                "seed = 9223372036854775807\nseeds = 2\n[grid]\nalpha = [0.1]\n",
+                "0 ≤ seed < 2^63",
+            ),
         ] {
             let e = Sweep::parse("s.toml", text).unwrap_err().to_string();
             assert!(e.contains(expected), "{text:?}: {e}");

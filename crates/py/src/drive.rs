@@ -175,6 +175,8 @@ impl Drive {
                 "num_envs = 0: give at least one environment",
             ));
         }
+        glance_core::limits::count("num_envs =", num_envs, glance_core::limits::MAX_ENVS)
+            .map_err(|e| PyValueError::new_err(e.0))?;
         let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
         let setup = Setup::new(config).map_err(setup_error)?;
         let episode_steps = setup.config.episode_steps as u64;

@@ -69,6 +69,8 @@ fn saliency<'py>(
             )));
         }
     };
+    glance_core::limits::at_most("fixations =", fixations, glance_core::limits::MAX_FIXATIONS)
+        .map_err(|e| PyValueError::new_err(e.0))?;
     let params = Params {
         normalization,
         ..Params::default()

@@ -157,6 +157,8 @@ impl DriveVisual {
                     "train_images = 0: the classifiers need at least one image",
                 ));
             }
+            glance_core::limits::count("train_images =", n, glance_core::config::MAX_TRAIN_IMAGES)
+                .map_err(|e| PyValueError::new_err(e.0))?;
             vp.train_images = n;
         }
         let classifiers = detached(py, || {

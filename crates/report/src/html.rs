@@ -266,6 +266,7 @@ pub fn replay_frames(dir: &Path, chosen: Option<&Path>) -> Result<ReplayFrames> 
     let f = Featured::read(dir, &rel)?;
     let setup = Setup::new(f.config.clone())
         .with_context(|| dir.join(&rel).join("config.toml").display().to_string())?;
+    drawable(&setup).with_context(|| dir.join(&rel).display().to_string())?;
     let episode = greedy_episodes(&setup, &f.q, 1)?
         .into_iter()
         .next()
@@ -276,6 +277,13 @@ pub fn replay_frames(dir: &Path, chosen: Option<&Path>) -> Result<ReplayFrames> 
         map: f.config.map.clone(),
         world: setup.world,
     })
+}
+
+/// Refuse a replay whose frames would not fit in memory (see [`glance_core::limits::drawing`]).
+fn drawable(setup: &Setup) -> Result<()> {
+    let map = setup.world.map();
+    glance_core::limits::drawing(setup.config.episode_steps, map.width(), map.height())
+        .map_err(|e| ReportError::Refused(e.0))
 }
 
 fn check_dir(dir: &Path) -> Result<()> {
@@ -340,7 +348,16 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
     sections.push(("curves", "Learning curves", curves));
     let simulated = match &featured {
         Some(f) => match Setup::new(f.config.clone()) {
-            Ok(setup) => Some((f, setup)),
+            Ok(setup) => match drawable(&setup) {
+                Ok(()) => Some((f, setup)),
+                Err(e) => {
+                    notes.push(format!(
+                        "The replay, heat map and aliasing table of {} are left out: {e}",
+                        f.name()
+                    ));
+                    None
+                }
+            },
             Err(e) => {
                 notes.push(format!(
                     "The replay, heat map and aliasing table of {} are left out: {}: {e}",
@@ -408,7 +425,7 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
     // Nothing in the page depends on where the folder is: the same results
     // give the same page, wherever they were written or moved.
     let mut html = format!(
-        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{t}</title>\n<script>{ERRORS}</script>\n<style>{STYLE}</style></head>\n<body data-errors=\"0\">\n<header><h1>{t}</h1><p class=\"folder\">{}</p><nav>",
+        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<meta http-equiv=\"Content-Security-Policy\" content=\"{CSP}\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{t}</title>\n<script>{ERRORS}</script>\n<style>{STYLE}</style></head>\n<body data-errors=\"0\">\n<header><h1>{t}</h1><p class=\"folder\">{}</p><nav>",
         escape(&kind.subtitle()),
         t = escape(&title),
     );
@@ -1063,7 +1080,11 @@ fn tables_section(dir: &Path, files: &[String]) -> String {
                 continue;
             }
         };
-        let link = format!("<a href=\"{0}\"><code>{0}</code></a>", escape(name));
+        let link = format!(
+            "<a href=\"{}\"><code>{}</code></a>",
+            relative_href(name),
+            escape(name)
+        );
         if table.rows.len() > MAX_TABLE_ROWS {
             let _ = write!(
                 out,
@@ -1124,13 +1145,35 @@ fn config_section(dir: &Path, files: &[String], featured: Option<&Featured>) -> 
     out
 }
 
+/// The link to a file of the folder: `./` and the name percent-encoded, so
+/// that it is always a relative path (a file named `javascript:alert(1).csv`
+/// is a file, never a script URL).
+pub fn relative_href(name: &str) -> String {
+    let mut out = String::from("./");
+    for b in name.bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' | b'/' => {
+                out.push(b as char)
+            }
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
+/// The page's Content-Security-Policy: nothing from the network, no plugins,
+/// no forms, no base URL; its own inline script and style, and images from
+/// the folder or inline.
+pub const CSP: &str = "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src 'self' data:; media-src 'self' data:; object-src 'none'; base-uri 'none'; form-action 'none'";
+
 fn files_section(dir: &Path, files: &[String], runs: usize) -> String {
     let mut out = String::from("<ul class=\"files\">");
     for name in files {
         let size = std::fs::metadata(dir.join(name)).map_or(0, |m| m.len());
         let _ = write!(
             out,
-            "<li><a href=\"{0}\"><code>{0}</code></a> <span class=\"size\">{1}</span></li>",
+            "<li><a href=\"{}\"><code>{}</code></a> <span class=\"size\">{}</span></li>",
+            relative_href(name),
             escape(name),
             human_size(size)
         );
@@ -1201,5 +1244,28 @@ mod tests {
             err.contains("experiment.toml") && err.contains("not TOML"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn links_are_relative_the_page_has_a_csp_and_no_machine_path() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        std::fs::write(dir.join("javascript:alert(1).csv"), "a,b\n1,2\n").unwrap();
+        std::fs::write(dir.join("notes.csv"), "a,b\n1,2\n").unwrap();
+        let page = std::fs::read_to_string(write(dir, None).unwrap()).unwrap();
+        assert!(!page.contains("href=\"javascript:"), "a live script link");
+        assert!(
+            page.contains("href=\"./javascript%3Aalert%281%29.csv\""),
+            "{page}"
+        );
+        assert!(page.contains("href=\"./notes.csv\""));
+        assert!(page.contains(&format!(
+            "http-equiv=\"Content-Security-Policy\" content=\"{CSP}\""
+        )));
+        let full = dir.canonicalize().unwrap();
+        assert!(
+            !page.contains(&*dir.to_string_lossy()) && !page.contains(&*full.to_string_lossy())
+        );
+        assert_eq!(relative_href("a b/c.csv"), "./a%20b/c.csv");
     }
 }

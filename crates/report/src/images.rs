@@ -10,14 +10,36 @@ use glance_vision::{Image, Map};
 
 use crate::{Context, Result};
 
+/// Encode `bytes` (`w` × `h` pixels of `color`) as PNG into `path`, atomically.
+fn save_png(
+    path: &Path,
+    bytes: &[u8],
+    w: u32,
+    h: u32,
+    color: image::ExtendedColorType,
+) -> Result<()> {
+    use image::ImageEncoder as _;
+    glance_lab::folder::write_with(path, |out| {
+        image::codecs::png::PngEncoder::new(out)
+            .write_image(bytes, w, h, color)
+            .map_err(std::io::Error::other)
+    })?;
+    Ok(())
+}
+
+/// Encode an RGB picture as PNG into `path`, atomically (for drawings made in memory).
+pub fn save_rgb_png(path: &Path, bytes: &[u8], w: u32, h: u32) -> Result<()> {
+    save_png(path, bytes, w, h, image::ExtendedColorType::Rgb8)
+}
+
 /// Write a picture as PNG.
 pub fn write_picture_png(img: &Picture, path: &Path) -> Result<()> {
-    image::save_buffer(
+    save_png(
         path,
         img.as_raw(),
         img.width(),
         img.height(),
-        image::ColorType::Rgb8,
+        image::ExtendedColorType::Rgb8,
     )
     .with_context(|| format!("{}: cannot write the PNG", path.display()))
 }
@@ -35,24 +57,24 @@ pub fn write_map_png(map: &Map, path: &Path) -> Result<()> {
         .iter()
         .map(|v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
         .collect();
-    image::save_buffer(
+    save_png(
         path,
         &bytes,
         map.width as u32,
         map.height as u32,
-        image::ColorType::L8,
+        image::ExtendedColorType::L8,
     )
     .with_context(|| format!("{}: cannot write the map", path.display()))
 }
 
 /// Write an RGB image as PNG.
 pub fn write_image_png(img: &Image, path: &Path) -> Result<()> {
-    image::save_buffer(
+    save_png(
         path,
         &img.to_rgb8(),
         img.width as u32,
         img.height as u32,
-        image::ColorType::Rgb8,
+        image::ExtendedColorType::Rgb8,
     )
     .with_context(|| format!("{}: cannot write the image", path.display()))
 }

@@ -121,14 +121,36 @@ pub fn svg_string<F: Figure>(title: &str, panels: &[F]) -> DrawResult<String> {
 pub fn write_stack<F: Figure>(png: &Path, svg: &Path, title: &str, panels: &[F]) -> DrawResult<()> {
     register_font();
     let size = figure_size(panels.len());
+    write_png_svg(
+        png,
+        svg,
+        size,
+        |root| draw_stack(&root, title, panels),
+        |root| draw_stack(&root, title, panels),
+    )
+}
+
+/// Draw a figure of `size` twice in memory, as PNG and as SVG, then write
+/// each file atomically (a full disk leaves neither half written).
+pub fn write_png_svg(
+    png: &Path,
+    svg: &Path,
+    size: (u32, u32),
+    draw_png: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult<()>,
+    draw_svg: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> DrawResult<()>,
+) -> DrawResult<()> {
+    let mut pixels = vec![0u8; size.0 as usize * size.1 as usize * 3];
     {
-        let root = BitMapBackend::new(png, size).into_drawing_area();
-        draw_stack(&root, title, panels)?;
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
+        draw_png(root)?;
     }
+    crate::images::save_rgb_png(png, &pixels, size.0, size.1)?;
+    let mut text = String::new();
     {
-        let root = SVGBackend::new(svg, size).into_drawing_area();
-        draw_stack(&root, title, panels)?;
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        draw_svg(root)?;
     }
+    glance_lab::folder::write_with(svg, |w| w.write_all(text.as_bytes()))?;
     Ok(())
 }
 

@@ -106,51 +106,52 @@ pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) ->
     palette.extend_from_slice(&[0, 0, 0]);
     const CLEAR: u8 = 255;
     let mut cache: std::collections::HashMap<[u8; 3], u8> = std::collections::HashMap::new();
-    let file = std::fs::File::create(path)
-        .with_context(|| format!("{}: cannot create the GIF", path.display()))?;
     let gif_err = || format!("{}: cannot write the GIF", path.display());
-    let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w16, h16, &palette)
-        .with_context(gif_err)?;
-    enc.set_repeat(gif::Repeat::Infinite)
-        .with_context(gif_err)?;
-    let mut previous: Option<Vec<u8>> = None;
-    for img in &images {
-        let indexed: Vec<u8> = img
-            .pixels()
-            .map(|p| {
-                *cache
-                    .entry(p.0)
-                    .or_insert_with(|| quant.index_of(&[p.0[0], p.0[1], p.0[2], 255]) as u8)
-            })
-            .collect();
-        // Only the rectangle that changed is stored, its unchanged pixels transparent.
-        let (x0, y0, x1, y1) = match &previous {
-            None => (0, 0, w, h),
-            Some(prev) => changed_box(prev, &indexed, w, h).unwrap_or((0, 0, 1, 1)),
-        };
-        let mut buffer = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-        for y in y0..y1 {
-            let row = (y * w) as usize;
-            for i in row + x0 as usize..row + x1 as usize {
-                let same = previous.as_ref().is_some_and(|p| p[i] == indexed[i]);
-                buffer.push(if same { CLEAR } else { indexed[i] });
+    // Streamed into a temporary file that is renamed when whole (a full disk leaves no half GIF).
+    glance_lab::folder::write_with(path, |out| {
+        let mut enc = gif::Encoder::new(out, w16, h16, &palette).map_err(std::io::Error::other)?;
+        enc.set_repeat(gif::Repeat::Infinite)
+            .map_err(std::io::Error::other)?;
+        let mut previous: Option<Vec<u8>> = None;
+        for img in &images {
+            let indexed: Vec<u8> = img
+                .pixels()
+                .map(|p| {
+                    *cache
+                        .entry(p.0)
+                        .or_insert_with(|| quant.index_of(&[p.0[0], p.0[1], p.0[2], 255]) as u8)
+                })
+                .collect();
+            // Only the rectangle that changed is stored, its unchanged pixels transparent.
+            let (x0, y0, x1, y1) = match &previous {
+                None => (0, 0, w, h),
+                Some(prev) => changed_box(prev, &indexed, w, h).unwrap_or((0, 0, 1, 1)),
+            };
+            let mut buffer = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            for y in y0..y1 {
+                let row = (y * w) as usize;
+                for i in row + x0 as usize..row + x1 as usize {
+                    let same = previous.as_ref().is_some_and(|p| p[i] == indexed[i]);
+                    buffer.push(if same { CLEAR } else { indexed[i] });
+                }
             }
+            let frame = gif::Frame {
+                left: x0 as u16,
+                top: y0 as u16,
+                width: (x1 - x0) as u16,
+                height: (y1 - y0) as u16,
+                delay: delay_ms / 10,
+                dispose: gif::DisposalMethod::Keep,
+                transparent: previous.is_some().then_some(CLEAR),
+                buffer: std::borrow::Cow::Owned(buffer),
+                ..gif::Frame::default()
+            };
+            enc.write_frame(&frame).map_err(std::io::Error::other)?;
+            previous = Some(indexed);
         }
-        let frame = gif::Frame {
-            left: x0 as u16,
-            top: y0 as u16,
-            width: (x1 - x0) as u16,
-            height: (y1 - y0) as u16,
-            delay: delay_ms / 10,
-            dispose: gif::DisposalMethod::Keep,
-            transparent: previous.is_some().then_some(CLEAR),
-            buffer: std::borrow::Cow::Owned(buffer),
-            ..gif::Frame::default()
-        };
-        enc.write_frame(&frame).with_context(gif_err)?;
-        previous = Some(indexed);
-    }
-    Ok(())
+        Ok(())
+    })
+    .with_context(gif_err)
 }
 
 /// The smallest rectangle `[x0, x1) × [y0, y1)` holding every pixel that differs.

@@ -9,7 +9,9 @@ use glance_core::config::Config;
 use glance_core::qtable_file::read_qtable;
 use glance_core::setup::Setup;
 use glance_lab::aliasing::{self, Aliased, names};
-use glance_lab::folder::write_file;
+use glance_lab::folder::{RunFolder, write_file};
+
+use crate::args::command_line;
 
 #[derive(ClapArgs)]
 pub struct Args {
@@ -53,6 +55,7 @@ pub fn run(args: Args) -> Result<()> {
     })?;
     let q = read_qtable(&dir.join("qtable.json"))?;
     let setup = Setup::new(config)?;
+    let _folder = RunFolder::add(dir, &command_line())?;
     let rows = aliasing::aliasing(&setup, &q, args.episodes)?;
     print!("{}", table(&setup, &rows));
     write_file(dir, "aliasing.csv", aliasing::csv(&setup, &rows).as_bytes())?;

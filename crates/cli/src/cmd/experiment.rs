@@ -148,6 +148,9 @@ fn run_learners(
         if episodes == 0 {
             bail!("--visual-episodes 0: the visual arms need at least one episode");
         }
+        use glance_core::limits;
+        limits::count("--visual-seeds", seeds, limits::MAX_SEEDS)?;
+        limits::count("--visual-episodes", episodes, limits::MAX_EPISODES)?;
         learners::Settings {
             visual_seeds: Some(seeds),
             visual_episodes: Some(episodes),
@@ -155,12 +158,14 @@ fn run_learners(
     } else {
         learners::Settings::default()
     };
-    let (options, settings) = start_or_resume(
+    let (options, settings, _folder) = start_or_resume(
+        "experiment learners",
         "learners",
         &args,
         &Config::default(),
         settings,
         |_, _| Ok(()),
+        &[],
         folder("learners"),
     )?;
     let out = options.out.clone();
@@ -222,17 +227,19 @@ fn run_learners(
 }
 
 fn run_transfer(args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
-    let (options, settings) = start_or_resume(
+    let (options, settings, _folder) = start_or_resume(
+        "experiment transfer",
         "transfer",
         &args,
         &transfer::defaults(),
-        transfer::Settings { maps },
+        transfer::Settings { maps: maps.clone() },
         |_, s| {
             for m in &s.maps {
                 load_map(m).map_err(|e| anyhow::anyhow!("--maps: {e}"))?;
             }
             Ok(())
         },
+        &maps,
         folder("transfer"),
     )?;
     let out = options.out.clone();
@@ -267,12 +274,14 @@ fn run_transfer(args: ExperimentArgs, maps: Vec<String>) -> Result<ExitCode> {
 }
 
 fn run_bottleneck(args: ExperimentArgs, settings: bottleneck::Settings) -> Result<ExitCode> {
-    let (options, settings) = start_or_resume(
+    let (options, settings, _folder) = start_or_resume(
+        "experiment bottleneck",
         "bottleneck",
         &args,
         &bottleneck::defaults(),
         settings,
         |base, s| Ok(s.plan().check(base)?),
+        &[],
         folder("bottleneck"),
     )?;
     let out = options.out.clone();

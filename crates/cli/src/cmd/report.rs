@@ -5,6 +5,9 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args as ClapArgs;
+use glance_lab::folder::{MANIFEST_FILE, META_DIR, RunFolder};
+
+use crate::args::command_line;
 
 #[derive(ClapArgs)]
 pub struct ReportArgs {
@@ -31,6 +34,7 @@ pub struct ReplayArgs {
 }
 
 pub fn report(args: ReportArgs) -> Result<()> {
+    let _folder = RunFolder::add(&args.dir, &command_line())?;
     let path = glance_report::html::write(&args.dir, args.run.as_deref())?;
     println!("wrote {}", path.display());
     Ok(())
@@ -47,6 +51,19 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     if args.delay < 10 {
         bail!("--delay {}: GIF frames last at least 10 ms", args.delay);
     }
+    // A GIF written inside a run folder is added to it under its lock.
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let _folder = if parent
+        .ancestors()
+        .any(|d| d.join(META_DIR).join(MANIFEST_FILE).is_file())
+    {
+        Some(RunFolder::add(&parent, &command_line())?)
+    } else {
+        None
+    };
     let frames = glance_report::html::replay_frames(&args.dir, args.run.as_deref())?;
     glance_report::replay::write_gif(out, &frames.world, &frames.frames, args.delay)?;
     println!(

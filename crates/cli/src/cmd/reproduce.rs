@@ -8,13 +8,14 @@ use clap::Args as ClapArgs;
 use glance_core::config::Config;
 use glance_core::setup::Setup;
 use glance_lab::experiment::{self, Options};
+use glance_lab::folder::{Claim, RunFolder, config_inputs};
 use glance_lab::learners::Budget;
 use glance_lab::pool::Ended;
 use glance_lab::reproduce::{self, Settings};
 use glance_lab::visual;
 use glance_report::experiments::{reproduce as report, visual as visual_report};
 
-use crate::args::{ExperimentArgs, build_config_over};
+use crate::args::{ExperimentArgs, build_config_over, command_line};
 use crate::progress::{INTERRUPTED, STOP, bar};
 
 #[derive(ClapArgs)]
@@ -33,30 +34,59 @@ pub struct Args {
 }
 
 /// Start experiment `name` in a new folder (its settings recorded there), or
-/// read it back with `--resume DIR`.
+/// read it back with `--resume DIR`; the folder is held until the command ends.
+/// `maker` names the command in the folder's manifest; `maps` are the maps
+/// the experiment reads besides the base configuration's.
+#[allow(clippy::too_many_arguments)]
 pub fn start_or_resume<S>(
+    maker: &str,
     name: &str,
     args: &ExperimentArgs,
     defaults: &Config,
     settings: S,
     check: impl FnOnce(&Config, &S) -> Result<()>,
+    maps: &[String],
     default_out: PathBuf,
-) -> Result<(Options, S)>
+) -> Result<(Options, S, RunFolder)>
 where
     S: serde::Serialize + serde::de::DeserializeOwned,
 {
     if let Some(dir) = &args.resume {
-        return Ok(experiment::resume(name, dir, args.jobs)?);
+        let folder = RunFolder::resume(dir, maker, &command_line())?;
+        let (options, settings) = experiment::resume(name, dir, args.jobs)?;
+        return Ok((options, settings, folder));
     }
     let mut base = build_config_over(defaults, &args.common, &[])?;
     base.seed = args.seed;
     Setup::new(base.clone())?;
     check(&base, &settings)?;
+    experiment::check(args.seeds, base.seed, args.jobs)?;
     let out = args.out.clone().unwrap_or(default_out);
-    let options = experiment::start(
-        name, base, args.seeds, out, args.force, args.jobs, &settings,
+    let mut inputs = config_inputs(&base)?;
+    for m in maps {
+        let c = Config {
+            map: m.clone(),
+            ..Config::default()
+        };
+        for i in config_inputs(&c)? {
+            if !inputs.contains(&i) {
+                inputs.push(i);
+            }
+        }
+    }
+    let folder = RunFolder::make(
+        &out,
+        &Claim {
+            maker: maker.into(),
+            command: command_line(),
+            force: args.force,
+            record: "config.toml".into(),
+            record_text: base.to_toml(),
+            inputs,
+        },
     )?;
-    Ok((options, settings))
+    let options = experiment::start(name, base, args.seeds, out, args.jobs, &settings)?;
+    Ok((options, settings, folder))
 }
 
 pub fn run(args: Args) -> Result<ExitCode> {
@@ -71,12 +101,19 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.visual && budget.episodes == 0 {
         bail!("--visual-episodes 0: the visual agents need at least one episode");
     }
-    let (options, _) = start_or_resume(
+    if args.visual {
+        use glance_core::limits;
+        limits::count("--visual-seeds", budget.seeds, limits::MAX_SEEDS)?;
+        limits::count("--visual-episodes", budget.episodes, limits::MAX_EPISODES)?;
+    }
+    let (options, _, _folder) = start_or_resume(
+        "reproduce",
         "reproduce",
         exp,
         &Config::default(),
         Settings::default(),
         |_, _| Ok(()),
+        &[],
         PathBuf::from("glance-reproduce"),
     )?;
     let out = options.out.clone();

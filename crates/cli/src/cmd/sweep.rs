@@ -6,10 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
-use glance_lab::folder::{prepare_dir, write_file};
+use glance_lab::folder::{Claim, Input, RunFolder, config_inputs, write_file};
 use glance_lab::pool::{Arm, Ended};
 use glance_lab::sweep::{self, Shard, Sweep};
 
+use crate::args::command_line;
 use crate::progress::{INTERRUPTED, STOP, bar};
 
 #[derive(ClapArgs)]
@@ -47,14 +48,43 @@ fn parse_shard(text: &str) -> Result<Shard, String> {
     text.parse()
 }
 
+/// The input files of every run of a sweep (maps and rules files), once each.
+fn inputs(plan: &Sweep) -> Result<Vec<Input>> {
+    let mut out: Vec<Input> = Vec::new();
+    for arm in plan.run_arms() {
+        for i in config_inputs(&arm.config)? {
+            if !out.iter().any(|o| o.path == i.path) {
+                out.push(i);
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub fn run(args: Args) -> Result<ExitCode> {
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least one worker thread");
     }
     let mut shard = args.shard;
-    let (plan, out) = if let (false, Some(out)) = (args.merge.is_empty(), &args.out) {
-        let (_, plan) = sweep::merge(&args.merge, out, args.force)?;
-        (plan, out.clone())
+    let claim = |out: &std::path::Path, text: &str, plan: &Sweep| -> Result<RunFolder> {
+        Ok(RunFolder::make(
+            out,
+            &Claim {
+                maker: "sweep".into(),
+                command: command_line(),
+                force: args.force,
+                record: "sweep.toml".into(),
+                record_text: text.to_string(),
+                inputs: inputs(plan)?,
+            },
+        )?)
+    };
+    let (plan, out, _folder) = if let (false, Some(out)) = (args.merge.is_empty(), &args.out) {
+        let (_, plan, folder) = sweep::merge(&args.merge, out, |text| {
+            let plan = Sweep::parse("sweep.toml", text)?;
+            claim(out, text, &plan).map_err(|e| glance_lab::LabError::Refused(format!("{e:#}")))
+        })?;
+        (plan, out.clone(), folder)
     } else {
         let (path, out) = match (&args.resume, &args.file) {
             (Some(dir), _) => {
@@ -81,14 +111,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let text = glance_core::io::read_text(&path)
             .with_context(|| format!("{}: cannot read the sweep file", path.display()))?;
         let plan = Sweep::parse(&path.display().to_string(), &text)?;
-        if args.resume.is_none() {
-            prepare_dir(&out, args.force, &["sweep.toml", "summary.csv"])?;
-            write_file(&out, "sweep.toml", text.as_bytes())?;
+        let folder = if args.resume.is_none() {
+            let folder = claim(&out, &text, &plan)?;
             if let Some(s) = shard {
                 write_file(&out, sweep::SHARD_FILE, format!("{s}\n").as_bytes())?;
             }
-        }
-        (plan, out)
+            folder
+        } else {
+            RunFolder::resume(&out, "sweep", &command_line())?
+        };
+        (plan, out, folder)
     };
     // Merged shards are read back, as a resumed sweep's finished runs are.
     let resume = args.resume.is_some() || !args.merge.is_empty();

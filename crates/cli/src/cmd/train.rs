@@ -11,12 +11,12 @@ use glance_core::readout::{check_rules, paper_shaped};
 use glance_core::setup::{Preset, Setup};
 use glance_core::trainer::RunResult;
 use glance_lab::files::{RunFiles, is_finished};
-use glance_lab::folder::{prepare_dir, write_file};
+use glance_lab::folder::{Claim, RunFolder, config_inputs, write_file};
 use glance_lab::session::{self, Finished, Outcome, SessionOptions};
 use glance_lab::stats::{MA_WINDOW, curve, moving_average};
 use glance_lab::visual::accuracies;
 
-use crate::args::{ConfigArgs, build_config};
+use crate::args::{ConfigArgs, build_config, command_line};
 use crate::progress::{INTERRUPTED, STOP, bar};
 
 #[derive(ClapArgs)]
@@ -43,7 +43,8 @@ pub struct Args {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
-    /// Write a checkpoint every N episodes (Ctrl-C always writes one).
+    /// Write a checkpoint every N episodes [default: every 60 s of training]
+    /// (Ctrl-C always writes one).
     #[arg(long, value_name = "N")]
     checkpoint_every: Option<usize>,
     /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
@@ -108,13 +109,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // Everything is checked before the folder is touched.
     let setup = Setup::new(config)?;
-    if !resume {
-        prepare_dir(
+    let _folder = if resume {
+        RunFolder::resume(&out, "train", &command_line())?
+    } else {
+        RunFolder::make(
             &out,
-            args.force,
-            &["config.toml", "metrics.csv", CHECKPOINT_FILE],
-        )?;
-    }
+            &Claim {
+                maker: "train".into(),
+                command: command_line(),
+                force: args.force,
+                record: "config.toml".into(),
+                record_text: setup.config.to_toml(),
+                inputs: config_inputs(&setup.config)?,
+            },
+        )?
+    };
     let files = if setup.preset().paper_shaped() {
         RunFiles::Table
     } else {
@@ -126,6 +135,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         checkpoint_every: args.checkpoint_every,
         resume,
         files,
+        ..SessionOptions::default()
     };
     let outcome = session::run_in_dir(&setup, &out, options, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();

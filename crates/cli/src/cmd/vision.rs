@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use glance_core::limits;
+use glance_lab::folder::refuse_output_onto_input;
 use glance_lab::inputs::load_image;
 use glance_lab::search::search_arrays;
 use glance_report::images::{overlay, write_image_png, write_map_png};
@@ -57,6 +59,16 @@ pub struct SearchArgs {
 
 pub fn saliency(args: SaliencyArgs) -> Result<()> {
     use glance_vision::saliency::{Bias, Normalization, Params, analyse};
+    if let Some(p) = &args.out {
+        refuse_output_onto_input("--out", p, &[&args.image])?;
+    }
+    if let Some(p) = &args.overlay {
+        refuse_output_onto_input("--overlay", p, &[&args.image])?;
+        if let Some(o) = &args.out {
+            refuse_output_onto_input("--overlay", p, &[o])?;
+        }
+    }
+    limits::at_most("--fixations", args.fixations, limits::MAX_FIXATIONS)?;
     let img = load_image(&args.image)?;
     let params = Params {
         normalization: if args.normalization == "iterative" {
@@ -168,6 +180,8 @@ pub fn search(args: SearchArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials 0: give at least one display per set size");
     }
+    limits::count("--trials", args.trials, limits::MAX_TRIALS)?;
+    limits::seed("--seed", args.seed)?;
     let r = search_arrays(args.trials, args.seed)?;
     print!("{}", glance_report::experiments::search::markdown(&r));
     if let Some(dir) = &args.out {

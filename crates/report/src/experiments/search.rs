@@ -111,7 +111,11 @@ fn plot_slopes(r: &SearchResult, png: &Path, svg: &Path) -> crate::plot::DrawRes
         Ok(())
     }
     crate::plot::register_font();
-    draw(r, BitMapBackend::new(png, (800, 480)).into_drawing_area())?;
-    draw(r, SVGBackend::new(svg, (800, 480)).into_drawing_area())?;
-    Ok(())
+    crate::plot::write_png_svg(
+        png,
+        svg,
+        (800, 480),
+        |root| draw(r, root),
+        |root| draw(r, root),
+    )
 }
