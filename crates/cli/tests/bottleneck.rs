@@ -244,7 +244,11 @@ fn the_command_writes_its_folder_refuses_to_overwrite_it_and_resumes() {
     ok(&["experiment", "bottleneck", "--resume", s(&out), "-q"]);
     assert_eq!(files(&out), before);
     let e = fails(&["experiment", "transfer", "--resume", s(&out), "-q"]);
-    assert!(e.contains("holds a `bottleneck` experiment"), "{e}");
+    assert!(
+        e.contains("was made by `glance experiment bottleneck`")
+            && e.contains("resume it with `glance experiment bottleneck --resume"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -291,7 +291,8 @@ fn experiments_run_and_resume() {
     );
     let err = fails(&["experiment", "transfer", "--resume", s(&out), "-q"]);
     assert!(
-        err.contains("holds a `learners` experiment, not `transfer`"),
+        err.contains("was made by `glance experiment learners`")
+            && err.contains("not by `glance experiment transfer`"),
         "{err}"
     );
 

@@ -625,30 +625,27 @@ impl RunFolder {
     }
 
     /// Claim `dir` to continue the run of `maker` there: locked, refused if
-    /// another maker made it or an input changed since it started.
+    /// another maker made it or an input changed since it started (a folder
+    /// without a manifest, made by an older glance or through the library,
+    /// is continued under the lock without that check).
     pub fn resume(dir: &Path, maker: &str, command: &str) -> Result<RunFolder> {
         if !dir.is_dir() {
             bail!("{}: no such folder to resume", dir.display());
         }
         let lock = lock(dir, command)?;
-        match Manifest::read(dir)? {
-            Some(m) => {
-                if m.maker != maker {
-                    bail!(
-                        "{}: was made by `glance {}` ({}), not by `glance {maker}`; resume it with `glance {} --resume {}`",
-                        dir.display(),
-                        m.maker,
-                        m.command,
-                        m.maker,
-                        dir.display()
-                    );
-                }
-                m.check_unchanged(dir)?;
+        // A folder without a manifest (an older glance, the library) has nothing to compare with.
+        if let Some(m) = Manifest::read(dir)? {
+            if m.maker != maker {
+                bail!(
+                    "{}: was made by `glance {}` ({}), not by `glance {maker}`; resume it with `glance {} --resume {}`",
+                    dir.display(),
+                    m.maker,
+                    m.command,
+                    m.maker,
+                    dir.display()
+                );
             }
-            None => bail!(
-                "{}: has no {META_DIR}/{MANIFEST_FILE}: it was not made by this glance, so it cannot be resumed",
-                dir.display()
-            ),
+            m.check_unchanged(dir)?;
         }
         RunFolder::hold(dir, lock, false)
     }

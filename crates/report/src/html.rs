@@ -1145,11 +1145,11 @@ fn config_section(dir: &Path, files: &[String], featured: Option<&Featured>) -> 
     out
 }
 
-/// The link to a file of the folder: `./` and the name percent-encoded, so
+/// The link to a file of the folder: its name percent-encoded (`:` too), so
 /// that it is always a relative path (a file named `javascript:alert(1).csv`
-/// is a file, never a script URL).
+/// links to `javascript%3Aalert%281%29.csv`, a file, never a script URL).
 pub fn relative_href(name: &str) -> String {
-    let mut out = String::from("./");
+    let mut out = String::new();
     for b in name.bytes() {
         match b {
             b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' | b'/' => {
@@ -1255,10 +1255,10 @@ mod tests {
         let page = std::fs::read_to_string(write(dir, None).unwrap()).unwrap();
         assert!(!page.contains("href=\"javascript:"), "a live script link");
         assert!(
-            page.contains("href=\"./javascript%3Aalert%281%29.csv\""),
+            page.contains("href=\"javascript%3Aalert%281%29.csv\""),
             "{page}"
         );
-        assert!(page.contains("href=\"./notes.csv\""));
+        assert!(page.contains("href=\"notes.csv\""));
         assert!(page.contains(&format!(
             "http-equiv=\"Content-Security-Policy\" content=\"{CSP}\""
         )));
@@ -1266,6 +1266,6 @@ mod tests {
         assert!(
             !page.contains(&*dir.to_string_lossy()) && !page.contains(&*full.to_string_lossy())
         );
-        assert_eq!(relative_href("a b/c.csv"), "./a%20b/c.csv");
+        assert_eq!(relative_href("a b/c.csv"), "a%20b/c.csv");
     }
 }

@@ -43,13 +43,18 @@ pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// Every file below `dir`, by relative path, with its bytes, sorted.
+/// Every file below `dir`, by relative path, with its bytes, sorted; the
+/// folder's own records (`.glance/`: lock, manifest naming the command line,
+/// files log in the order written) left out.
 pub fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
             let p = e.unwrap().path();
+            if p.file_name().is_some_and(|n| n == ".glance") {
+                continue;
+            }
             if p.is_dir() {
                 stack.push(p);
             } else {
