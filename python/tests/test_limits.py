@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-import glance
+import glance_rl as glance
 
 
 def test_episodes_are_bounded():
