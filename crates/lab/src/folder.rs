@@ -69,7 +69,8 @@ impl Holder {
         )
     }
 
-    fn parse(text: &str) -> Option<Holder> {
+    /// Read a lock file's text (`None`: not a lock glance wrote).
+    pub fn parse(text: &str) -> Option<Holder> {
         let mut host = None;
         let mut pid = None;
         let mut command = String::new();
@@ -327,10 +328,14 @@ impl Manifest {
         }
         let text = glance_core::io::read_text(&path)
             .with_context(|| format!("{}: cannot read", path.display()))?;
-        toml::from_str(&text).map(Some).map_err(|e| {
+        Manifest::parse(&path.display().to_string(), &text).map(Some)
+    }
+
+    /// Parse a manifest's text; `name` names it in the error.
+    pub fn parse(name: &str, text: &str) -> Result<Manifest> {
+        toml::from_str(text).map_err(|e| {
             LabError::Refused(format!(
-                "{}: not a manifest glance wrote: {}",
-                path.display(),
+                "{name}: not a manifest glance wrote: {}",
                 e.message()
             ))
         })

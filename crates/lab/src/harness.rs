@@ -14,13 +14,14 @@ use glance_world::{Map, Motor, World};
 pub type Target = fn(&[u8]);
 
 /// The readers that take outside data, by the name of their fuzz target.
-pub const TARGETS: [(&str, Target); 6] = [
+pub const TARGETS: [(&str, Target); 7] = [
     ("map", map),
     ("rules", rules),
     ("config", config),
     ("checkpoint", checkpoint),
     ("qtable", qtable),
     ("image", image),
+    ("folder", folder),
 ];
 
 /// A map file; a valid one is compiled and driven for a few steps.
@@ -100,5 +101,15 @@ pub fn qtable(data: &[u8]) {
 pub fn image(data: &[u8]) {
     if let Ok(img) = crate::inputs::decode_image("fuzz", data, 1 << 16) {
         let _ = glance_vision::saliency::analyse(&img, &glance_vision::saliency::Params::default());
+    }
+}
+
+/// A run folder's records: `.glance/manifest.toml` and `.glance/lock`.
+pub fn folder(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(m) = crate::folder::Manifest::parse("fuzz.toml", text) {
+            let _ = toml::to_string(&m);
+        }
+        let _ = crate::folder::Holder::parse(text);
     }
 }
