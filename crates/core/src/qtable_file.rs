@@ -263,7 +263,7 @@ mod tests {
 }
 
 #[cfg(test)]
-mod tests {
+mod reader_tests {
     use super::*;
 
     /// A table of one visited state, its JSON edited by `edit`.
