@@ -267,6 +267,8 @@ impl Drive {
             None => 1,
             Some(n) => args::positive(n, "num_envs", "give at least one environment")?,
         };
+        glance_core::limits::count("num_envs =", num_envs, glance_core::limits::MAX_ENVS)
+            .map_err(|e| PyValueError::new_err(e.0))?;
         let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
         let setup = Setup::new(config).map_err(setup_error)?;
         paper_percepts(&setup, false)?;

@@ -64,6 +64,8 @@ fn saliency<'py>(
         None => 5,
         Some(k) => crate::args::count(k, "fixations")?,
     };
+    glance_core::limits::at_most("fixations =", fixations, glance_core::limits::MAX_FIXATIONS)
+        .map_err(|e| PyValueError::new_err(e.0))?;
     // Each fixation inhibits at least its own pixel: an image has at most as
     // many fixations as pixels.
     let pixels = image.shape()[0].saturating_mul(image.shape()[1]);

@@ -279,6 +279,12 @@ impl DriveVisual {
                 args::positive(n, "train_images", "the classifiers need at least one image")?
             }
         };
+        glance_core::limits::count(
+            "train_images =",
+            train_images,
+            glance_core::config::MAX_TRAIN_IMAGES,
+        )
+        .map_err(|e| PyValueError::new_err(e.0))?;
         let classifier_seed = match classifier_seed {
             None => 1,
             Some(s) => args::seed(s, "classifier_seed")?,

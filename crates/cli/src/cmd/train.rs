@@ -11,12 +11,12 @@ use glance_core::readout::{check_rules, paper_shaped};
 use glance_core::setup::{Preset, Setup};
 use glance_core::trainer::RunResult;
 use glance_lab::files::{RunFiles, is_finished};
-use glance_lab::folder::{prepare_dir, write_file};
+use glance_lab::folder::{Claim, RunFolder, config_inputs, write_file};
 use glance_lab::session::{self, Finished, Outcome, SessionOptions};
 use glance_lab::stats::{MA_WINDOW, curve, moving_average};
 use glance_lab::visual::accuracies;
 
-use crate::args::{ConfigArgs, build_config};
+use crate::args::{ConfigArgs, build_config, command_line};
 use crate::progress::{INTERRUPTED, STOP, bar};
 
 #[derive(ClapArgs)]
@@ -44,7 +44,8 @@ pub struct Args {
     /// Replace the results already in the output folder.
     #[arg(long)]
     force: bool,
-    /// Write a checkpoint every N episodes (Ctrl-C always writes one).
+    /// Write a checkpoint every N episodes [default: every 60 s of training]
+    /// (Ctrl-C always writes one).
     #[arg(long, value_name = "N")]
     checkpoint_every: Option<usize>,
     /// Continue the run in DIR from its checkpoint, with the configuration it was started with.
@@ -126,25 +127,34 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } else {
         RunFiles::Sight
     };
-    if !resume {
-        if !args.force && is_finished(&out, files) {
-            bail!(
-                "{} already holds results of a finished run; there is nothing to resume. Replace them with --force, or choose another --out",
-                out.display()
-            );
-        }
-        prepare_dir(
-            &out,
-            args.force,
-            &["config.toml", "metrics.csv", CHECKPOINT_FILE],
-        )?;
+    if !resume && !args.force && is_finished(&out, files) {
+        bail!(
+            "{} already holds results of a finished run; there is nothing to resume. Replace them with --force, or choose another --out",
+            out.display()
+        );
     }
+    let _folder = if resume {
+        RunFolder::resume(&out, "train", &command_line())?
+    } else {
+        RunFolder::make(
+            &out,
+            &Claim {
+                maker: "train".into(),
+                command: command_line(),
+                force: args.force,
+                record: "config.toml".into(),
+                record_text: setup.config.to_toml(),
+                inputs: config_inputs(&setup.config)?,
+            },
+        )?
+    };
     let cfg = &setup.config;
     let pb = bar(cfg.episodes as u64, args.quiet, "training");
     let options = SessionOptions {
         checkpoint_every: args.checkpoint_every,
         resume,
         files,
+        ..SessionOptions::default()
     };
     let outcome = session::run_in_dir(&setup, &out, options, &STOP, &|n| pb.inc(n));
     pb.finish_and_clear();
