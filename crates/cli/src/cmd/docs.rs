@@ -91,7 +91,9 @@ fn anchor(heading: &str) -> String {
 
 /// `docs/cli-reference.md`: each command's `--help`, as the binary prints it.
 pub fn cli_reference() -> String {
-    let mut root = crate::Cli::command();
+    // A fixed width, so that the page does not depend on the terminal it was
+    // made in (clap wraps help at the terminal's width, 100 without one).
+    let mut root = crate::Cli::command().term_width(100).max_term_width(100);
     root.build();
     let mut all = Vec::new();
     commands(&root, "", &mut all);
