@@ -92,8 +92,9 @@ fn anchor(heading: &str) -> String {
 /// `docs/cli-reference.md`: each command's `--help`, as the binary prints it.
 pub fn cli_reference() -> String {
     // A fixed width, so that the page does not depend on the terminal it was
-    // made in (clap wraps help at the terminal's width, 100 without one).
-    let mut root = crate::Cli::command().term_width(100).max_term_width(100);
+    // made in (clap wraps help at the terminal's width, 100 without one): 0
+    // means no wrapping at all.
+    let mut root = crate::Cli::command().term_width(0);
     root.build();
     let mut all = Vec::new();
     commands(&root, "", &mut all);
