@@ -523,7 +523,11 @@ mod tests {
     #[test]
     fn frame_draws_cars_and_pedestrians_where_they_are() {
         let (map, world) = world("e");
-        let mut rng = crate::setup::stream(5, 1);
+        // The world's stream of seed 5 (what the set-up's `stream(5, 1)` gives),
+        // written out: the drawing module does not depend on the set-up.
+        let mut rng = <rand_xoshiro::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(
+            5 ^ 0x9E37_79B9_7F4A_7C15,
+        );
         let mut ws = world.reset(&mut rng);
         world.clear_road_users(&mut ws);
         world.place(&mut ws, world.pose_id((9, 1), Heading::N).unwrap());
