@@ -33,7 +33,8 @@ fn quiet_hides_the_bar_and_status_but_still_prints_the_results() {
     let printed = ok(&[&["train"][..], &TINY, &["--out", s(&out), "-q"]].concat());
     assert!(printed.contains("Table 2 rows matched:"), "{printed}");
     assert!(printed.contains("wrote "), "{printed}");
-    let help = ok(&["train", "--help"]);
+    // Help is wrapped at the terminal's width: compare with single spaces.
+    let help = one_line(&ok(&["train", "--help"]));
     assert!(help.contains("results still print"), "{help}");
 }
 
@@ -71,7 +72,7 @@ fn each_subcommand_names_only_its_own_defaults() {
             &["glance-experiments"],
         ),
     ] {
-        let help = ok(args);
+        let help = one_line(&ok(args));
         assert!(help.contains(own), "{args:?}: {help}");
         for other in others {
             assert!(!help.contains(other), "{args:?} names {other}: {help}");
@@ -270,4 +271,9 @@ fn terminal_tables_fit_100_columns() {
         );
     }
     assert!(printed.contains("expected-sarsa"), "{printed}");
+}
+
+/// `text` with every run of white space one space (help wraps with the terminal).
+fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
 }
