@@ -15,11 +15,10 @@ use glance_core::readout::RowMatch;
 use glance_core::setup::Setup;
 
 use crate::experiment::Options;
-use crate::files::{RunFiles, SightRun};
+use crate::files::SightRun;
 use crate::folder::write_file;
-use crate::learners::sight_run;
-use crate::pool::{Ended, Job, run_jobs};
-use crate::session::SessionOptions;
+use crate::learners::run_sight_jobs;
+use crate::pool::{Ended, Job};
 use crate::stats::{CurveStats, Estimate, MA_WINDOW, moving_average};
 use crate::{Result, bail};
 
@@ -218,16 +217,8 @@ pub fn bottleneck(
             });
         }
     }
-    let session = SessionOptions {
-        resume: options.resume,
-        files: RunFiles::Sight,
-        ..SessionOptions::default()
-    };
-    let runs = match run_jobs(&todo, options.jobs, session, stop, progress)? {
-        Ended::Done(runs) => runs
-            .into_iter()
-            .map(sight_run)
-            .collect::<Result<Vec<_>>>()?,
+    let runs = match run_sight_jobs(&todo, &options, stop, progress)? {
+        Ended::Done(runs) => runs,
         Ended::Interrupted { finished, total } => {
             return Ok(Ended::Interrupted { finished, total });
         }

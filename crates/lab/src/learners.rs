@@ -341,6 +341,31 @@ pub fn sight_run(f: Finished) -> Result<SightRun> {
     }
 }
 
+/// Run `todo` as sight runs (`RunFiles::Sight`, resumed when `options.resume`)
+/// on `options.jobs` threads, and summarise each, in the order of `todo`.
+pub fn run_sight_jobs(
+    todo: &[crate::pool::Job],
+    options: &crate::experiment::Options,
+    stop: &std::sync::atomic::AtomicBool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Ended<Vec<SightRun>>> {
+    let session = crate::session::SessionOptions {
+        resume: options.resume,
+        files: crate::files::RunFiles::Sight,
+        ..crate::session::SessionOptions::default()
+    };
+    Ok(
+        match crate::pool::run_jobs(todo, options.jobs, session, stop, progress)? {
+            Ended::Done(runs) => Ended::Done(
+                runs.into_iter()
+                    .map(sight_run)
+                    .collect::<Result<Vec<_>>>()?,
+            ),
+            Ended::Interrupted { finished, total } => Ended::Interrupted { finished, total },
+        },
+    )
+}
+
 /// An arm of the learners table: name, summary, and for a visual arm (share
 /// of looks whose AOI held the light, looks with a readable light in view).
 pub type ArmView<'a> = (&'a str, &'a CriticSummary, Option<(f64, u64)>);

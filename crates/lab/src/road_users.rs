@@ -22,11 +22,10 @@ use glance_core::setup::{Setup, load_map};
 use glance_world::{Attention, Heading, Location, World};
 
 use crate::experiment::Options;
-use crate::files::{RunFiles, SightRun};
+use crate::files::SightRun;
 use crate::folder::write_file;
-use crate::learners::sight_run;
-use crate::pool::{Ended, Job, run_jobs};
-use crate::session::SessionOptions;
+use crate::learners::run_sight_jobs;
+use crate::pool::{Ended, Job};
 use crate::stats::{CurveStats, Estimate, MA_WINDOW, moving_average};
 use crate::{Result, bail};
 
@@ -235,16 +234,8 @@ pub fn road_users(
             });
         }
     }
-    let session = SessionOptions {
-        resume: options.resume,
-        files: RunFiles::Sight,
-        ..SessionOptions::default()
-    };
-    let runs = match run_jobs(&todo, options.jobs, session, stop, progress)? {
-        Ended::Done(runs) => runs
-            .into_iter()
-            .map(sight_run)
-            .collect::<Result<Vec<_>>>()?,
+    let runs = match run_sight_jobs(&todo, &options, stop, progress)? {
+        Ended::Done(runs) => runs,
         Ended::Interrupted { finished, total } => {
             return Ok(Ended::Interrupted { finished, total });
         }
