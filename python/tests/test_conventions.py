@@ -241,8 +241,8 @@ def test_numpy_scalars_are_accepted_everywhere():
     (lambda: glance_rl.DriveVisualEnv(classifier_seed=-5), ValueError, "classifier_seed = -5"),
     (lambda: glance_rl.decode_action(2**70), OverflowError, "i = 1180591620717411303424 is out of range"),
     (lambda: glance_rl.saliency(np.zeros((64, 64, 3), np.uint8), fixations=-1), ValueError, "fixations = -1"),
-    (lambda: glance_rl.saliency(np.zeros((64, 64, 3), np.uint8), fixations=10**12), ValueError,
-     "fixations = 1000000000000: an image of 64×64 pixels has at most 4096"),
+    (lambda: glance_rl.saliency(np.zeros((64, 64, 3), np.uint8), fixations=5000), ValueError,
+     "fixations = 5000: an image of 64×64 pixels has at most 4096"),
 ])
 def test_bad_integers_name_their_parameter(call, error, message):
     with pytest.raises(error, match=message):

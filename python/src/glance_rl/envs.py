@@ -614,7 +614,8 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
     ## Registered ids
 
     ``glance/DriveVisual-v0`` (map c, rule critic) and
-    ``glance/DriveVisual-{map}-{critic}-v0`` for every built-in map and critic.
+    ``glance/DriveVisual-{map}-{critic}-v0`` for every built-in map and critic
+    but `e` (road users are not rendered).
 
     ## Version History
 
