@@ -1,5 +1,5 @@
 """A tabular Q-learner in plain Python against glance/Drive-v0 (the paper's
-experiment, SPEC §6), that recovers Table 2.
+experiment, docs/model.md), that recovers Table 2.
 
     python examples/q_learning.py                 # map c, rule critic, 2000 episodes
     python examples/q_learning.py --episodes 300 --critic traffic --seed 4
@@ -22,7 +22,7 @@ import numpy as np
 
 import glance_rl
 
-# Table 2 in glance's encoding (SPEC §5): state → (motor, attention).
+# Table 2 in glance's encoding (docs/model.md, "Critics"): state → (motor, attention).
 TABLE2 = {
     "0001019": ("F", "FR"),  # rule 1: two cells before a cross
     "1010002": ("N", "FR"),  # rule 2: one cell before a cross, red

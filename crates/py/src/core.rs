@@ -131,7 +131,7 @@ fn default_config_toml() -> String {
 /// Episodes between two looks for Ctrl-C.
 const SIGNAL_EVERY: usize = 64;
 
-/// Learn with the configuration `config` (any keys of the README's table),
+/// Learn with the configuration `config` (any keys of docs/config-reference.md),
 /// then evaluate the greedy policy. Returns a dict: `config` (the resolved
 /// configuration as TOML), `episodes` (columns of per-episode metrics),
 /// `evaluation`, `rules` (the learned rule table as columns), `table2` (which

@@ -168,7 +168,7 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     ## Description
 
     The world of "Interactive Learning of Top-down Attention Control and Motor
-    Actions" (SPEC §2–§6): a car on a one-cell-wide road network with
+    Actions" (docs/model.md): a car on a one-cell-wide road network with
     signalised crossings sees the six cells ahead of it (``FL FF FR L F R``)
     and may attend one of them; only an attended cell's traffic light is read.
     It learns an augmented action: a motor action and where to look at the
@@ -575,7 +575,7 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
     :class:`DriveEnv`'s world, but the agent sees pixels: each step renders
     the six field-of-view cells (96 × 64, with the sensor's noise and
     distractors), and what the attention lets through is the observation
-    (SPEC §8). The state the visual loop perceives (its recogniser can be
+    (docs/visual.md). The state the visual loop perceives (its recogniser can be
     wrong) is what the critic judges.
 
     ## Action Space
