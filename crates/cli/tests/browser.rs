@@ -207,4 +207,54 @@ fn the_report_loads_without_errors_and_its_replay_plays() {
         "-q",
     ]);
     check_page(&chromium, &repro, tmp.path(), "reproduce");
+    comparison_comes_first(&repro, "reproduce");
+
+    let exp = tmp.path().join("learners");
+    ok(&[
+        "experiment",
+        "learners",
+        "--episodes",
+        "30",
+        "--steps",
+        "40",
+        "--seeds",
+        "2",
+        "--out",
+        s(&exp),
+        "-q",
+    ]);
+    ok(&["report", s(&exp)]);
+    check_page(&chromium, &exp, tmp.path(), "experiment");
+    comparison_comes_first(&exp, "experiment");
+}
+
+/// A page of many runs leads with what compares them: after the summary's
+/// cards, the first section is the comparison and it holds a table; the
+/// featured run comes after it (issue 13).
+fn comparison_comes_first(dir: &Path, what: &str) {
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let ids: Vec<&str> = page
+        .split("<section id=\"")
+        .skip(1)
+        .filter_map(|r| r.split('"').next())
+        .collect();
+    assert_eq!(
+        ids.get(..2),
+        Some(&["summary", "comparison"][..]),
+        "{what}: sections {ids:?}"
+    );
+    let comparison = page
+        .split("<section id=\"comparison\">")
+        .nth(1)
+        .and_then(|r| r.split("</section>").next())
+        .unwrap();
+    assert!(
+        comparison.contains("<table"),
+        "{what}: the comparison holds no table"
+    );
+    let at = |id: &str| ids.iter().position(|i| *i == id);
+    assert!(
+        at("featured").is_none_or(|f| f > 1),
+        "{what}: the featured run comes before the comparison: {ids:?}"
+    );
 }

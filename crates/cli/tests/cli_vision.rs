@@ -55,6 +55,27 @@ fn saliency_writes_map_overlay_and_json_fixations() {
     assert!((shares.iter().sum::<f64>() - 1.0).abs() < 1e-4, "{v}");
     assert_eq!(image::image_dimensions(&map).unwrap(), (200, 120));
     assert_eq!(image::image_dimensions(&over).unwrap(), (200, 120));
+    // The overlay keeps the scene visible: where nothing is salient and no
+    // fixation is drawn the pixels are the scene's own (issue 13: the old
+    // overlay dimmed every pixel to grey), and the red square is still red.
+    let over = image::open(&over).unwrap().to_rgb8();
+    let untouched = over.pixels().filter(|p| p.0 == [120, 120, 120]).count();
+    assert!(
+        untouched * 2 > 200 * 120,
+        "only {untouched} of {} pixels show the scene untouched",
+        200 * 120
+    );
+    let red = (145..155)
+        .flat_map(|x| (35..45).map(move |y| (x, y)))
+        .filter(|&(x, y)| {
+            let p = over.get_pixel(x, y).0;
+            p[0] > p[1] && p[0] > p[2]
+        })
+        .count();
+    assert!(
+        red >= 50,
+        "the red square lost its colour under the heat map and rings: {red} of 100 pixels still red"
+    );
 }
 
 #[test]

@@ -161,7 +161,7 @@ fn inline_spans(para: &str) -> Vec<String> {
 /// not yet shown by its rules (bare `glance rules`, placeholders in inline
 /// spans, pip installs in sh blocks): each leaves this list once its spans are
 /// runnable or marked.
-const NOT_YET_CHECKED: [&str; 3] = ["docs/python.md", "docs/road-users.md", "docs/solver.md"];
+const NOT_YET_CHECKED: [&str; 1] = ["docs/road-users.md"];
 
 /// `README.md`, then `docs/*.md` by name (less [`NOT_YET_CHECKED`]).
 fn pages() -> Vec<PathBuf> {

@@ -338,14 +338,38 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
         None => None,
     };
     let mut sections: Vec<(&str, &str, String)> = Vec::new();
-    sections.push((
-        "summary",
-        "Summary",
-        summary(dir, &kind, &runs, featured.as_ref()),
-    ));
+    // A page of many runs leads with what compares them (the folder's
+    // findings, tables and figures, then the curves of every arm); the
+    // featured run's sections follow. A single run's page is that run.
+    let many = kind != Kind::Run;
+    if many {
+        sections.push(("summary", "Summary", folder_summary(&runs)));
+        let comparison = [
+            findings_section(dir)?.unwrap_or_default(),
+            tables_section(dir, &files),
+            figures_section(dir, &files)?,
+        ]
+        .concat();
+        if !comparison.is_empty() {
+            sections.push(("comparison", "Comparison", comparison));
+        }
+    } else {
+        sections.push((
+            "summary",
+            "Summary",
+            run_summary(dir, &kind, featured.as_ref()),
+        ));
+    }
     let curves = curves_section(dir, &runs, &files)
         .unwrap_or_else(|e| format!("<p class=\"note\">{}</p>", escape(&format!("{e:#}"))));
     sections.push(("curves", "Learning curves", curves));
+    if many && featured.is_some() {
+        sections.push((
+            "featured",
+            "Featured run",
+            run_summary(dir, &kind, featured.as_ref()),
+        ));
+    }
     let simulated = match &featured {
         Some(f) => match Setup::new(f.config.clone()) {
             Ok(setup) => match drawable(&setup) {
@@ -397,7 +421,7 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
             attention_section(f, &setup.world, &canvas, &episodes)?,
         ));
     }
-    if let Some(findings) = findings_section(dir)? {
+    if !many && let Some(findings) = findings_section(dir)? {
         sections.push(("findings", "Findings", findings));
     }
     if let Some(f) = &featured {
@@ -406,13 +430,15 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
     if let Some((f, setup)) = &simulated {
         sections.push(("aliasing", "Aliasing", aliasing_section(f, setup)?));
     }
-    let tables = tables_section(dir, &files);
-    if !tables.is_empty() {
-        sections.push(("tables", "Tables", tables));
-    }
-    let figures = figures_section(dir, &files)?;
-    if !figures.is_empty() {
-        sections.push(("figures", "Figures", figures));
+    if !many {
+        let tables = tables_section(dir, &files);
+        if !tables.is_empty() {
+            sections.push(("tables", "Tables", tables));
+        }
+        let figures = figures_section(dir, &files)?;
+        if !figures.is_empty() {
+            sections.push(("figures", "Figures", figures));
+        }
     }
     sections.push((
         "configuration",
@@ -502,37 +528,41 @@ fn card(value: &str, label: &str) -> String {
     )
 }
 
-fn summary(dir: &Path, kind: &Kind, runs: &[PathBuf], featured: Option<&Featured>) -> String {
-    let mut out = String::new();
-    let arms: std::collections::BTreeSet<String> = runs.iter().map(|r| arm_of(r)).collect();
-    if *kind != Kind::Run && !runs.is_empty() {
-        let list: Vec<String> = arms
-            .iter()
-            .map(|a| format!("<code>{}</code>", escape(a)))
-            .collect();
-        let _ = write!(
-            out,
-            "<div class=\"cards\">{}{}</div><p>Arms: {}.</p>",
-            card(&runs.len().to_string(), "runs"),
-            card(&arms.len().to_string(), "arms"),
-            list.join(", ")
-        );
+/// The cards of a folder of many runs: how many runs and arms, and which.
+fn folder_summary(runs: &[PathBuf]) -> String {
+    if runs.is_empty() {
+        return no_run_note();
     }
+    let arms: std::collections::BTreeSet<String> = runs.iter().map(|r| arm_of(r)).collect();
+    let list: Vec<String> = arms
+        .iter()
+        .map(|a| format!("<code>{}</code>", escape(a)))
+        .collect();
+    format!(
+        "<div class=\"cards\">{}{}</div><p>Arms: {}.</p>",
+        card(&runs.len().to_string(), "runs"),
+        card(&arms.len().to_string(), "arms"),
+        list.join(", ")
+    )
+}
+
+fn no_run_note() -> String {
+    format!(
+        "<p>No run folder with a Q-table here (<code>metrics.csv</code>, <code>qtable.json</code>, <code>{EVALUATION_FILE}</code>), so no replay, attention map or rule table; the findings, tables and figures are the folder's own.</p>"
+    )
+}
+
+/// The cards of one run: the featured run of a folder of many, or the folder's own.
+fn run_summary(dir: &Path, kind: &Kind, featured: Option<&Featured>) -> String {
+    let mut out = String::new();
     let Some(f) = featured else {
-        if out.is_empty() {
-            let _ = write!(
-                out,
-                "<p>No run folder with a Q-table here (<code>metrics.csv</code>, <code>qtable.json</code>, <code>{}</code>), so no replay, attention map or rule table; the findings, tables and figures below are the folder's own.</p>",
-                EVALUATION_FILE
-            );
-        }
-        return out;
+        return no_run_note();
     };
     let c = &f.config;
     if *kind != Kind::Run {
         let _ = write!(
             out,
-            "<h3>Featured: {}</h3><p>The replay, attention maps, rules and aliasing below are those of this run; <code>glance report DIR --run SUBFOLDER</code> picks another.</p>",
+            "<h3>{}</h3><p>The replay, attention maps, rules and aliasing below are those of this run; <code>glance report DIR --run SUBFOLDER</code> picks another.</p>",
             escape(&f.name())
         );
     }

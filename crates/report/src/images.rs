@@ -125,38 +125,67 @@ fn draw_line(img: &mut Image, a: (f32, f32), b: (f32, f32), w: i64, rgb: [f32; 3
     }
 }
 
-/// The image dimmed, the saliency map laid over it in red–yellow, and the
-/// numbered fixation path.
+/// Where the saliency map starts to tint the scene, and how opaque its most
+/// salient point is: below [`HEAT_FLOOR`] the scene shows untouched, so that a
+/// reader sees what was looked at as well as where.
+const HEAT_FLOOR: f32 = 0.15;
+const HEAT_ALPHA: f32 = 0.6;
+
+/// The scene in its own colours with the saliency map laid over it as a
+/// red–yellow heat map whose opacity grows with saliency (none below
+/// [`HEAT_FLOOR`], [`HEAT_ALPHA`] at the peak), and the fixation path: thin
+/// lines, an open ring at each fixation and its number beside it.
 pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
     let up = s.upsampled();
     let mut out = img.clone();
     for i in 0..out.r.len() {
-        let v = up.data[i];
-        let grey = 0.5 * (img.r[i] + img.g[i] + img.b[i]) / 3.0;
-        out.r[i] = grey * (1.0 - v) + v;
-        out.g[i] = grey * (1.0 - v) + v * v;
-        out.b[i] = grey * (1.0 - v);
+        let v = up.data[i].clamp(0.0, 1.0);
+        let a = HEAT_ALPHA * ((v - HEAT_FLOOR) / (1.0 - HEAT_FLOOR)).max(0.0);
+        let heat = [1.0, v, 0.0];
+        out.r[i] = img.r[i] * (1.0 - a) + heat[0] * a;
+        out.g[i] = img.g[i] * (1.0 - a) + heat[1] * a;
+        out.b[i] = img.b[i] * (1.0 - a) + heat[2] * a;
     }
     let px = ((img.width.max(img.height) / 250) as i64).max(1);
+    let cyan = [0.2, 0.9, 1.0];
+    let radius = 6.0 * px as f32;
+    // The scan path runs from ring to ring, so that what is inside a ring
+    // (the fixated spot) stays visible.
     for w in fix.windows(2) {
-        draw_line(
-            &mut out,
-            (w[0].x, w[0].y),
-            (w[1].x, w[1].y),
-            px,
-            [0.2, 0.9, 1.0],
-        );
+        let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
+        let len = (dx * dx + dy * dy).sqrt();
+        if len > 2.0 * radius {
+            let (ux, uy) = (dx / len * radius, dy / len * radius);
+            let (a, b) = ((w[0].x + ux, w[0].y + uy), (w[1].x - ux, w[1].y - uy));
+            draw_line(&mut out, a, b, px, cyan);
+        }
     }
     for (k, f) in fix.iter().enumerate() {
-        glance_vision::render::disc(&mut out, f.x, f.y, 2.5 * px as f32, [0.2, 0.9, 1.0]);
-        draw_number(
-            &mut out,
-            k + 1,
-            f.x as i64 + 3 * px,
-            f.y as i64 - 6 * px,
-            px,
-            [1.0; 3],
-        );
+        // A dark rim under the ring keeps it visible on light and dark scenes.
+        ring(&mut out, f.x, f.y, radius, 2.5 * px as f32, [0.0; 3]);
+        ring(&mut out, f.x, f.y, radius, 1.2 * px as f32, cyan);
+        // Up-right of the ring, kept inside the picture.
+        let digits = (k + 1).to_string().len() as i64;
+        let x = (f.x as i64 + 8 * px).min(img.width as i64 - (4 * digits + 1) * px);
+        let y = (f.y as i64 - 8 * px).clamp(px, (img.height as i64 - 7 * px).max(px));
+        draw_number(&mut out, k + 1, x.max(px), y, px, [1.0; 3]);
     }
     out
+}
+
+/// An open circle of radius `r` around (`cx`, `cy`), `w` pixels thick.
+fn ring(img: &mut Image, cx: f32, cy: f32, r: f32, w: f32, rgb: [f32; 3]) {
+    let outer = r + w / 2.0;
+    let inner = (r - w / 2.0).max(0.0);
+    let (x0, x1) = ((cx - outer).floor() as i64, (cx + outer).ceil() as i64);
+    let (y0, y1) = ((cy - outer).floor() as i64, (cy + outer).ceil() as i64);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
+            let d2 = dx * dx + dy * dy;
+            if d2 <= outer * outer && d2 >= inner * inner {
+                img.put(x, y, rgb);
+            }
+        }
+    }
 }

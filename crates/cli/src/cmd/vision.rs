@@ -18,7 +18,9 @@ pub struct SaliencyArgs {
     /// Write the saliency map (image size, grey) here.
     #[arg(long, value_name = "MAP.png")]
     out: Option<PathBuf>,
-    /// Write the map over the image with the numbered fixation path here.
+    /// Write the image with the map laid over it (a heat map whose opacity
+    /// grows with saliency; the scene shows where nothing is salient) and the
+    /// numbered fixations here.
     #[arg(long, value_name = "OUT.png")]
     overlay: Option<PathBuf>,
     /// Fixations of the winner-take-all with inhibition of return.
