@@ -218,6 +218,19 @@ pub struct Config {
     /// the map's value, else 0.1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub light_flip_p: Option<f64>,
+    /// Other cars on the map (road users, docs/road-users.md); unset: the
+    /// map's `cars`, else 0. At most the map's free lanes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cars: Option<u32>,
+    /// Probability that a car meeting a red light runs it; unset: the map's
+    /// `car_red_run_p`, else 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub car_red_run_p: Option<f64>,
+    /// Probability per step that a pedestrian steps onto a free crossing cell
+    /// (`=`); unset: the map's `pedestrian_p`, else 0. Above 0 only on a map
+    /// with crossing cells.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pedestrian_p: Option<f64>,
     /// `q-learning` (the paper's), `sarsa`, `expected-sarsa`, `double-q` or `q-lambda`.
     pub learner: LearnerKind,
     /// Trace decay λ of `q-lambda`, in [0, 1].
@@ -312,6 +325,9 @@ impl Default for Config {
             episode_steps: 100,
             seed: 1,
             light_flip_p: None,
+            cars: None,
+            car_red_run_p: None,
+            pedestrian_p: None,
             learner: LearnerKind::QLearning,
             lambda: 0.9,
             attention: AttentionChoice::Learned,
@@ -473,10 +489,16 @@ impl Config {
                 return bad(key, v, "(0, ∞): a temperature must be positive");
             }
         }
-        if let Some(p) = self.light_flip_p
-            && !(0.0..=1.0).contains(&p)
-        {
-            return bad("light_flip_p", p, "[0, 1]");
+        for (key, p) in [
+            ("light_flip_p", self.light_flip_p),
+            ("car_red_run_p", self.car_red_run_p),
+            ("pedestrian_p", self.pedestrian_p),
+        ] {
+            if let Some(p) = p
+                && !(0.0..=1.0).contains(&p)
+            {
+                return bad(key, p, "[0, 1]");
+            }
         }
         for (key, v) in [
             ("off_road_reward", self.off_road_reward),
@@ -782,6 +804,11 @@ mod tests {
             ("episodes = 0", "episodes = 0"),
             ("episode_steps = 0", "episode_steps = 0"),
             ("light_flip_p = 2.0", "light_flip_p = 2 is outside [0, 1]"),
+            (
+                "car_red_run_p = -0.1",
+                "car_red_run_p = -0.1 is outside [0, 1]",
+            ),
+            ("pedestrian_p = nan", "pedestrian_p = NaN is outside [0, 1]"),
         ] {
             let e = Config::from_toml("run.toml", text).unwrap_err().0;
             assert!(e.starts_with(&format!("run.toml: {key}")), "{text}: {e}");

@@ -67,6 +67,38 @@ pub fn load_map(name: &str) -> Result<Map, SetupError> {
     Ok(Map::parse(name, &src)?)
 }
 
+/// The map a configuration runs on: its `map`, with the road-user keys
+/// `cars`, `car_red_run_p` and `pedestrian_p` of the configuration in place
+/// of the map's own where they are set (as `light_flip_p` is resolved in
+/// [`Setup::new`]), checked against the map's grid.
+pub fn map_of(config: &Config) -> Result<Map, SetupError> {
+    let mut map = load_map(&config.map)?;
+    let refuse = |msg: String| Err(SetupError::Config(ConfigError(msg)));
+    if let Some(cars) = config.cars {
+        let free = map.lane_count().saturating_sub(1);
+        if cars as usize > free {
+            return refuse(format!(
+                "cars = {cars}: map {} has {free} free lane(s) (two per road cell off a junction, one of them the agent's); give fewer cars",
+                config.map
+            ));
+        }
+        map.cars = cars;
+    }
+    if let Some(p) = config.car_red_run_p {
+        map.car_red_run_p = p;
+    }
+    if let Some(p) = config.pedestrian_p {
+        if p > 0.0 && map.crossings().is_empty() {
+            return refuse(format!(
+                "pedestrian_p = {p}: map {} has no crossing cell (`=` on a road cell next to a junction) for pedestrians to step onto",
+                config.map
+            ));
+        }
+        map.pedestrian_p = p;
+    }
+    Ok(map)
+}
+
 /// The rules of a configuration: its file, or the built-in Table 2 when `path` is empty.
 pub fn load_rules(path: &str) -> Result<Vec<Rule>, SetupError> {
     load_rules_for(path, StateFormat::Paper)
@@ -160,7 +192,7 @@ impl Setup {
 
     fn build(mut config: Config, shared: Option<Arc<Classifiers>>) -> Result<Setup, SetupError> {
         config.validate()?;
-        let map = load_map(&config.map)?;
+        let map = map_of(&config)?;
         let p = config
             .light_flip_p
             .or(map.light_flip_p)

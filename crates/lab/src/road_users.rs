@@ -18,7 +18,7 @@ use std::sync::atomic::AtomicBool;
 use glance_core::action::Sight;
 use glance_core::config::{AttentionChoice, Config, CriticKind};
 use glance_core::metrics::{Looks, SITUATIONS};
-use glance_core::setup::{Setup, load_map};
+use glance_core::setup::Setup;
 use glance_world::{Attention, Heading, Location, World};
 
 use crate::experiment::Options;
@@ -145,7 +145,7 @@ pub fn arms(base: &Config, settings: &Settings) -> Result<Vec<Agent>> {
     if settings.ks.is_empty() {
         bail!("--ks: give at least one k (1 to 6)");
     }
-    let map = load_map(&base.map)?;
+    let map = glance_core::setup::map_of(base)?;
     let world = World::new(map, 0.1);
     if !world.has_road_users() {
         bail!(

@@ -8,12 +8,16 @@ use pyo3::types::{PyDict, PyFloat, PyString};
 
 /// The keys that shape an environment (world, critic, episode length); the
 /// other keys of a configuration are about learning and belong to `glance_rl.train`.
-pub const ENV_KEYS: [&str; 12] = [
+pub const ENV_KEYS: [&str; 16] = [
     "map",
     "critic",
     "rules",
     "episode_steps",
     "light_flip_p",
+    "cars",
+    "car_red_run_p",
+    "pedestrian_p",
+    "collision_reward",
     "off_road_reward",
     "wrong_rule_reward",
     "default_reward",

@@ -35,6 +35,7 @@ struct Batch {
     off_road: Vec<bool>,
     red_light: Vec<bool>,
     signal_entry: Vec<bool>,
+    collision: Vec<bool>,
 }
 
 impl Batch {
@@ -48,6 +49,7 @@ impl Batch {
             off_road: vec![false; n],
             red_light: vec![false; n],
             signal_entry: vec![false; n],
+            collision: vec![false; n],
         }
     }
 }
@@ -422,7 +424,8 @@ impl Drive {
     /// Take one action (index motor × 7 + attention) in every environment.
     /// Returns `(obs, reward, terminated, truncated, info)`, NumPy arrays with
     /// one row per environment, and `info` a dict of arrays: `state_index`,
-    /// `off_road`, `red_light`, `signal_entry`, each with its `_key` mask.
+    /// `off_road`, `red_light`, `signal_entry` and, on a world with road
+    /// users, `collision`, each with its `_key` mask.
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -446,16 +449,21 @@ impl Drive {
             )));
         }
         let actions = actions.to_vec();
+        let road_users = self.cell.borrow_owner().world.has_road_users();
         let batch = detached(py, || Ok(self.step_batch(&actions)))?;
         let info = PyDict::new(py);
         let all = PyArray1::from_vec(py, vec![true; n]);
         info.set_item("state_index", batch.state.into_pyarray(py))?;
         info.set_item("_state_index", &all)?;
+        let collision = road_users.then_some(("collision", batch.collision));
         for (key, v) in [
             ("off_road", batch.off_road),
             ("red_light", batch.red_light),
             ("signal_entry", batch.signal_entry),
-        ] {
+        ]
+        .into_iter()
+        .chain(collision)
+        {
             info.set_item(key, v.into_pyarray(py))?;
             info.set_item(format!("_{key}"), &all)?;
         }
@@ -546,6 +554,7 @@ impl Drive {
                 b.off_road[i] = o.outcome.off_road;
                 b.red_light[i] = o.outcome.red_light;
                 b.signal_entry[i] = o.outcome.signal_entry;
+                b.collision[i] = o.outcome.collision;
             }
         });
         b

@@ -172,7 +172,12 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     signalised crossings sees the six cells ahead of it (``FL FF FR L F R``)
     and may attend one of them; only an attended cell's traffic light is read.
     It learns an augmented action: a motor action and where to look at the
-    next step. Map ``e`` adds cars and pedestrians (docs/road-users.md).
+    next step. Map ``e`` adds cars and pedestrians (docs/road-users.md), and
+    ``cars=N`` adds cars to any map. With road users the observation stays the
+    paper's seven digits: a car on an attended cell is not seen, only felt
+    through ``collision_reward`` and ``info["collision"]``, and the critic
+    must be ``"traffic"`` (the rule critic's rules there are over states these
+    environments do not perceive; the command line learns them).
 
     ## Action Space
 
@@ -189,8 +194,8 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     2 green (3). ``info["state"]`` is the seven-digit string as the paper
     prints it (``"1010002"``: one cell before a cross, light red),
     ``info["state_index"]`` its index in 0–191, and after a step
-    ``info["off_road"]``, ``info["red_light"]``, ``info["signal_entry"]`` say
-    what the move did.
+    ``info["off_road"]``, ``info["red_light"]``, ``info["signal_entry"]`` (and,
+    on a map with road users, ``info["collision"]``) say what the move did.
 
     ## Rewards
 
@@ -224,7 +229,10 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     ``critic="rules"``, ``rules=""`` (Table 2), ``episode_steps=100``,
     ``light_flip_p=None`` (the map's, else 0.1), ``off_road_reward=-2``,
     ``wrong_rule_reward=-1``, ``default_reward=0``, ``move_reward=1``,
-    ``stop_reward=-0.5``, ``red_light_reward=-10``, ``attention_reward=-0.05``.
+    ``stop_reward=-0.5``, ``red_light_reward=-10``, ``attention_reward=-0.05``,
+    and the road-user keys ``cars=None``, ``car_red_run_p=None``,
+    ``pedestrian_p=None`` (unset: the map's own; ``cars=4`` puts four cars on
+    any map, ``pedestrian_p`` needs crossing cells) and ``collision_reward=-20``.
     Learning keys (``alpha`` …) are refused with a ``TypeError`` that sends
     them to :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
     top-down with the agent, its field of view and the attended cell),
@@ -291,8 +299,9 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
             np.array([_action(action)], dtype=np.int64)
         )
         out = _state_info(int(info["state_index"][0]))
-        for key in ("off_road", "red_light", "signal_entry"):
-            out[key] = bool(info[key][0])
+        for key in ("off_road", "red_light", "signal_entry", "collision"):
+            if key in info:
+                out[key] = bool(info[key][0])
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
 
     def render(self) -> Any:
@@ -405,8 +414,8 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
 
     ``MultiDiscrete`` of shape (N, 7): one row per environment, as
     :class:`DriveEnv`'s. ``info`` holds NumPy arrays (``state_index``,
-    ``off_road``, ``red_light``, ``signal_entry``, each with its ``_key``
-    mask); with ``info_strings=True`` also ``state``, the seven-digit strings.
+    ``off_road``, ``red_light``, ``signal_entry`` and, on a map with road
+    users, ``collision``, each with its ``_key`` mask); with ``info_strings=True`` also ``state``, the seven-digit strings.
 
     ## Rewards
 
