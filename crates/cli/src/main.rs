@@ -38,7 +38,7 @@ enum Command {
     /// Experiments beyond the paper: every learner, knowledge transfer, the bottleneck, road users.
     #[command(subcommand)]
     Experiment(cmd::experiment::Which),
-    /// Print the greedy rule table of a trained run, Table 2 rows marked.
+    /// Print the greedy rule table of a trained run, Table 2 rows marked; or, with --derive MAP, rules for every lit junction of a map.
     Rules(cmd::rules::Args),
     /// Solve a map exactly: full information, the best memoryless policy found, Table 2's attention (docs/solver.md).
     Solve(cmd::solve::Args),

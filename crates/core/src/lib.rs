@@ -29,7 +29,8 @@
 //! Around it: [`checkpoint`], [`readout`] (rule tables, Table 2),
 //! [`qtable_file`] (`qtable.json`), [`replay`] (greedy episodes re-simulated),
 //! [`mapview`] (the top-down map), [`solve`] (the exact solver: the true
-//! model of a map, full information and memoryless policies). It depends on the three leaves only; the
+//! model of a map, full information and memoryless policies), [`lit_rules`]
+//! (rules for every lit junction of a map, derived from its geometry). It depends on the three leaves only; the
 //! leaves know nothing of it.
 //!
 //! ```
@@ -53,6 +54,7 @@ pub mod critic;
 pub mod env;
 pub mod io;
 pub mod limits;
+pub mod lit_rules;
 pub mod mapview;
 pub mod metrics;
 pub mod perception;

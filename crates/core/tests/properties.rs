@@ -9,13 +9,14 @@ use glance_core::perception::Symbolic;
 use glance_core::setup::stream;
 use glance_core::state;
 use glance_learn::{Agent, AgentParams, Learner, Method, Policy, Schedule, StepSize};
-use glance_world::{Action, Heading, Location, Map, SignValue, Tile, World, step};
+use glance_world::city::CitySpec;
+use glance_world::{Action, Location, Map, SignValue, Tile, World, step};
 use proptest::prelude::*;
 use proptest::test_runner::{Config as ProptestConfig, RngSeed};
 
 /// A city of full road lines (two to four rows, three or four columns, 3–5 cells
-/// apart), about a quarter of the inner segments removed, lights on some corners; whatever the
-/// map checks refuse is filtered out.
+/// apart), about a quarter of the inner segments removed, lights on some corners
+/// ([`glance_world::city::city`]); whatever the map checks refuse is filtered out.
 fn city() -> impl Strategy<Value = Map> {
     (
         prop::collection::vec(3usize..=5, 1..=3),
@@ -26,67 +27,12 @@ fn city() -> impl Strategy<Value = Map> {
         .prop_filter_map(
             "the map checks refused it",
             |(row_gaps, col_gaps, cut, lights)| {
-                let lines = |gaps: &[usize]| {
-                    let mut at = vec![1usize];
-                    for g in gaps {
-                        at.push(at[at.len() - 1] + g);
-                    }
-                    at
-                };
-                let (rows, cols) = (lines(&row_gaps), lines(&col_gaps));
-                let (h, w) = (rows[rows.len() - 1] + 2, cols[cols.len() - 1] + 2);
-                let mut grid = vec![vec!['#'; w]; h];
-                let (first_col, last_col) = (cols[0], cols[cols.len() - 1]);
-                for &r in &rows {
-                    grid[r][first_col..=last_col].fill('.');
-                }
-                for &c in &cols {
-                    for row in &mut grid[rows[0]..=rows[rows.len() - 1]] {
-                        row[c] = '.';
-                    }
-                }
-                // Remove some segments between neighbouring line crossings.
-                let mut bit = 0;
-                for (i, &r) in rows.iter().enumerate() {
-                    for j in 0..cols.len() - 1 {
-                        bit += 2;
-                        if cut >> (bit % 64) & 3 == 0 && i > 0 && i + 1 < rows.len() {
-                            grid[r][cols[j] + 1..cols[j + 1]].fill('#');
-                        }
-                    }
-                }
-                let text = |grid: &Vec<Vec<char>>| {
-                    grid.iter()
-                        .map(|r| r.iter().collect::<String>() + "\n")
-                        .collect::<String>()
-                };
-                let file = |grid: &Vec<Vec<char>>| {
-                    format!(
-                        "name = \"city\"\ndescription = \"generated\"\ngrid = \"\"\"\n{}\"\"\"\n",
-                        text(grid)
-                    )
-                };
-                let plain = Map::parse("city.toml", &file(&grid)).ok()?;
-                // Lights on the far-right corner of some approaches.
-                let mut k = 0;
-                for x in plain
-                    .roads()
-                    .into_iter()
-                    .filter(|p| plain.is_intersection(*p))
-                {
-                    for hd in Heading::ALL {
-                        k += 1;
-                        let (f, r) = (hd.forward(), hd.right());
-                        let corner = step(step(x, f, 1), r, 1);
-                        if lights >> (k % 64) & 1 == 1
-                            && plain.is_road(step(x, f, -1))
-                            && plain.tile(corner) == Tile::Building
-                        {
-                            grid[corner.0 as usize][corner.1 as usize] = 'T';
-                        }
-                    }
-                }
-                Map::parse("city.toml", &file(&grid)).ok().or(Some(plain))
+                glance_world::city::city(&CitySpec {
+                    row_gaps,
+                    col_gaps,
+                    cut,
+                    lights,
+                })
             },
         )
 }

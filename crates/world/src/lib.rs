@@ -34,6 +34,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod builtin;
+pub mod city;
 mod geom;
 mod map;
 pub mod roads;

@@ -1,20 +1,36 @@
-//! `glance rules DIR`: the greedy rule table of a trained run, Table 2 rows marked.
+//! `glance rules DIR`: the greedy rule table of a trained run, Table 2 rows
+//! marked; `glance rules --derive MAP [--out FILE]`: rules for every lit
+//! junction of a map, derived from its geometry (docs/maps-and-rules.md).
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
 use glance_core::config::{Config, CriticKind};
+use glance_core::critic::parse_rules;
+use glance_core::io::write_atomic;
+use glance_core::lit_rules;
 use glance_core::qtable_file::read_qtable_decisions;
 use glance_core::readout::check_rules;
-use glance_core::setup::load_rules;
+use glance_core::setup::{load_map, load_rules};
 use glance_report::render::{Document, Markdown, Renderer};
 use glance_report::run::rule_table_of;
 
 #[derive(ClapArgs)]
 pub struct Args {
     /// A run folder (holding qtable.json).
-    dir: PathBuf,
+    #[arg(required_unless_present = "derive", conflicts_with = "derive")]
+    dir: Option<PathBuf>,
+    /// Derive rules for every lit junction of MAP (a built-in name a–d or a map
+    /// file): Table 2's rows, then one rule per state code that the map's lit
+    /// approaches produce and that calls for one action wherever it occurs;
+    /// aliased codes are listed and left unruled. Prints the rules file unless
+    /// --out is given.
+    #[arg(long, value_name = "MAP")]
+    derive: Option<String>,
+    /// With --derive: write the rules file here (atomically) and print a summary.
+    #[arg(long, value_name = "FILE", requires = "derive")]
+    out: Option<PathBuf>,
 }
 
 /// Check that `dir` is a trained run's folder (it holds `qtable.json`); if it
@@ -73,8 +89,76 @@ fn first_run_inside(dir: &Path) -> Option<PathBuf> {
     None
 }
 
+/// `glance rules --derive MAP [--out FILE]`.
+fn derive(map_name: &str, out: Option<&Path>) -> Result<()> {
+    let started = std::time::Instant::now();
+    let map = load_map(map_name).map_err(|e| anyhow::anyhow!("--derive {map_name}: {e}"))?;
+    let d = lit_rules::derive(&map).map_err(|e| anyhow::anyhow!("--derive {map_name}: {e}"))?;
+    let text = d.to_toml(map_name);
+    // What is written must be what the rule critic reads.
+    parse_rules("the derived rules", &text).map_err(|e| {
+        anyhow::anyhow!("--derive {map_name}: the derived file does not parse: {e}")
+    })?;
+    let Some(path) = out else {
+        print!("{text}");
+        return Ok(());
+    };
+    if path.is_dir() {
+        bail!(
+            "--out {}: is a folder; give a file name such as {}/rules.toml",
+            path.display(),
+            path.display()
+        );
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        bail!(
+            "--out {}: the folder {} does not exist",
+            path.display(),
+            parent.display()
+        );
+    }
+    write_atomic(path, text.as_bytes())
+        .with_context(|| format!("--out {}: cannot write the rules file", path.display()))?;
+    println!(
+        "wrote {}: {} rules ({} of Table 2, {} derived) for map {map_name}, from {} situations in {:.2} s",
+        path.display(),
+        d.table2.len() + d.derived.len(),
+        d.table2.len(),
+        d.derived.len(),
+        d.situations,
+        started.elapsed().as_secs_f64()
+    );
+    if d.aliased.is_empty() {
+        println!("aliased lit codes: none");
+    } else {
+        println!(
+            "aliased lit codes, left unruled ({}): {}",
+            d.aliased.len(),
+            d.aliased_codes().join(", ")
+        );
+        for line in d.aliased_lines() {
+            println!("  {line}");
+        }
+    }
+    for line in d.contradicted_lines() {
+        println!("Table 2 row kept although this map contradicts it: {line}");
+    }
+    println!(
+        "train with it: glance train --map {map_name} --set rules={}",
+        path.display()
+    );
+    Ok(())
+}
+
 pub fn run(args: Args) -> Result<()> {
-    let dir: &Path = &args.dir;
+    if let Some(map) = &args.derive {
+        return derive(map, args.out.as_deref());
+    }
+    let Some(dir) = args.dir.as_deref() else {
+        bail!("give a run folder (glance rules DIR) or a map (glance rules --derive MAP)");
+    };
     check_run_folder(dir)?;
     let (q, decisions) = read_qtable_decisions(&dir.join("qtable.json"))?;
     let config = Config::from_file(&dir.join("config.toml")).ok();
