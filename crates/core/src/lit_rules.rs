@@ -149,7 +149,7 @@ impl Role {
             Role::OneBefore => "one cell before a lit junction",
             Role::InJunction => "in a lit junction",
             Role::TwoBefore => "two cells before a lit junction",
-            Role::Elsewhere => "away from lights",
+            Role::Elsewhere => "with no lit junction ahead",
         }
     }
 }
@@ -192,7 +192,8 @@ impl Situation {
 /// A rule derived for a lit code, with the situations it stands for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derived {
-    /// The rule (label `dN`, Table 2's reward pattern: 3 for a look or a stop, 2 for going on).
+    /// The rule (label `dN`; reward 3 for a look or a stop at red, 2 for
+    /// driving on, 0 for a stop where nothing was read).
     pub rule: Rule,
     /// The actions every situation of the code allows.
     pub allowed: Actions,
@@ -404,11 +405,7 @@ pub fn derive(map: &Map) -> Result<Derivation, DeriveError> {
                         label,
                         state: code,
                         action,
-                        reward: if action.motor == Motor::N || action.attention.0.is_some() {
-                            3.0
-                        } else {
-                            2.0
-                        },
+                        reward: reward(code, action),
                         comment: comment(&sits, action),
                     },
                     allowed,
@@ -437,6 +434,22 @@ pub fn derive(map: &Map) -> Result<Derivation, DeriveError> {
         contradicted,
         situations: total,
     })
+}
+
+/// A derived rule's reward, Table 2's pattern: 3 for a look or a stop at a
+/// light read red, 2 for driving on; and 0 for stopping where nothing was read
+/// ("not looked: stop and look"). The agent can make that code itself, by
+/// looking away while it waits, so a rule that paid for it would pay for waiting
+/// at a green light forever (on map a, paying 3 there left Table 2's rule 3
+/// unmatched on 4 of 10 seeds: they waited at the light and never entered it);
+/// the rule still makes every other action there cost `wrong_rule_reward`.
+fn reward(code: usize, action: Action) -> f64 {
+    let read = SignDigit::from_packed(code >> 6) != SignDigit::None;
+    match (action.motor, action.attention.0) {
+        (Motor::N, _) if !read => 0.0,
+        (Motor::N, _) | (_, Some(_)) => 3.0,
+        _ => 2.0,
+    }
 }
 
 /// Every pose an episode can reach: the start poses and what legal moves lead to.
@@ -756,7 +769,10 @@ mod tests {
         let d = derive(&two_three_ways(true)).unwrap();
         assert!(d.aliased.is_empty(), "{:?}", d.aliased_lines());
         let r = rule(&d, "1010019").unwrap();
-        assert_eq!((r.action.to_string(), r.reward), ("N+FR".to_string(), 3.0));
+        assert_eq!((r.action.to_string(), r.reward), ("N+FR".to_string(), 0.0));
+        assert_eq!(rule(&d, "1010012").unwrap().reward, 3.0);
+        assert_eq!(rule(&d, "1010013").unwrap().reward, 2.0);
+        assert_eq!(rule(&d, "0011019").unwrap().reward, 3.0);
         assert!(
             d.to_toml("t")
                 .contains("# Aliased lit codes (left unruled): none.")
