@@ -193,7 +193,7 @@ impl Situation {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derived {
     /// The rule (label `dN`; reward 3 for a look or a stop at red, 2 for
-    /// driving on, 0 for a stop where nothing was read).
+    /// driving on, 1 for a stop where nothing was read).
     pub rule: Rule,
     /// The actions every situation of the code allows.
     pub allowed: Actions,
@@ -437,16 +437,18 @@ pub fn derive(map: &Map) -> Result<Derivation, DeriveError> {
 }
 
 /// A derived rule's reward, Table 2's pattern: 3 for a look or a stop at a
-/// light read red, 2 for driving on; and 0 for stopping where nothing was read
+/// light read red, 2 for driving on; and 1 for stopping where nothing was read
 /// ("not looked: stop and look"). The agent can make that code itself, by
-/// looking away while it waits, so a rule that paid for it would pay for waiting
-/// at a green light forever (on map a, paying 3 there left Table 2's rule 3
-/// unmatched on 4 of 10 seeds: they waited at the light and never entered it);
-/// the rule still makes every other action there cost `wrong_rule_reward`.
+/// looking away while it waits (a wrong action, `wrong_rule_reward` −1), so the
+/// cycle "look away, stop and look" must not pay: at 3 it paid for waiting at a
+/// green light forever (on map a rule 3 went unmatched on 4 of 10 seeds, which
+/// never entered the light); at 0 the rule paid no more than the default and
+/// turning past an unseen light won on 2 of 10 seeds of map d (7 red lights);
+/// at 1 the cycle earns nothing and both are gone (docs/findings.md, 2026-12-24).
 fn reward(code: usize, action: Action) -> f64 {
     let read = SignDigit::from_packed(code >> 6) != SignDigit::None;
     match (action.motor, action.attention.0) {
-        (Motor::N, _) if !read => 0.0,
+        (Motor::N, _) if !read => 1.0,
         (Motor::N, _) | (_, Some(_)) => 3.0,
         _ => 2.0,
     }
@@ -769,7 +771,7 @@ mod tests {
         let d = derive(&two_three_ways(true)).unwrap();
         assert!(d.aliased.is_empty(), "{:?}", d.aliased_lines());
         let r = rule(&d, "1010019").unwrap();
-        assert_eq!((r.action.to_string(), r.reward), ("N+FR".to_string(), 0.0));
+        assert_eq!((r.action.to_string(), r.reward), ("N+FR".to_string(), 1.0));
         assert_eq!(rule(&d, "1010012").unwrap().reward, 3.0);
         assert_eq!(rule(&d, "1010013").unwrap().reward, 2.0);
         assert_eq!(rule(&d, "0011019").unwrap().reward, 3.0);
