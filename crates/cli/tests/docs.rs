@@ -157,13 +157,7 @@ fn inline_spans(para: &str) -> Vec<String> {
     spans
 }
 
-/// Pages other sessions wrote before this runner existed, whose commands are
-/// not yet shown by its rules (bare `glance rules`, placeholders in inline
-/// spans, pip installs in sh blocks): each leaves this list once its spans are
-/// runnable or marked.
-const NOT_YET_CHECKED: [&str; 1] = ["docs/road-users.md"];
-
-/// `README.md`, then `docs/*.md` by name (less [`NOT_YET_CHECKED`]).
+/// `README.md`, then every `docs/*.md` by name.
 fn pages() -> Vec<PathBuf> {
     let mut docs: Vec<PathBuf> = std::fs::read_dir(repo("docs"))
         .unwrap()
@@ -172,10 +166,7 @@ fn pages() -> Vec<PathBuf> {
         .collect();
     docs.sort();
     let mut pages = vec![repo("README.md")];
-    pages.extend(
-        docs.into_iter()
-            .filter(|p| !NOT_YET_CHECKED.iter().any(|skip| p.ends_with(skip))),
-    );
+    pages.extend(docs);
     pages
 }
 
