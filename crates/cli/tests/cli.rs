@@ -350,7 +350,7 @@ fn sweep_runs_a_grid_and_refuses_a_bad_file() {
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 2 * 20);
     assert!(
-        out.join("summary.csv").exists() && out.join("gamma-0.5/seed-002/qtable.json").exists()
+        out.join("summary.csv").exists() && out.join("000-gamma=0.5/seed-002/qtable.json").exists()
     );
     ok(&["sweep", "--resume", s(&out), "-q"]);
     assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), csv);
@@ -387,9 +387,9 @@ fn sweep_shards_merged_give_the_files_of_the_unsharded_sweep() {
             "{text}"
         );
     }
-    assert!(p("s1/alpha-0.1_critic-rules/seed-001/qtable.json").exists());
-    assert!(!p("s1/alpha-0.1_critic-rules/seed-002").exists());
-    assert!(p("s2/alpha-0.1_critic-rules/seed-002/qtable.json").exists());
+    assert!(p("s1/000-alpha=0.1_critic=rules/seed-001/qtable.json").exists());
+    assert!(!p("s1/000-alpha=0.1_critic=rules/seed-002").exists());
+    assert!(p("s2/000-alpha=0.1_critic=rules/seed-002/qtable.json").exists());
     let before = files(&p("s2"));
     let (s1, s2, s3, merged) = (p("s1"), p("s2"), p("s3"), p("merged"));
     // In any order.
@@ -426,7 +426,7 @@ fn sweep_shards_merged_give_the_files_of_the_unsharded_sweep() {
     assert!(err.contains("shard 1/3 is given twice"), "{err}");
     let err = merge_fails(&["whole"]);
     assert!(err.contains("not a shard (no shard.txt)"), "{err}");
-    std::fs::remove_file(p("s3/alpha-0.5_critic-traffic/seed-003/evaluation.csv")).unwrap();
+    std::fs::remove_file(p("s3/003-alpha=0.5_critic=traffic/seed-003/evaluation.csv")).unwrap();
     let err = merge_fails(&["s1", "s2", "s3"]);
     assert!(
         err.contains("is not finished; finish the shard with glance sweep --resume"),

@@ -393,3 +393,87 @@ fn an_output_onto_an_input_is_refused() {
         "the photo is untouched"
     );
 }
+
+#[test]
+fn sweep_points_whose_values_print_the_same_keep_both_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    // Two map files whose paths print the same in a folder name, and differ.
+    std::fs::create_dir_all(p("m1")).unwrap();
+    let c = std::fs::read_to_string(repo("maps/c.toml")).unwrap();
+    std::fs::write(p("m1/a.toml"), &c).unwrap();
+    std::fs::write(p("m1_a.toml"), format!("{c}\n# the second map\n")).unwrap();
+    let grid = p("grid.toml");
+    std::fs::write(
+        &grid,
+        format!(
+            "seeds = 1\n[base]\nepisodes = 8\neval_episodes = 2\n[grid]\nalpha = [0.3, 0.3]\nmap = [{:?}, {:?}]\n",
+            s(&p("m1/a.toml")),
+            s(&p("m1_a.toml"))
+        ),
+    )
+    .unwrap();
+    let out = p("sweep");
+    ok(&["sweep", s(&grid), "--out", s(&out), "-q"]);
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_dir() && e.file_name() != ".glance")
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let slug = s(&p("m1_a.toml")).replace('/', "_");
+    let want: Vec<String> = (0..4)
+        .map(|i| format!("{i:03}-alpha=0.3_map={slug}"))
+        .collect();
+    assert_eq!(names, want, "four points, four folders");
+    // Each run is kept, on its own map.
+    for (i, name) in names.iter().enumerate() {
+        let run = out.join(name).join("seed-001");
+        assert!(run.join("qtable.json").exists(), "{name}");
+        let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+        let map = if i % 2 == 0 { "m1/a.toml" } else { "m1_a.toml" };
+        assert!(
+            config.contains(&format!("{:?}", s(&p(map)))),
+            "{name}: {config}"
+        );
+    }
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 5, "{summary}");
+    let tidy = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(
+        tidy.lines().count(),
+        1 + 4 * 8,
+        "one row per run and episode"
+    );
+    // --resume finds every run where the sweep put it: nothing to run again.
+    let before = common::files(&out);
+    ok(&["sweep", "--resume", s(&out), "-q"]);
+    assert_eq!(common::files(&out), before);
+}
+
+#[test]
+fn a_sweep_folder_named_the_old_way_is_not_resumed_beside_new_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("grid.toml");
+    std::fs::write(
+        &grid,
+        "seeds = 1\n[base]\nepisodes = 5\neval_episodes = 1\n[grid]\nalpha = [0.1, 0.5]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("sweep");
+    let o = glance(&["sweep", s(&grid), "--out", s(&out), "-q"]);
+    assert!(o.status.success());
+    // As an older glance named the first point's folder.
+    std::fs::rename(out.join("000-alpha=0.1"), out.join("alpha-0.1")).unwrap();
+    let csv = std::fs::read(out.join("sweep.csv")).unwrap();
+    let err = fails(&["sweep", "--resume", s(&out), "-q"]);
+    assert!(
+        err.contains("alpha-0.1") && err.contains("Rename it 000-alpha=0.1"),
+        "{err}"
+    );
+    assert!(!out.join("000-alpha=0.1").exists(), "nothing run beside it");
+    std::fs::rename(out.join("alpha-0.1"), out.join("000-alpha=0.1")).unwrap();
+    ok(&["sweep", "--resume", s(&out), "-q"]);
+    assert_eq!(std::fs::read(out.join("sweep.csv")).unwrap(), csv);
+}

@@ -185,7 +185,7 @@ fn experiments_and_sweeps_write_their_report() {
     ok(&["sweep", s(&file), "--out", s(&sweep), "-q"]);
     let html = page(&sweep);
     // A sweep draws no curves itself: the report draws them, one band per point.
-    assert!(html.contains("alpha-0.1 (2 seeds)") && html.contains("alpha-0.5 (2 seeds)"));
+    assert!(html.contains("000-alpha=0.1 (2 seeds)") && html.contains("001-alpha=0.5 (2 seeds)"));
     assert!(html.contains("summary.csv"));
     assert!(
         html.contains("rows of") && html.contains("sweep.csv"),

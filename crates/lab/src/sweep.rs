@@ -61,7 +61,8 @@ fn one() -> u64 {
 pub struct Sweep {
     /// The swept keys, in order.
     pub keys: Vec<String>,
-    /// Per point: the values of the swept keys (as TOML text) and the configuration.
+    /// Per point, in grid order: the values of the swept keys (as TOML text)
+    /// and the configuration. A point's folder is named by [`Sweep::label`].
     pub points: Vec<(Vec<String>, Config)>,
     pub seeds: usize,
     pub seed: u64,
@@ -147,7 +148,6 @@ impl Sweep {
                         seeds: parsed.seeds,
                         seed: parsed.seed,
                     };
-                    sweep.check_labels(file)?;
                     return Ok(sweep);
                 }
                 k -= 1;
@@ -160,28 +160,44 @@ impl Sweep {
         }
     }
 
-    /// Refuse two points whose folders would be one (values that print the same).
-    fn check_labels(&self, file: &str) -> Result<()> {
-        let mut seen: std::collections::HashMap<String, &[String]> = Default::default();
-        for (shown, _) in &self.points {
-            let label = self.label(shown);
-            if let Some(other) = seen.insert(label.clone(), shown) {
-                bail!(
-                    "{file}: the points {} and {} would share the folder {label:?}; give each value once, and values that differ in their names",
-                    describe(&self.keys, other),
-                    describe(&self.keys, shown)
-                );
-            }
-        }
-        Ok(())
-    }
-
-    /// The folder name of a point: `key-value_key-value`, safe on any file system.
-    pub fn label(&self, shown: &[String]) -> String {
+    /// The folder name of point `index`: its position in the grid, zero-padded
+    /// to at least three digits, then a readable slug of its values,
+    /// `003-alpha=0.3_critic=rules`. The position alone makes names unique, so
+    /// values that print the same (`alpha = [0.3, 0.3]`, the maps `m1/a.toml`
+    /// and `m1_a.toml`) are two points with two folders; the slug keeps only
+    /// characters safe on any file system and at most [`SLUG_CHARS`] of them.
+    pub fn label(&self, index: usize) -> String {
+        let width = self.points.len().saturating_sub(1).to_string().len().max(3);
+        let shown = &self.points[index].0;
         let raw = self
             .keys
             .iter()
             .zip(shown)
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join("_");
+        let slug: String = raw
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "-_.=".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .take(SLUG_CHARS)
+            .collect();
+        format!("{index:0width$}-{slug}")
+    }
+
+    /// The folder name a point had before names began with the point's
+    /// position (`alpha-0.1_critic-rules`): only to recognise, and refuse to
+    /// resume, a folder an older glance wrote.
+    fn old_label(&self, index: usize) -> String {
+        let raw = self
+            .keys
+            .iter()
+            .zip(&self.points[index].0)
             .map(|(k, v)| format!("{k}-{v}"))
             .collect::<Vec<_>>()
             .join("_");
@@ -195,7 +211,28 @@ impl Sweep {
             })
             .collect()
     }
+
+    /// Refuse to continue in `dir` a sweep whose run folders an older glance
+    /// named (without the point's position): resuming would run every point
+    /// again beside them.
+    pub fn check_layout(&self, dir: &Path) -> Result<()> {
+        for index in 0..self.points.len() {
+            let old = dir.join(self.old_label(index));
+            if old.is_dir() && !dir.join(self.label(index)).exists() {
+                bail!(
+                    "{}: a run folder named as glance named them before sweep folders began with the point's position; this glance would not find it. Rename it {} (and likewise the others), or run the sweep again into a new folder",
+                    old.display(),
+                    self.label(index)
+                );
+            }
+        }
+        Ok(())
+    }
 }
+
+/// The longest readable part of a sweep run's folder name, in characters
+/// (the name stays far below the 255 bytes file systems allow).
+pub const SLUG_CHARS: usize = 100;
 
 fn describe(keys: &[String], shown: &[String]) -> String {
     keys.iter()
@@ -223,6 +260,9 @@ pub fn run(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Ended<Swept>> {
+    if resume {
+        sweep.check_layout(out)?;
+    }
     let arms = sweep.run_arms();
     let rules = match sweep.points.first() {
         Some((_, c)) => load_rules(&c.rules)?,
@@ -283,9 +323,10 @@ impl Sweep {
     pub fn run_arms(&self) -> Vec<Arm> {
         self.points
             .iter()
-            .flat_map(|(shown, config)| {
+            .enumerate()
+            .flat_map(|(index, (_, config))| {
                 (0..self.seeds).map(move |i| Arm {
-                    label: self.label(shown),
+                    label: self.label(index),
                     config: Config {
                         seed: self.seed.wrapping_add(i as u64),
                         ..config.clone()
@@ -321,6 +362,9 @@ pub fn run_shard(
     stop: &AtomicBool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Ended<usize>> {
+    if resume {
+        sweep.check_layout(out)?;
+    }
     let arms = sweep.shard_arms(shard);
     Ok(run_arms(&arms, 1, jobs, out, resume, stop, progress)?.map(|runs| runs.len()))
 }
@@ -413,6 +457,7 @@ pub fn merge(
                 out.display()
             );
         }
+        sweep.check_layout(dir)?;
         for arm in sweep.shard_arms(Shard {
             index: i + 1,
             count,
@@ -570,7 +615,49 @@ mod tests {
         );
         assert_eq!(s.points[5].1.alpha, 0.9);
         assert_eq!(s.points[0].1.episodes, 5);
-        assert_eq!(s.label(&s.points[1].0), "alpha-0.1_critic-traffic");
+        assert_eq!(s.label(1), "001-alpha=0.1_critic=traffic");
+        assert_eq!(s.run_arms()[3].label, "001-alpha=0.1_critic=traffic");
+    }
+
+    #[test]
+    fn values_that_print_the_same_are_two_points_in_two_folders() {
+        for (text, names) in [
+            (
+                "[grid]\nalpha = [0.3, 0.3]\n",
+                ["000-alpha=0.3", "001-alpha=0.3"],
+            ),
+            (
+                "[grid]\nmap = [\"m1/a.toml\", \"m1_a.toml\"]\n",
+                ["000-map=m1_a.toml", "001-map=m1_a.toml"],
+            ),
+        ] {
+            let s = Sweep::parse("s.toml", text).unwrap();
+            assert_eq!(s.points.len(), 2, "{text:?}");
+            assert_eq!([s.label(0), s.label(1)], names, "{text:?}");
+        }
+    }
+
+    #[test]
+    fn folder_names_are_short_safe_and_padded_to_the_grid() {
+        let values: Vec<String> = (0..1001)
+            .map(|i| format!("{}", 0.5 + i as f64 * 1e-4))
+            .collect();
+        let s = Sweep::parse(
+            "s.toml",
+            &format!("seeds = 1\n[grid]\nalpha = [{}]\n", values.join(", ")),
+        )
+        .unwrap();
+        assert_eq!(s.label(0), "0000-alpha=0.5");
+        assert_eq!(s.label(1000), "1000-alpha=0.6");
+        let mut sweep = Sweep::parse("s.toml", "[grid]\nalpha = [0.1]\n").unwrap();
+        sweep.points[0].0 = vec!["a b/c:d\u{e9}".repeat(50)];
+        let name = sweep.label(0);
+        assert_eq!(name.chars().count(), 4 + SLUG_CHARS, "{name}");
+        assert!(name.starts_with("000-alpha=a_b_c_d_a_b"), "{name}");
+        assert!(
+            name.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.=".contains(c))
+        );
     }
 
     #[test]
@@ -587,14 +674,6 @@ mod tests {
             ),
             ("seeds = 0\n[grid]\nalpha = [0.1]\n", "seeds = 0"),
             ("[base]\nalpha = 0.2\n", "missing key `grid`"),
-            (
-                "[grid]\nalpha = [0.3, 0.3]\n",
-                "the points alpha = 0.3 and alpha = 0.3 would share the folder",
-            ),
-            (
-                "[grid]\nmap = [\"m1/a.toml\", \"m1_a.toml\"]\n",
-                "would share the folder",
-            ),
             (
                 "seeds = 1000000\n[grid]\nalpha = [0.1]\n",
                 "seeds = 1000000: more than the 10000",
