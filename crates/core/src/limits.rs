@@ -29,26 +29,53 @@ pub const MAX_ENVS: usize = 65_536;
 /// Seeds are 0 ≤ seed < 2⁶³ (TOML integers are 64-bit signed).
 pub const SEED_LIMIT: u64 = 1 << 63;
 
-/// The memory the frames of one replay may take (RGB, every frame of the episode).
-pub const MAX_DRAWING_BYTES: u64 = 2 << 30;
+/// The memory the recorded greedy episodes of one replay or report may take
+/// (every step's world state is kept to draw it).
+pub const MAX_RECORDED_BYTES: u64 = 1 << 30;
 
-/// Refuse a replay of an episode of `steps` steps on a map of `width` ×
-/// `height` cells whose frames would not fit in [`MAX_DRAWING_BYTES`], or
-/// of more than [`MAX_REPLAY_STEPS`] steps.
-pub fn drawing(steps: usize, width: usize, height: usize) -> Result<(), LimitError> {
+/// The memory an episode of `steps` steps takes recorded for drawing, each
+/// world state `state_bytes` bytes (held twice: the episode and its frames).
+pub fn recorded_bytes(steps: usize, state_bytes: usize) -> u64 {
+    let per_step = state_bytes as u64 + 64;
+    (steps as u64 + 1)
+        .saturating_mul(per_step)
+        .saturating_mul(2)
+}
+
+/// Refuse to draw an episode of `steps` steps on a map of `width` × `height`
+/// cells whose world state takes `state_bytes` bytes (0 for a map drawn
+/// alone): more than [`MAX_REPLAY_STEPS`] steps, a map with more than 512
+/// cells on a side (a drawing is at most [`MAX_DRAWING_SIDE`] pixels a side,
+/// at least [`MIN_FRAME_TILE`] a cell; larger maps are drawn with smaller
+/// cells, see [`crate::mapview::tile_for`]), or a recorded episode larger than
+/// [`MAX_RECORDED_BYTES`]. The frames themselves are drawn one at a time.
+///
+/// [`MAX_DRAWING_SIDE`]: crate::mapview::MAX_DRAWING_SIDE
+/// [`MIN_FRAME_TILE`]: crate::mapview::MIN_FRAME_TILE
+pub fn drawing(
+    steps: usize,
+    width: usize,
+    height: usize,
+    state_bytes: usize,
+) -> Result<(), LimitError> {
+    use crate::mapview::{MAX_DRAWING_SIDE, MIN_FRAME_TILE};
     if steps > MAX_REPLAY_STEPS {
         return Err(LimitError(format!(
             "episode_steps = {steps}: more than the {MAX_REPLAY_STEPS} steps a replay draws (one frame a step; see docs/limits.md)"
         )));
     }
-    let tile = u64::from(crate::mapview::FRAME_TILE);
-    let frame = (width as u64 * tile) * (height as u64 * tile) * 3;
-    let bytes = frame.saturating_mul(steps as u64 + 1);
-    if bytes > MAX_DRAWING_BYTES {
+    let cells = (MAX_DRAWING_SIDE / MIN_FRAME_TILE) as usize;
+    if width.max(height) > cells {
         return Err(LimitError(format!(
-            "a replay of {steps} steps on a {width} × {height} map needs {} MiB of frames, more than the {} MiB allowed; replay a smaller map or shorter episodes (episode_steps; see docs/limits.md)",
+            "the map is {width} × {height} cells: glance draws maps of at most {cells} cells a side ({MAX_DRAWING_SIDE} pixels at {MIN_FRAME_TILE} a cell; see docs/limits.md)"
+        )));
+    }
+    let bytes = recorded_bytes(steps, state_bytes);
+    if bytes > MAX_RECORDED_BYTES {
+        return Err(LimitError(format!(
+            "an episode of {steps} steps on this {width} × {height} map takes {} MiB recorded ({state_bytes} bytes a step), more than the {} MiB a replay holds; replay shorter episodes (episode_steps; see docs/limits.md)",
             bytes >> 20,
-            MAX_DRAWING_BYTES >> 20
+            MAX_RECORDED_BYTES >> 20
         )));
     }
     Ok(())
@@ -114,9 +141,24 @@ mod tests {
         assert!(e.contains("0 ≤ seed < 2^63"), "{e}");
         assert!(seed_range("--seed", (1 << 63) - 2, 2).is_ok());
         assert!(seed_range("--seed", (1 << 63) - 2, 3).is_err());
-        assert!(drawing(100, 20, 20).is_ok());
-        assert!(drawing(20_000, 5, 5).unwrap_err().0.contains("10000 steps"));
-        let e = drawing(100, 512, 512).unwrap_err().0;
-        assert!(e.contains("512 × 512") && e.contains("2048 MiB"), "{e}");
+        assert!(drawing(100, 20, 20, 100).is_ok());
+        assert!(
+            drawing(20_000, 5, 5, 100)
+                .unwrap_err()
+                .0
+                .contains("10000 steps")
+        );
+        // The largest map is drawn (with smaller cells); a longer side is refused.
+        assert!(drawing(MAX_REPLAY_STEPS, 512, 512, 1000).is_ok());
+        let e = drawing(0, 5, 52_000, 0).unwrap_err().0;
+        assert!(
+            e.contains("5 × 52000") && e.contains("512 cells a side"),
+            "{e}"
+        );
+        let e = drawing(10_000, 512, 512, 300_000).unwrap_err().0;
+        assert!(
+            e.contains("300000 bytes a step") && e.contains("1024 MiB"),
+            "{e}"
+        );
     }
 }

@@ -201,18 +201,44 @@ pub fn render_map(map: &Map) -> Picture {
     let world = World::new(map.clone(), 0.0);
     let mut img = canvas.base().clone();
     canvas.draw_lights(&mut img, &world, &world.initial_state());
-    let t = FRAME_TILE as i64;
+    let t = canvas.tile as i64;
     for (pos, _) in canvas.lights() {
         if let Some(hd) = light_heading(map, *pos) {
-            let (x, y) = cell_xy(*pos);
-            draw_arrow(&mut img, (x + t - 8, y + t - 8), hd, 6, [250, 250, 250]);
+            let (x, y) = canvas.cell_xy(*pos);
+            draw_arrow(
+                &mut img,
+                (x + t - t / 4, y + t - t / 4),
+                hd,
+                (t * 3 / 16).max(2),
+                [250, 250, 250],
+            );
         }
     }
     img
 }
 
-/// Side of a map cell in the top-down render, in pixels.
+/// Side of a map cell in the top-down render, in pixels, on maps of at most
+/// [`MAX_DRAWING_SIDE`] / 32 = 128 cells a side; larger maps are drawn with
+/// smaller cells (see [`tile_for`]).
 pub const FRAME_TILE: u32 = 32;
+
+/// The smallest side of a drawn cell, in pixels (the visual sensor's smallest tile).
+pub const MIN_FRAME_TILE: u32 = 8;
+
+/// The longest side of a drawing of the map (`map show --png`, a replay's
+/// frames, the report's maps), in pixels: 4096 × 4096 RGB is 48 MiB a frame.
+pub const MAX_DRAWING_SIDE: u32 = 4096;
+
+/// The side of a cell, in pixels, of the drawing of a map of `width` ×
+/// `height` cells: [`FRAME_TILE`], or less so that the drawing stays within
+/// [`MAX_DRAWING_SIDE`] pixels a side, but never below [`MIN_FRAME_TILE`]
+/// (a map of more than 512 cells a side is drawn larger; the commands that
+/// draw refuse it, see [`crate::limits::drawing`]).
+pub fn tile_for(width: usize, height: usize) -> u32 {
+    let side = width.max(height).max(1);
+    let fit = (MAX_DRAWING_SIDE as usize / side).min(FRAME_TILE as usize) as u32;
+    fit.max(MIN_FRAME_TILE)
+}
 
 /// The seed of the buildings' looks: the visual pipeline's, so that a building
 /// looks the same in the top-down map as in the agent's field of view.
@@ -237,6 +263,8 @@ pub fn render_frame(map: &Map, world: &World, ws: &WorldState, attended: Look) -
 /// The map drawn once with the visual sensor's tiles; each frame copies it and
 /// adds what changes (lights, agent, field of view). Build one per replay.
 pub struct Canvas {
+    /// The side of a cell, in pixels ([`tile_for`] the map).
+    tile: u32,
     base: Picture,
     /// Every light's cell with its tile lit red and lit green.
     lights: Vec<(glance_world::Pos, [Picture; 2])>,
@@ -245,7 +273,7 @@ pub struct Canvas {
 impl Canvas {
     /// Render every cell of `map` with the visual sensor's tiles (noise-free).
     pub fn new(map: &Map) -> Canvas {
-        let t = FRAME_TILE;
+        let t = tile_for(map.width(), map.height());
         let mut base = Picture::new(map.width() as u32 * t, map.height() as u32 * t);
         let cells: Vec<_> = map.cells().collect();
         let mut tiles = Vec::with_capacity(cells.len() + 8);
@@ -260,12 +288,12 @@ impl Canvas {
                 }
             }
         }
-        let mut rendered = render_tiles(&tiles).into_iter();
+        let mut rendered = render_tiles(&tiles, t).into_iter();
         let mut next = || rendered.next().unwrap_or_else(|| Picture::new(t, t));
         let mut lights = Vec::new();
         for &pos in &cells {
             let tile = next();
-            let (x, y) = cell_xy(pos);
+            let (x, y) = cell_xy_at(pos, t);
             base.replace(&tile, x, y);
             if map.tile(pos) == Tile::Light {
                 lights.push((pos, [tile, next()]));
@@ -273,10 +301,40 @@ impl Canvas {
         }
         for &pos in &cells {
             if map.is_road(pos) {
-                road_markings(&mut base, map, pos);
+                road_markings(&mut base, map, pos, t);
             }
         }
-        Canvas { base, lights }
+        Canvas {
+            tile: t,
+            base,
+            lights,
+        }
+    }
+
+    /// The side of a cell, in pixels.
+    pub fn tile(&self) -> u32 {
+        self.tile
+    }
+
+    /// The top-left pixel of a map cell.
+    pub fn cell_xy(&self, pos: glance_world::Pos) -> (i64, i64) {
+        cell_xy_at(pos, self.tile)
+    }
+
+    /// The pixels `[x0, x1) × [y0, y1)` of the six field-of-view cells of `pose`.
+    pub fn fov_rect(&self, world: &World, pose: glance_world::PoseId) -> (i64, i64, i64, i64) {
+        let fov = Location::ALL.map(|loc| world.cell_at(pose, loc));
+        let rows = fov.iter().map(|p| p.0);
+        let cols = fov.iter().map(|p| p.1);
+        let (r0, r1) = (rows.clone().min().unwrap_or(0), rows.max().unwrap_or(0));
+        let (c0, c1) = (cols.clone().min().unwrap_or(0), cols.max().unwrap_or(0));
+        let t = self.tile as i64;
+        (
+            c0 as i64 * t,
+            r0 as i64 * t,
+            (c1 as i64 + 1) * t,
+            (r1 as i64 + 1) * t,
+        )
     }
 
     /// One frame: the lights as `ws` has them, the agent, its field of view
@@ -285,12 +343,12 @@ impl Canvas {
         let mut img = self.base.clone();
         self.draw_lights(&mut img, world, ws);
         let (pos, heading) = world.pose(ws.pose);
-        let (x0, y0, x1, y1) = fov_rect(world, ws.pose);
+        let t = self.tile as i64;
+        let (x0, y0, x1, y1) = self.fov_rect(world, ws.pose);
         blend_rect(&mut img, x0, y0, x1, y1, FOV_COLOUR, 0.12);
-        outline_rect(&mut img, x0, y0, x1, y1, 2, FOV_COLOUR);
+        outline_rect(&mut img, x0, y0, x1, y1, (t / 16).max(1), FOV_COLOUR);
         for loc in attended.locations() {
-            let (x, y) = cell_xy(world.cell_at(ws.pose, loc));
-            let t = FRAME_TILE as i64;
+            let (x, y) = self.cell_xy(world.cell_at(ws.pose, loc));
             blend_rect(&mut img, x, y, x + t, y + t, ATTEND_COLOUR, 0.30);
             outline_rect(
                 &mut img,
@@ -298,12 +356,12 @@ impl Canvas {
                 y - 1,
                 x + t + 1,
                 y + t + 1,
-                3,
+                (t * 3 / 32).max(1),
                 ATTEND_COLOUR,
             );
         }
-        draw_road_users(&mut img, world, ws);
-        draw_agent(&mut img, pos, heading);
+        draw_road_users(&mut img, world, ws, t);
+        draw_agent(&mut img, self.cell_xy(pos), heading, t);
         img
     }
 
@@ -311,7 +369,7 @@ impl Canvas {
     fn draw_lights(&self, img: &mut Picture, world: &World, ws: &WorldState) {
         for (pos, lit) in &self.lights {
             let green = world.light_value_at(ws, *pos) == Some(SignValue::Green);
-            let (x, y) = cell_xy(*pos);
+            let (x, y) = self.cell_xy(*pos);
             img.replace(&lit[green as usize], x, y);
         }
     }
@@ -327,33 +385,14 @@ impl Canvas {
     }
 }
 
-/// The pixels `[x0, x1) × [y0, y1)` of the six field-of-view cells of `pose`.
-pub fn fov_rect(world: &World, pose: glance_world::PoseId) -> (i64, i64, i64, i64) {
-    let fov = Location::ALL.map(|loc| world.cell_at(pose, loc));
-    let rows = fov.iter().map(|p| p.0);
-    let cols = fov.iter().map(|p| p.1);
-    let (r0, r1) = (rows.clone().min().unwrap_or(0), rows.max().unwrap_or(0));
-    let (c0, c1) = (cols.clone().min().unwrap_or(0), cols.max().unwrap_or(0));
-    let t = FRAME_TILE as i64;
-    (
-        c0 as i64 * t,
-        r0 as i64 * t,
-        (c1 as i64 + 1) * t,
-        (r1 as i64 + 1) * t,
-    )
-}
-
-/// The top-left pixel of a map cell.
-pub fn cell_xy(pos: glance_world::Pos) -> (i64, i64) {
-    (
-        pos.1 as i64 * FRAME_TILE as i64,
-        pos.0 as i64 * FRAME_TILE as i64,
-    )
+/// The top-left pixel of a map cell whose side is `t` pixels.
+fn cell_xy_at(pos: glance_world::Pos, t: u32) -> (i64, i64) {
+    (pos.1 as i64 * t as i64, pos.0 as i64 * t as i64)
 }
 
 /// Render tiles with the sensor, six to a field-of-view image, noise-free.
-fn render_tiles(tiles: &[(Content, u64)]) -> Vec<Picture> {
-    let t = FRAME_TILE as usize;
+fn render_tiles(tiles: &[(Content, u64)], t: u32) -> Vec<Picture> {
+    let t = t as usize;
     let params = RenderParams::clean(t);
     let (w, h) = params.size();
     let mut out = Vec::with_capacity(tiles.len());
@@ -390,36 +429,44 @@ fn render_tiles(tiles: &[(Content, u64)]) -> Vec<Picture> {
 
 /// Dashed centre lines from a road cell toward each road neighbour, so that the
 /// network reads at a glance.
-fn road_markings(img: &mut Picture, map: &Map, pos: glance_world::Pos) {
-    let t = FRAME_TILE as i64;
-    let (x, y) = cell_xy(pos);
+fn road_markings(img: &mut Picture, map: &Map, pos: glance_world::Pos, t: u32) {
+    let (x, y) = cell_xy_at(pos, t);
+    let t = t as i64;
     let (cx, cy) = (x + t / 2, y + t / 2);
     let paint = [205, 200, 170];
+    // At 32 pixels a cell: dashes of 4 pixels, 2 wide; a start square of 6.
+    let (dash, w, start) = ((t / 8).max(1), (t / 32).max(1), (t * 3 / 32).max(1));
     for hd in Heading::ALL {
         let (dr, dc) = hd.forward();
         if !map.is_road((pos.0 + dr, pos.1 + dc)) {
             continue;
         }
         for k in 0..=t / 2 {
-            if (k / 4) % 2 == 1 {
+            if (k / dash) % 2 == 1 {
                 continue;
             }
             let (px, py) = (cx + dc as i64 * k, cy + dr as i64 * k);
-            fill_rect(img, px - 1, py - 1, px + 1, py + 1, paint);
+            fill_rect(img, px - w, py - w, px + w, py + w, paint);
         }
     }
     if map.starts().contains(&pos) {
-        fill_rect(img, cx - 3, cy - 3, cx + 3, cy + 3, [120, 220, 210]);
+        fill_rect(
+            img,
+            cx - start,
+            cy - start,
+            cx + start,
+            cy + start,
+            [120, 220, 210],
+        );
     }
 }
 
 /// The other road users of `ws`: each car a smaller arrow-head along its
 /// heading, shifted to the right of the cell's middle (its lane: oncoming cars
 /// pass side by side), each pedestrian a square on its crossing.
-fn draw_road_users(img: &mut Picture, world: &World, ws: &WorldState) {
-    let t = FRAME_TILE as i64;
+fn draw_road_users(img: &mut Picture, world: &World, ws: &WorldState, t: i64) {
     for (pos, heading) in world.car_poses(ws) {
-        let (x0, y0) = cell_xy(pos);
+        let (x0, y0) = cell_xy_at(pos, t as u32);
         let (ry, rx) = heading.right();
         let shift = t / 6;
         draw_arrow(
@@ -434,7 +481,7 @@ fn draw_road_users(img: &mut Picture, world: &World, ws: &WorldState) {
         );
     }
     for pos in world.pedestrian_cells(ws) {
-        let (x0, y0) = cell_xy(pos);
+        let (x0, y0) = cell_xy_at(pos, t as u32);
         let (a, b) = (t * 3 / 8, t * 5 / 8);
         fill_rect(img, x0 + a - 1, y0 + a - 1, x0 + b + 1, y0 + b + 1, OUTLINE);
         fill_rect(img, x0 + a, y0 + a, x0 + b, y0 + b, PEDESTRIAN_COLOUR);
@@ -442,9 +489,7 @@ fn draw_road_users(img: &mut Picture, world: &World, ws: &WorldState) {
 }
 
 /// The agent: an arrow-head pointing along its heading, outlined.
-fn draw_agent(img: &mut Picture, pos: glance_world::Pos, heading: Heading) {
-    let t = FRAME_TILE as i64;
-    let (x0, y0) = cell_xy(pos);
+fn draw_agent(img: &mut Picture, (x0, y0): (i64, i64), heading: Heading, t: i64) {
     draw_arrow(
         img,
         (x0 + t / 2, y0 + t / 2),
@@ -511,6 +556,30 @@ fn outline_rect(img: &mut Picture, x0: i64, y0: i64, x1: i64, y1: i64, width: i6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The built-in maps are small: drawn at the full tile.
+    fn cell_xy(pos: glance_world::Pos) -> (i64, i64) {
+        cell_xy_at(pos, FRAME_TILE)
+    }
+
+    #[test]
+    fn cells_shrink_so_that_the_drawing_stays_within_its_side() {
+        assert_eq!(tile_for(20, 12), FRAME_TILE);
+        assert_eq!(tile_for(128, 128), FRAME_TILE);
+        assert_eq!(tile_for(129, 3), 31);
+        assert_eq!(tile_for(300, 10), 13);
+        assert_eq!(tile_for(512, 512), MIN_FRAME_TILE);
+        assert_eq!(tile_for(512, 512) * 512, MAX_DRAWING_SIDE);
+        for side in 1..=512 {
+            let t = tile_for(side, 1);
+            assert!(
+                t * side as u32 <= MAX_DRAWING_SIDE && t >= MIN_FRAME_TILE,
+                "{side}"
+            );
+        }
+        // Beyond 512 cells a side the smallest tile no longer fits: the drawing commands refuse.
+        assert_eq!(tile_for(5, 52_000), MIN_FRAME_TILE);
+    }
 
     fn world(name: &str) -> (Map, World) {
         let map = glance_world::builtin(name)

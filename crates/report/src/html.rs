@@ -20,7 +20,7 @@ use std::path::{Component, Path, PathBuf};
 
 use base64::Engine as _;
 use glance_core::config::{AttentionChoice, Config, LearnerKind};
-use glance_core::mapview::{self, Canvas, FRAME_TILE, Picture};
+use glance_core::mapview::{self, Canvas, Picture};
 use glance_core::qtable_file::read_qtable;
 use glance_core::readout::{check_rule, rule_table};
 use glance_core::replay::{AttentionMap, Episode, greedy_episodes};
@@ -279,11 +279,36 @@ pub fn replay_frames(dir: &Path, chosen: Option<&Path>) -> Result<ReplayFrames> 
     })
 }
 
-/// Refuse a replay whose frames would not fit in memory (see [`glance_core::limits::drawing`]).
+/// Refuse a replay that cannot be drawn, or whose recorded episode would not
+/// fit in memory (see [`glance_core::limits::drawing`]).
 fn drawable(setup: &Setup) -> Result<()> {
     let map = setup.world.map();
-    glance_core::limits::drawing(setup.config.episode_steps, map.width(), map.height())
-        .map_err(|e| ReportError::Refused(e.0))
+    glance_core::limits::drawing(
+        setup.config.episode_steps,
+        map.width(),
+        map.height(),
+        state_bytes(setup),
+    )
+    .map_err(|e| ReportError::Refused(e.0))
+}
+
+/// The memory one world state of `setup`'s episodes takes (as an episode starts).
+fn state_bytes(setup: &Setup) -> usize {
+    let mut rng = glance_core::setup::stream(setup.config.seed, glance_core::setup::STREAM_EVAL);
+    setup.world.reset(&mut rng).bytes()
+}
+
+/// The greedy episodes the attention maps observe: the run's evaluation
+/// episodes, at most [`ATTENTION_EPISODES`], and no more than fit in
+/// [`glance_core::limits::MAX_RECORDED_BYTES`] recorded (one at the least:
+/// [`drawable`] checked that one fits).
+fn attention_episodes(f: &Featured, setup: &Setup) -> usize {
+    let one = glance_core::limits::recorded_bytes(setup.config.episode_steps, state_bytes(setup));
+    let fit = (glance_core::limits::MAX_RECORDED_BYTES / one.max(1)) as usize;
+    f.config
+        .eval_episodes
+        .clamp(1, ATTENTION_EPISODES)
+        .min(fit.max(1))
 }
 
 fn check_dir(dir: &Path) -> Result<()> {
@@ -378,11 +403,7 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
         ));
     }
     if let Some((f, setup)) = &simulated {
-        let episodes = greedy_episodes(
-            setup,
-            &f.q,
-            f.config.eval_episodes.clamp(1, ATTENTION_EPISODES),
-        )?;
+        let episodes = greedy_episodes(setup, &f.q, attention_episodes(f, setup))?;
         let canvas = Canvas::new(setup.world.map());
         if let Some(first) = episodes.first() {
             sections.push((
@@ -637,7 +658,7 @@ fn replay_section(
         .lights()
         .iter()
         .map(|(pos, [red, green])| {
-            let (x, y) = mapview::cell_xy(*pos);
+            let (x, y) = canvas.cell_xy(*pos);
             Ok(serde_json::json!([x, y, png_uri(red)?, png_uri(green)?]))
         })
         .collect::<Result<_>>()?;
@@ -645,10 +666,10 @@ fn replay_section(
         .iter()
         .map(|fr| {
             let (pos, heading) = world.pose(fr.ws.pose);
-            let (x, y) = mapview::cell_xy(pos);
+            let (x, y) = canvas.cell_xy(pos);
             let (fy, fx) = heading.forward();
             let att = fr.attended.first().map(|loc| {
-                let (ax, ay) = mapview::cell_xy(world.cell_at(fr.ws.pose, loc));
+                let (ax, ay) = canvas.cell_xy(world.cell_at(fr.ws.pose, loc));
                 serde_json::json!([ax, ay])
             });
             let green: Vec<u8> = canvas
@@ -660,7 +681,7 @@ fn replay_section(
                 .collect();
             serde_json::json!({
                 "agent": [x, y, fx, fy],
-                "fov": mapview::fov_rect(world, fr.ws.pose),
+                "fov": canvas.fov_rect(world, fr.ws.pose),
                 "att": att,
                 "lights": green,
                 "caption": replay::caption(fr, steps),
@@ -671,7 +692,7 @@ fn replay_section(
     let (w, h) = canvas.base().dimensions();
     let colour = |c: mapview::Rgb| format!("rgb({},{},{})", c[0], c[1], c[2]);
     let data = serde_json::json!({
-        "tile": FRAME_TILE,
+        "tile": canvas.tile(),
         "width": w,
         "height": h,
         "steps": steps,
@@ -709,7 +730,7 @@ fn attention_section(
     let m = AttentionMap::of(world, episodes);
     let base = png_uri(canvas.base())?;
     let (w, h) = canvas.base().dimensions();
-    let t = FRAME_TILE as i64;
+    let t = canvas.tile() as i64;
     let heat = |counts: &BTreeMap<glance_world::Pos, u64>,
                 label: &dyn Fn(glance_world::Pos, u64) -> (String, String)| {
         let max = counts.values().copied().max().unwrap_or(1).max(1) as f64;
@@ -717,7 +738,7 @@ fn attention_section(
             "<svg class=\"heat\" viewBox=\"0 0 {w} {h}\" width=\"{w}\" height=\"{h}\" xmlns=\"http://www.w3.org/2000/svg\"><image href=\"{base}\" width=\"{w}\" height=\"{h}\"/><rect width=\"{w}\" height=\"{h}\" fill=\"#000\" opacity=\"0.35\"/>"
         );
         for (&pos, &n) in counts {
-            let (x, y) = mapview::cell_xy(pos);
+            let (x, y) = canvas.cell_xy(pos);
             let v = n as f64 / max;
             let (tip, text) = label(pos, n);
             let _ = write!(

@@ -75,20 +75,37 @@ pub fn caption(f: &Frame, steps: usize) -> String {
 /// Height of the caption strip under each GIF frame.
 const CAPTION_PX: u32 = 28;
 
+/// Frames the GIF's palette is learnt from, spread over the episode.
+const PALETTE_FRAMES: usize = 8;
+
 /// Write `frames` as an animated GIF (`delay_ms` a frame, looping), each
 /// frame the top-down map with a caption strip. One palette serves every
-/// frame, so colours do not flicker.
+/// frame, so colours do not flicker. Frames are drawn one at a time (a few
+/// sampled first for the palette): memory holds two frames, not the episode's.
+/// A frame's pixels that are as they were in the previous frame keep their
+/// palette index without a look-up, so a frame costs about what changed.
 pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) -> Result<()> {
     let canvas = Canvas::new(world.map());
     let steps = frames.len().saturating_sub(1);
-    let images: Vec<image::RgbImage> = frames
-        .iter()
-        .map(|f| with_caption(&canvas.frame(world, &f.ws, f.attended), &caption(f, steps)))
-        .collect::<Result<_>>()?;
-    let Some(first) = images.first() else {
+    let draw =
+        |f: &Frame| with_caption(&canvas.frame(world, &f.ws, f.attended), &caption(f, steps));
+    if frames.is_empty() {
         bail!("{}: an episode without frames", path.display());
-    };
-    let (w, h) = first.dimensions();
+    }
+    let step = (frames.len() / PALETTE_FRAMES).max(1);
+    // The palette is learnt from a sample of some frames' pixels.
+    let mut sample = Vec::new();
+    let mut size = (0, 0);
+    for f in frames.iter().step_by(step) {
+        let img = draw(f)?;
+        size = img.dimensions();
+        // Every third pixel, or fewer on a large map: at most about a million a frame.
+        let stride = (img.pixels().len() >> 20).max(3);
+        for px in img.pixels().step_by(stride) {
+            sample.extend_from_slice(&[px.0[0], px.0[1], px.0[2], 255]);
+        }
+    }
+    let (w, h) = size;
     let (w16, h16) = (u16::try_from(w), u16::try_from(h));
     let (Ok(w16), Ok(h16)) = (w16, h16) else {
         bail!(
@@ -96,15 +113,9 @@ pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) ->
             path.display()
         );
     };
-    // The palette is learnt from a sample of every frame's pixels.
-    let mut sample = Vec::new();
-    for img in images.iter().step_by((images.len() / 8).max(1)) {
-        for px in img.pixels().step_by(3) {
-            sample.extend_from_slice(&[px.0[0], px.0[1], px.0[2], 255]);
-        }
-    }
     // 255 colours; index 255 is transparent: a pixel unchanged since the previous frame.
     let quant = color_quant::NeuQuant::new(10, 255, &sample);
+    drop(sample);
     let mut palette = quant.color_map_rgb();
     palette.extend_from_slice(&[0, 0, 0]);
     const CLEAR: u8 = 255;
@@ -116,15 +127,25 @@ pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) ->
         enc.set_repeat(gif::Repeat::Infinite)
             .map_err(std::io::Error::other)?;
         let mut previous: Option<Vec<u8>> = None;
-        for img in &images {
-            let indexed: Vec<u8> = img
-                .pixels()
-                .map(|p| {
-                    *cache
-                        .entry(p.0)
-                        .or_insert_with(|| quant.index_of(&[p.0[0], p.0[1], p.0[2], 255]) as u8)
-                })
-                .collect();
+        let mut previous_rgb: Option<image::RgbImage> = None;
+        for f in frames {
+            let img = draw(f).map_err(std::io::Error::other)?;
+            let mut index = |p: &image::Rgb<u8>| {
+                *cache
+                    .entry(p.0)
+                    .or_insert_with(|| quant.index_of(&[p.0[0], p.0[1], p.0[2], 255]) as u8)
+            };
+            // A pixel as it was in the previous frame keeps its index (most do).
+            let indexed: Vec<u8> = match (&previous_rgb, &previous) {
+                (Some(rgb), Some(prev)) => img
+                    .pixels()
+                    .zip(rgb.pixels())
+                    .zip(prev)
+                    .map(|((p, q), &i)| if p == q { i } else { index(p) })
+                    .collect(),
+                _ => img.pixels().map(&mut index).collect(),
+            };
+            previous_rgb = Some(img);
             // Only the rectangle that changed is stored, its unchanged pixels transparent.
             let (x0, y0, x1, y1) = match &previous {
                 None => (0, 0, w, h),

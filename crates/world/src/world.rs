@@ -67,6 +67,21 @@ pub struct WorldState {
     pub road_users: Option<Box<RoadUsers>>,
 }
 
+impl WorldState {
+    /// The memory one copy of this state takes, in bytes (itself and what it
+    /// holds): what a recorded episode keeps per step.
+    pub fn bytes(&self) -> usize {
+        let users = self.road_users.as_ref().map_or(0, |u| {
+            std::mem::size_of::<RoadUsers>()
+                + u.cars.len() * std::mem::size_of::<Car>()
+                + u.pedestrians.len() * 8
+                + u.leaving.len() * 4
+                + u.slots.len()
+        });
+        std::mem::size_of::<WorldState>() + self.phase.len() + self.next_flip.len() * 8 + users
+    }
+}
+
 impl World {
     /// Compile a checked map. `light_flip_p` is the probability that each phase
     /// flips after each motor action. The road users are the map's own (its

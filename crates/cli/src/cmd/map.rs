@@ -39,7 +39,7 @@ pub fn run(command: MapCommand) -> Result<()> {
                 "legend: # building  . road  S start  arrows: traffic lights, pointing the way of the traffic they govern"
             );
             if let Some(path) = png {
-                glance_core::limits::drawing(0, map.width(), map.height())
+                glance_core::limits::drawing(0, map.width(), map.height(), 0)
                     .map_err(|e| anyhow::anyhow!("--png {}: {e}", path.display()))?;
                 glance_report::images::write_picture_png(&mapview::render_map(&map), &path)?;
                 println!("wrote {}", path.display());
