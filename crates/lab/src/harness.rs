@@ -14,7 +14,7 @@ use glance_world::{Map, Motor, World};
 pub type Target = fn(&[u8]);
 
 /// The readers that take outside data, by the name of their fuzz target.
-pub const TARGETS: [(&str, Target); 7] = [
+pub const TARGETS: [(&str, Target); 8] = [
     ("map", map),
     ("rules", rules),
     ("config", config),
@@ -22,6 +22,7 @@ pub const TARGETS: [(&str, Target); 7] = [
     ("qtable", qtable),
     ("image", image),
     ("folder", folder),
+    ("sweep", sweep),
 ];
 
 /// A map file; a valid one is compiled and driven for a few steps.
@@ -111,5 +112,23 @@ pub fn folder(data: &[u8]) {
             let _ = toml::to_string(&m);
         }
         let _ = crate::folder::Holder::parse(text);
+    }
+}
+
+/// A sweep file; a valid one is split into its runs and shards, and its
+/// folder names made, as `glance sweep` does before it runs anything.
+pub fn sweep(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data)
+        && let Ok(s) = crate::sweep::Sweep::parse("fuzz.toml", text)
+    {
+        let arms = s.run_arms();
+        let shard = crate::sweep::Shard {
+            index: 1,
+            count: 1 + data.len() % 7,
+        };
+        assert!(s.shard_arms(shard).len() <= arms.len());
+        let names: std::collections::HashSet<String> =
+            (0..s.points.len()).map(|i| s.label(i)).collect();
+        assert_eq!(names.len(), s.points.len(), "two points share a folder");
     }
 }
