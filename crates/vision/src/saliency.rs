@@ -856,9 +856,8 @@ pub fn aoi(winner: (f32, f32), size: usize, within: Rect) -> Rect {
 /// |C(c) − S(s)| into `out`, the surround sampled at the centre's pixels
 /// (proportional position, so that rounding of odd sides never reads outside
 /// the surround); with `signed`, C(c) − S(s) instead. Returns the largest
-/// value of `out`, or with `signed` the largest of C − S and of S − C, each
-/// row's taken while it is in cache (N(·) needs them, and so does not scan
-/// the maps for them again).
+/// value of `out`, or with `signed` the largest of C − S and of S − C (N(·)
+/// needs them, and so does not scan the maps for them again).
 #[inline(always)]
 fn across_scale(
     centre: &Map,
@@ -867,7 +866,6 @@ fn across_scale(
     signed: bool,
     scratch: &mut Vec<f32>,
 ) -> [f32; 2] {
-    let mut top = [f32::NEG_INFINITY; 2];
     let (w, h) = (centre.width, centre.height);
     let (sw, sh) = (surround.width, surround.height);
     out.reshape(w, h);
@@ -876,16 +874,15 @@ fn across_scale(
     for y in 0..h {
         let sy = (y * sh / h).min(sh - 1);
         if sy != last {
-            // The surround row stretched to the centre's width: sx = ⌊x·sw/w⌋.
+            // The surround row stretched to the centre's width: column x
+            // takes surround column ⌊x·sw/w⌋ (< sw), so surround column s
+            // fills x ∈ [⌈s·w/sw⌉, ⌈(s + 1)·w/sw⌉).
             let srow = &surround.data[sy * sw..(sy + 1) * sw];
-            let (mut sx, mut num) = (0usize, 0usize);
-            for u in up.iter_mut() {
-                *u = srow[sx.min(sw - 1)];
-                num += sw;
-                while num >= w {
-                    num -= w;
-                    sx += 1;
-                }
+            let mut x0 = 0;
+            for (s, &v) in srow.iter().enumerate() {
+                let x1 = ((s + 1) * w).div_ceil(sw).min(w);
+                up[x0..x1].fill(v);
+                x0 = x1;
             }
             last = sy;
         }
@@ -896,16 +893,19 @@ fn across_scale(
             for x in 0..w {
                 o[x] = c[x] - up[x];
             }
-            top[0] = fmax(max_of(o), top[0]);
-            top[1] = fmax(-min_of(o), top[1]);
         } else {
             for x in 0..w {
                 o[x] = (c[x] - up[x]).abs();
             }
-            top[0] = fmax(max_of(o), top[0]);
         }
     }
-    top
+    // The maxima over the whole map once it is made (one reduction, not one
+    // per row; the maps are small enough to be still in cache).
+    if signed {
+        [max_of(&out.data), -min_of(&out.data)]
+    } else {
+        [max_of(&out.data), f32::NEG_INFINITY]
+    }
 }
 
 /// max(0, sign · m) into `out`.
