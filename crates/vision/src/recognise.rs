@@ -273,7 +273,7 @@ impl Layout {
     pub fn train(samples: &[(Vec<f32>, u8)], iterations: usize) -> Layout {
         let samples: Vec<(Vec<f32>, u8)> = samples
             .iter()
-            .map(|(x, bits)| (x.iter().map(|&v| log_feature(v)).collect(), *bits))
+            .map(|(x, bits)| (log_features(x), *bits))
             .collect();
         let samples = &samples[..];
         let d = samples.first().map_or(0, |s| s.0.len());
@@ -336,7 +336,25 @@ impl Layout {
 
     /// The six occupancy bits read from a GIST vector, `FL` most significant.
     pub fn occupancy(&self, gist: &[f32]) -> u8 {
-        let x: Vec<f32> = gist.iter().map(|&v| log_feature(v)).collect();
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: the processor has AVX2 (checked at run time just now).
+            return unsafe { self.occupancy_avx2(gist) };
+        }
+        self.occupancy_of(gist)
+    }
+
+    /// [`Layout::occupancy`] compiled for AVX2 (see [`crate::simd`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occupancy_avx2(&self, gist: &[f32]) -> u8 {
+        self.occupancy_of(gist)
+    }
+
+    /// The body of [`Layout::occupancy`].
+    #[inline(always)]
+    fn occupancy_of(&self, gist: &[f32]) -> u8 {
+        let x = log_features(gist);
         let mut out = 0u8;
         for w in &self.weights {
             let d = w.len() - 1;
@@ -350,13 +368,131 @@ impl Layout {
 /// Scale below which the layout reader's compression is linear.
 const LOG_SCALE: f32 = 1e-4;
 
-/// A GIST number as the layout reader sees it: its logarithm, so that the
-/// regressions weigh ratios of Gabor amplitudes (a road's weak texture against
-/// a façade's) rather than their differences, which the brightest tiles dominate.
-fn log_feature(v: f32) -> f32 {
-    (v / LOG_SCALE).asinh()
+/// The GIST numbers as the layout reader sees them: asinh(v / 10⁻⁴), their
+/// logarithm above 10⁻⁴, so that the regressions weigh ratios of Gabor
+/// amplitudes (a road's weak texture against a façade's) rather than their
+/// differences, which the brightest tiles dominate.
+///
+/// Computed here rather than by `f32::asinh`, which calls the C library's
+/// `log1pf` and `hypotf` once per number (a tenth of a visual step's time),
+/// and whose last bits differ between C libraries: four numbers at a time in
+/// f64, asinh a = ln(a + √(a² + 1)) with the logarithm from the exponent and
+/// 2 atanh((m − 1)/(m + 1)) for the mantissa m ∈ [√½, √2) (a series to s¹¹,
+/// relative error below 10⁻¹⁰), and asinh a = a below 10⁻⁴ (relative error
+/// below 2·10⁻⁹), then rounded to f32. Plain arithmetic, no fused
+/// multiply–add: the same bits on every x86-64 processor and build (a test
+/// holds it within 2 ulp of `f32::asinh`, and checks that it is odd).
+#[inline(always)]
+pub(crate) fn log_features(v: &[f32]) -> Vec<f32> {
+    let mut out = vec![0.0f32; v.len()];
+    let chunks = out.chunks_exact_mut(4).zip(v.chunks_exact(4));
+    for (o, x) in chunks {
+        let mut a = [0.0f64; 4];
+        for j in 0..4 {
+            a[j] = x[j] as f64 * (1.0 / LOG_SCALE as f64);
+        }
+        let r = asinh4(a);
+        for j in 0..4 {
+            o[j] = r[j] as f32;
+        }
+    }
+    let done = v.len() / 4 * 4;
+    for (o, x) in out[done..].iter_mut().zip(&v[done..]) {
+        let mut a = [0.0f64; 4];
+        a[0] = *x as f64 * (1.0 / LOG_SCALE as f64);
+        *o = asinh4(a)[0] as f32;
+    }
+    out
+}
+
+/// asinh of four finite numbers (see [`log_features`]); a non-finite one
+/// goes to `f64::asinh`.
+#[inline(always)]
+fn asinh4(x: [f64; 4]) -> [f64; 4] {
+    const SQRT_2: f64 = std::f64::consts::SQRT_2;
+    const LN_2: f64 = std::f64::consts::LN_2;
+    // 2⁵², whose bit pattern turns a small integer or-ed into its mantissa
+    // into that integer plus 2⁵² (an integer-to-float conversion that
+    // vectorises).
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    let mut out = [0.0f64; 4];
+    let mut odd = false;
+    for j in 0..4 {
+        odd |= !x[j].is_finite();
+        let a = x[j].abs();
+        // t ≥ 1, so its sign bit is 0 and its biased exponent is bits >> 52.
+        let t = a + (a * a + 1.0).sqrt();
+        let bits = t.to_bits();
+        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let exp = f64::from_bits(TWO52.to_bits() | (bits >> 52)) - TWO52 - 1023.0;
+        // m ∈ [1, 2); above √2 halve it and count one more power of two.
+        let big = m > SQRT_2;
+        let m = if big { 0.5 * m } else { m };
+        let exp = if big { exp + 1.0 } else { exp };
+        let s = (m - 1.0) / (m + 1.0);
+        let z = s * s;
+        let series = 1.0
+            + z * (1.0 / 3.0
+                + z * (1.0 / 5.0 + z * (1.0 / 7.0 + z * (1.0 / 9.0 + z * (1.0 / 11.0)))));
+        let ln = exp * LN_2 + 2.0 * s * series;
+        let r = if a < 1e-4 { a } else { ln };
+        out[j] = if x[j] < 0.0 { -r } else { r };
+    }
+    if odd {
+        for j in 0..4 {
+            if !x[j].is_finite() {
+                out[j] = x[j].asinh();
+            }
+        }
+    }
+    out
 }
 
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Units in the last place between two f32 of the same sign.
+    fn ulps(a: f32, b: f32) -> u32 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
+    }
+
+    #[test]
+    fn the_layout_readers_asinh_is_within_two_ulp_of_the_c_librarys() {
+        // GIST numbers from 0 to far beyond any map's range, 40 per decade,
+        // and a pseudo-random spread; odd lengths exercise the tail.
+        let mut v = vec![0.0f32];
+        for k in -480..=320 {
+            v.push(10f32.powf(k as f32 / 40.0));
+        }
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..20_001 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            v.push((s >> 40) as f32 / (1u64 << 24) as f32 * 2.0);
+        }
+        let fast = log_features(&v);
+        let mut worst = 0;
+        for (x, f) in v.iter().zip(&fast) {
+            let slow = (x / LOG_SCALE).asinh();
+            worst = worst.max(ulps(*f, slow));
+            assert!(ulps(*f, slow) <= 2, "asinh({x} / 1e-4): {f} against {slow}");
+        }
+        println!("largest difference: {worst} ulp over {} numbers", v.len());
+        // Odd, and the non-finite ones as the library has them.
+        let neg: Vec<f32> = v.iter().map(|x| -x).collect();
+        for (a, b) in log_features(&neg).iter().zip(&fast) {
+            assert_eq!(*a, -*b);
+        }
+        let odd = log_features(&[f32::INFINITY, f32::NEG_INFINITY, f32::NAN, 1.0, 3.0]);
+        assert_eq!(odd[..2], [f32::INFINITY, f32::NEG_INFINITY]);
+        assert!(odd[2].is_nan());
+        // A non-finite number leaves the others of its chunk of four alone.
+        assert_eq!(odd[3..], [log_features(&[1.0])[0], log_features(&[3.0])[0]]);
+    }
 }
