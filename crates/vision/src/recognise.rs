@@ -405,8 +405,9 @@ pub(crate) fn log_features(v: &[f32]) -> Vec<f32> {
     out
 }
 
-/// asinh of four finite numbers (see [`log_features`]); a non-finite one
-/// goes to `f64::asinh`.
+/// asinh of four numbers (see [`log_features`]), stage by stage over the
+/// four lanes, so that the compiler vectorises each stage (a lane loop with
+/// the whole formula in it stayed scalar).
 #[inline(always)]
 fn asinh4(x: [f64; 4]) -> [f64; 4] {
     const SQRT_2: f64 = std::f64::consts::SQRT_2;
@@ -415,35 +416,37 @@ fn asinh4(x: [f64; 4]) -> [f64; 4] {
     // into that integer plus 2⁵² (an integer-to-float conversion that
     // vectorises).
     const TWO52: f64 = 4_503_599_627_370_496.0;
-    let mut out = [0.0f64; 4];
-    let mut odd = false;
+    let a = x.map(f64::abs);
+    // t = a + √(a² + 1) ≥ 1, so its sign bit is 0 and its biased exponent
+    // is bits >> 52.
+    let mut t = [0.0f64; 4];
     for j in 0..4 {
-        odd |= !x[j].is_finite();
-        let a = x[j].abs();
-        // t ≥ 1, so its sign bit is 0 and its biased exponent is bits >> 52.
-        let t = a + (a * a + 1.0).sqrt();
-        let bits = t.to_bits();
-        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-        let exp = f64::from_bits(TWO52.to_bits() | (bits >> 52)) - TWO52 - 1023.0;
-        // m ∈ [1, 2); above √2 halve it and count one more power of two.
-        let big = m > SQRT_2;
-        let m = if big { 0.5 * m } else { m };
-        let exp = if big { exp + 1.0 } else { exp };
-        let s = (m - 1.0) / (m + 1.0);
+        t[j] = a[j] + (a[j] * a[j] + 1.0).sqrt();
+    }
+    let (mut m, mut e) = ([0.0f64; 4], [0.0f64; 4]);
+    for j in 0..4 {
+        let bits = t[j].to_bits();
+        m[j] = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        e[j] = f64::from_bits(TWO52.to_bits() | (bits >> 52)) - TWO52 - 1023.0;
+    }
+    // m ∈ [1, 2); above √2 halve it and count one more power of two.
+    for j in 0..4 {
+        let big = m[j] > SQRT_2;
+        m[j] = if big { 0.5 * m[j] } else { m[j] };
+        e[j] = if big { e[j] + 1.0 } else { e[j] };
+    }
+    let mut out = [0.0f64; 4];
+    for j in 0..4 {
+        let s = (m[j] - 1.0) / (m[j] + 1.0);
         let z = s * s;
         let series = 1.0
             + z * (1.0 / 3.0
                 + z * (1.0 / 5.0 + z * (1.0 / 7.0 + z * (1.0 / 9.0 + z * (1.0 / 11.0)))));
-        let ln = exp * LN_2 + 2.0 * s * series;
-        let r = if a < 1e-4 { a } else { ln };
+        let ln = e[j] * LN_2 + 2.0 * s * series;
+        // Below 10⁻⁴ asinh a = a; ±∞ and NaN are their own asinh.
+        let r = if a[j] < 1e-4 { a[j] } else { ln };
+        let r = if a[j] < f64::INFINITY { r } else { a[j] };
         out[j] = if x[j] < 0.0 { -r } else { r };
-    }
-    if odd {
-        for j in 0..4 {
-            if !x[j].is_finite() {
-                out[j] = x[j].asinh();
-            }
-        }
     }
     out
 }
