@@ -381,7 +381,8 @@ const LOG_SCALE: f32 = 1e-4;
 /// relative error below 10⁻¹⁰), and asinh a = a below 10⁻⁴ (relative error
 /// below 2·10⁻⁹), then rounded to f32. Plain arithmetic, no fused
 /// multiply–add: the same bits on every x86-64 processor and build (a test
-/// holds it within 2 ulp of `f32::asinh`, and checks that it is odd).
+/// holds it within 2 ulp of `f32::asinh`, checks that it is odd, and that
+/// its AVX2 build gives the baseline's bits).
 #[inline(always)]
 pub(crate) fn log_features(v: &[f32]) -> Vec<f32> {
     let mut out = vec![0.0f32; v.len()];
@@ -480,6 +481,21 @@ mod tests {
             v.push((s >> 40) as f32 / (1u64 << 24) as f32 * 2.0);
         }
         let fast = log_features(&v);
+        // The AVX2 build (the one `Layout::occupancy` runs) gives the same bits.
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            #[target_feature(enable = "avx2")]
+            unsafe fn log_features_avx2(v: &[f32]) -> Vec<f32> {
+                log_features(v)
+            }
+            // SAFETY: the processor has AVX2 (checked just now).
+            let wide = unsafe { log_features_avx2(&v) };
+            assert!(
+                wide.iter()
+                    .zip(&fast)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+        }
         let mut worst = 0;
         for (x, f) in v.iter().zip(&fast) {
             let slow = (x / LOG_SCALE).asinh();
