@@ -255,3 +255,49 @@ def test_map_e_refuses_what_the_environments_cannot_perceive():
         glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20)
     env = glance_rl.DriveEnv(map="e", critic="traffic")
     env.reset(seed=1)
+
+
+def test_road_user_keys_put_cars_on_any_map_and_report_collisions():
+    # Unset, map c is the paper's world: no collision key in info.
+    env = glance_rl.DriveEnv(map="c", critic="traffic")
+    env.reset(seed=1)
+    assert "collision" not in env.step(0)[4]
+    assert env.unwrapped.config["cars"] is None
+    # cars=N on map c: cars drive, and driving blindly into them is a
+    # collision that earns collision_reward (the observation stays seven digits).
+    env = glance_rl.DriveEnv(map="c", critic="traffic", cars=20, collision_reward=-7.0,
+                             episode_steps=400)
+    assert env.unwrapped.config["cars"] == 20
+    env.reset(seed=3)
+    forward = glance_rl.encode_action("F", "N")
+    rng = np.random.default_rng(0)
+    collisions = 0
+    for _ in range(4000):
+        action = forward if rng.random() < 0.7 else int(rng.integers(28))
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert obs.shape == (7,)
+        if info["collision"]:
+            collisions += 1
+            assert reward == -7.0
+        if terminated or truncated:
+            env.reset()
+    assert collisions > 0
+    # The vector environment reports them per environment, with their mask.
+    vec = glance_rl.DriveVectorEnv(num_envs=3, map="c", critic="traffic", cars=5)
+    vec.reset(seed=1)
+    info = vec.step(np.zeros(3, dtype=np.int64))[4]
+    assert info["collision"].shape == (3,) and info["_collision"].all()
+    # Map e without its road users is the paper's world again, rule critic included.
+    glance_rl.DriveEnv(map="e", critic="rules", cars=0, pedestrian_p=0.0).reset(seed=1)
+
+
+def test_road_user_keys_the_map_cannot_hold_are_refused_by_name():
+    with pytest.raises(ValueError, match="cars = 100000: map c has"):
+        glance_rl.DriveEnv(map="c", critic="traffic", cars=100_000)
+    with pytest.raises(ValueError, match="pedestrian_p = 0.2: map c has no crossing"):
+        glance_rl.DriveEnv(map="c", critic="traffic", pedestrian_p=0.2)
+    with pytest.raises(ValueError, match="car_red_run_p = 1.5 is outside"):
+        glance_rl.DriveEnv(map="e", critic="traffic", car_red_run_p=1.5)
+    # With cars on it the rule critic is refused, as on map e.
+    with pytest.raises(ValueError, match="road users"):
+        glance_rl.DriveEnv(map="c", critic="rules", cars=3)
