@@ -4,7 +4,7 @@
 //! it did: run folders ([`folder`], [`files`], [`session`]: checkpoints,
 //! resume, the data files), arms in parallel ([`pool`]), statistics over
 //! seeds ([`stats`]), one module per experiment ([`reproduce`], [`learners`],
-//! [`transfer`], [`bottleneck`], [`road_users`], [`visual`], [`search`]) with its own
+//! [`transfer`], [`bottleneck`], [`road_users`], [`emergence`], [`visual`], [`search`]) with its own
 //! settings, sweeps ([`sweep`]) and perceptual aliasing ([`aliasing`]).
 //!
 //! It writes data (CSV, JSON, TOML) and never renders: the report crate
@@ -31,6 +31,7 @@ mod error;
 
 pub mod aliasing;
 pub mod bottleneck;
+pub mod emergence;
 pub mod experiment;
 pub mod files;
 pub mod folder;

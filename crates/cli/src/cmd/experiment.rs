@@ -1,4 +1,4 @@
-//! `glance experiment learners|transfer|bottleneck|road-users`: experiments beyond the paper.
+//! `glance experiment learners|transfer|bottleneck|road-users|emergence`: experiments beyond the paper.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,7 +8,7 @@ use clap::Subcommand;
 use glance_core::config::Config;
 use glance_core::setup::load_map;
 use glance_lab::pool::Ended;
-use glance_lab::{bottleneck, learners, road_users, transfer};
+use glance_lab::{bottleneck, emergence, learners, road_users, transfer};
 use glance_report::experiments as report;
 
 use super::reproduce::start_or_resume;
@@ -101,6 +101,51 @@ pub enum Which {
         )]
         ks: Vec<usize>,
     },
+    /// When does Table 2's anticipatory attention emerge from consequences alone? Learner × step size × episodes (× stop_reward, light_flip_p, attention_reward) × seeds under the traffic critic, each greedy policy checked against Table 2 and the exact solver.
+    #[command(
+        mut_arg("out", |a| a.help("Output folder [default: glance-experiments/emergence]")),
+        mut_arg("seeds", |a| a.help("Seeds per cell of the grid").default_value("5")),
+        mut_arg("episodes", |a| a.long("base-episodes").hide(true)),
+        mut_arg("light_flip_p", |a| a.help("Probability that each light phase flips after each step (for every cell; --light-flip-ps sweeps it)"))
+    )]
+    Emergence {
+        #[command(flatten)]
+        args: ExperimentArgs,
+        /// The learners, comma-separated (any of q-learning, sarsa, expected-sarsa, double-q, q-lambda, dyna-q, prioritized-sweeping).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "q-learning,double-q,q-lambda,dyna-q,prioritized-sweeping",
+            conflicts_with = "resume"
+        )]
+        learners: Vec<String>,
+        /// The step sizes, comma-separated: a number is a constant α, 1/n^W the per-pair schedule α = 1/n^ω with ω = W.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0.3,0.1,0.03,0.01",
+            conflicts_with = "resume"
+        )]
+        alphas: Vec<String>,
+        /// The learning budgets (episodes), comma-separated.
+        #[arg(
+            long = "episodes",
+            value_name = "E",
+            value_delimiter = ',',
+            default_value = "2000,5000",
+            conflicts_with = "resume"
+        )]
+        budgets: Vec<usize>,
+        /// An extra axis: values of stop_reward, comma-separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "resume")]
+        stop_rewards: Vec<f64>,
+        /// An extra axis: values of light_flip_p, comma-separated.
+        #[arg(long, value_delimiter = ',', conflicts_with_all = ["resume", "light_flip_p"])]
+        light_flip_ps: Vec<f64>,
+        /// An extra axis: values of attention_reward, comma-separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "resume")]
+        attention_rewards: Vec<f64>,
+    },
 }
 
 /// The default folder of experiment `name`.
@@ -160,7 +205,79 @@ pub fn run(which: Which) -> Result<ExitCode> {
             run_bottleneck(args, settings)
         }
         Which::RoadUsers { args, ks } => run_road_users(args, road_users::Settings { ks }),
+        Which::Emergence {
+            args,
+            learners,
+            alphas,
+            budgets,
+            stop_rewards,
+            light_flip_ps,
+            attention_rewards,
+        } => run_emergence(
+            args,
+            emergence::Settings {
+                learners,
+                alphas,
+                episodes: budgets,
+                stop_rewards,
+                light_flip_ps,
+                attention_rewards,
+            },
+        ),
     }
+}
+
+fn run_emergence(args: ExperimentArgs, settings: emergence::Settings) -> Result<ExitCode> {
+    if args.common.episodes.is_some() {
+        bail!("--base-episodes: the emergence grid sets the episodes of each cell; give them with --episodes E1,E2,…");
+    }
+    let (options, settings, _folder) = start_or_resume(
+        "experiment emergence",
+        "emergence",
+        &args,
+        &emergence::defaults(),
+        settings,
+        |base, s| s.plan(base).map(|_| ()).map_err(Into::into),
+        &[],
+        folder("emergence"),
+    )?;
+    let out = options.out.clone();
+    let started = std::time::Instant::now();
+    let plan = settings.plan(&options.base)?;
+    if !args.quiet {
+        eprintln!(
+            "emergence: solving {} setting{} exactly, then {} cells × {} seeds…",
+            plan.extras.len(),
+            if plan.extras.len() == 1 { "" } else { "s" },
+            plan.cells().len(),
+            options.seeds
+        );
+    }
+    let pb = bar(plan.total_episodes(options.seeds), args.quiet, "emergence");
+    let ended = emergence::emergence(options, plan, &STOP, &|n| pb.inc(n));
+    pb.finish_and_clear();
+    let e = match ended? {
+        Ended::Done(e) => e,
+        Ended::Interrupted { finished, total } => {
+            return finish(
+                "emergence",
+                &out,
+                started,
+                Ended::Interrupted { finished, total },
+                "",
+            );
+        }
+    };
+    e.write()?;
+    report::emergence::write(&e)?;
+    glance_report::html::write(&out, e.first_run().as_deref())?;
+    finish(
+        "emergence",
+        &out,
+        started,
+        Ended::Done(report::emergence::terminal(&e)),
+        "report.md, report.html, emergence.csv, summary.csv, solver.csv, heatmap-rule1.png, heatmap-rule2.png, heatmap-value.png",
+    )
 }
 
 fn run_road_users(args: ExperimentArgs, settings: road_users::Settings) -> Result<ExitCode> {

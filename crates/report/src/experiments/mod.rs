@@ -3,6 +3,7 @@
 //! terminal and the page render alike.
 
 pub mod bottleneck;
+pub mod emergence;
 pub mod learners;
 pub mod reproduce;
 pub mod road_users;
