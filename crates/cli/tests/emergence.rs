@@ -22,12 +22,7 @@ fn read(dir: &Path, f: &str) -> String {
 /// A CSV file as its header and rows of named fields.
 fn table(text: &str) -> (Vec<String>, Vec<BTreeMap<String, String>>) {
     let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(String::from)
-        .collect();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines
         .map(|l| {
             let fields: Vec<&str> = l.split(',').collect();
@@ -114,10 +109,7 @@ fn a_tiny_grid_writes_its_rows_and_its_summary_agrees_with_them() {
         let dir = out
             .join("runs")
             .join(&r["learner"])
-            .join(format!(
-                "alpha={}",
-                r["alpha"].replace("1/n^", "per-pair-")
-            ))
+            .join(format!("alpha={}", r["alpha"].replace("1/n^", "per-pair-")))
             .join(format!("episodes={}", r["episodes"]))
             .join(format!("stop_reward={}", r["stop_reward"]))
             .join(format!("seed-{:03}", r["seed"].parse::<u64>().unwrap()));
@@ -178,7 +170,10 @@ fn a_tiny_grid_writes_its_rows_and_its_summary_agrees_with_them() {
                 frac(col)
             );
         }
-        let no_red = mine.iter().filter(|r| num(r, "eval_red_lights") == 0.0).count();
+        let no_red = mine
+            .iter()
+            .filter(|r| num(r, "eval_red_lights") == 0.0)
+            .count();
         assert!((num(c, "no_red_light") - no_red as f64 / 3.0).abs() < 1e-12);
         let mean = frac("fraction_of_memoryless");
         assert!((num(c, "fraction_of_memoryless_mean") - mean).abs() < 1e-9);
@@ -197,7 +192,10 @@ fn a_tiny_grid_writes_its_rows_and_its_summary_agrees_with_them() {
     assert!(report.starts_with("# Emergence"), "{report}");
     assert!(report.contains("![fraction of seeds whose greedy 0001019 attends FR"));
     let page = read(&out, "report.html");
-    assert!(page.contains("heatmap-rule2"), "the page shows the heat maps");
+    assert!(
+        page.contains("heatmap-rule2"),
+        "the page shows the heat maps"
+    );
 }
 
 #[test]
@@ -211,7 +209,10 @@ fn emergence_refuses_bad_axes_naming_the_flag() {
     let e = run(&["--alphas", "0.1,2"]);
     assert!(e.contains("--alphas: `2` is not a step size"), "{e}");
     let e = run(&["--learners", "q-learning,monte-carlo"]);
-    assert!(e.contains("--learners: unknown learner `monte-carlo`"), "{e}");
+    assert!(
+        e.contains("--learners: unknown learner `monte-carlo`"),
+        "{e}"
+    );
     let e = run(&["--episodes", "0"]);
     assert!(e.contains("--episodes: 0"), "{e}");
     let e = run(&["--light-flip-ps", "0.1,1.5"]);
@@ -246,8 +247,15 @@ fn a_grid_stopped_half_way_resumes_to_the_same_bytes() {
     };
     let start = |out: &Path| {
         std::fs::create_dir_all(out).unwrap();
-        experiment::start("emergence", base.clone(), 2, out.to_path_buf(), Some(2), &settings)
-            .unwrap()
+        experiment::start(
+            "emergence",
+            base.clone(),
+            2,
+            out.to_path_buf(),
+            Some(2),
+            &settings,
+        )
+        .unwrap()
     };
     let (cut, whole) = (tmp.path().join("cut"), tmp.path().join("whole"));
     let plan = settings.plan(&base).unwrap();

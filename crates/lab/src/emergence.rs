@@ -50,7 +50,7 @@ pub const DEFAULT_ALPHAS: [&str; 4] = ["0.3", "0.1", "0.03", "0.01"];
 pub const DEFAULT_EPISODES: [usize; 2] = [2000, 5000];
 
 /// The default seeds per cell of the grid.
-pub const DEFAULT_SEEDS: usize = 5;
+pub const DEFAULT_SEEDS: usize = 10;
 
 /// A share of the solver's memoryless value that counts as reaching it (issue 12, item 6).
 pub const VALUE_TARGET: f64 = 0.95;
@@ -305,7 +305,11 @@ impl Settings {
                 bail!("{flag}: {v} is not a finite number");
             }
         }
-        if let Some(p) = self.light_flip_ps.iter().find(|p| !(0.0..=1.0).contains(*p)) {
+        if let Some(p) = self
+            .light_flip_ps
+            .iter()
+            .find(|p| !(0.0..=1.0).contains(*p))
+        {
             bail!("--light-flip-ps: {p} is outside [0, 1]");
         }
         if base.critic != CriticKind::Traffic || base.attention != AttentionChoice::Learned {
@@ -557,7 +561,8 @@ pub fn truths(base: &Config, plan: &Plan, jobs: Option<usize>) -> Result<Vec<Tru
                 let mut c = base.clone();
                 extra.apply(&mut c);
                 let setup = Setup::new(c)?;
-                let model = Model::of_setup(&setup).map_err(|e| LabError::Refused(e.to_string()))?;
+                let model =
+                    Model::of_setup(&setup).map_err(|e| LabError::Refused(e.to_string()))?;
                 let solution = solve(&model);
                 Ok(Truth {
                     extra,
@@ -648,8 +653,8 @@ pub fn emergence(
     };
     let outcomes: Vec<Result<Option<Row>>> = pool(options.jobs)?.install(|| {
         todo.par_iter()
-            .map(|(cell, setup, dir)| {
-                match run_in_dir(setup, dir, session, stop, progress)? {
+            .map(
+                |(cell, setup, dir)| match run_in_dir(setup, dir, session, stop, progress)? {
                     Outcome::Finished(f) => {
                         let run = match f {
                             Finished::Trained(r) | Finished::Read(r) => r,
@@ -660,8 +665,8 @@ pub fn emergence(
                         row_of(&run, *cell, &truths[cell.extra], &rules, dir).map(Some)
                     }
                     Outcome::Interrupted { .. } => Ok(None),
-                }
-            })
+                },
+            )
             .collect()
     });
     let total = outcomes.len();
@@ -724,11 +729,11 @@ impl Emergence {
             cell.episodes
         );
         let e = self.plan.extras[cell.extra];
-        for (on, v) in self
-            .plan
-            .swept
-            .iter()
-            .zip([e.stop_reward, e.light_flip_p, e.attention_reward])
+        for (on, v) in
+            self.plan
+                .swept
+                .iter()
+                .zip([e.stop_reward, e.light_flip_p, e.attention_reward])
         {
             if *on {
                 let _ = write!(out, ",{}", v.unwrap_or_default());
@@ -774,7 +779,11 @@ impl Emergence {
                 row.exact_discounted,
                 row.exact_reward_per_step,
                 row.exact_red_lights,
-                self.truths[row.cell.extra].solution.memoryless.value.discounted,
+                self.truths[row.cell.extra]
+                    .solution
+                    .memoryless
+                    .value
+                    .discounted,
                 row.fraction_of_memoryless,
                 bit(row.reaches_value()),
             );

@@ -104,7 +104,7 @@ pub enum Which {
     /// When does Table 2's anticipatory attention emerge from consequences alone? Learner × step size × episodes (× stop_reward, light_flip_p, attention_reward) × seeds under the traffic critic, each greedy policy checked against Table 2 and the exact solver.
     #[command(
         mut_arg("out", |a| a.help("Output folder [default: glance-experiments/emergence]")),
-        mut_arg("seeds", |a| a.help("Seeds per cell of the grid").default_value("5")),
+        mut_arg("seeds", |a| a.help("Seeds per cell of the grid")),
         mut_arg("episodes", |a| a.long("base-episodes").hide(true)),
         mut_arg("light_flip_p", |a| a.help("Probability that each light phase flips after each step (for every cell; --light-flip-ps sweeps it)"))
     )]
@@ -137,13 +137,23 @@ pub enum Which {
         )]
         budgets: Vec<usize>,
         /// An extra axis: values of stop_reward, comma-separated.
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "resume")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            conflicts_with = "resume"
+        )]
         stop_rewards: Vec<f64>,
         /// An extra axis: values of light_flip_p, comma-separated.
         #[arg(long, value_delimiter = ',', conflicts_with_all = ["resume", "light_flip_p"])]
         light_flip_ps: Vec<f64>,
         /// An extra axis: values of attention_reward, comma-separated.
-        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "resume")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            conflicts_with = "resume"
+        )]
         attention_rewards: Vec<f64>,
     },
 }
@@ -229,7 +239,9 @@ pub fn run(which: Which) -> Result<ExitCode> {
 
 fn run_emergence(args: ExperimentArgs, settings: emergence::Settings) -> Result<ExitCode> {
     if args.common.episodes.is_some() {
-        bail!("--base-episodes: the emergence grid sets the episodes of each cell; give them with --episodes E1,E2,…");
+        bail!(
+            "--base-episodes: the emergence grid sets the episodes of each cell; give them with --episodes E1,E2,…"
+        );
     }
     let (options, settings, _folder) = start_or_resume(
         "experiment emergence",

@@ -110,7 +110,11 @@ pub fn solver_table(e: &Emergence) -> Table {
         ]
         .map(String::from),
     );
-    head.extend(e.rules.iter().map(|r| format!("{} (Table 2: {})", r.label, r.action)));
+    head.extend(
+        e.rules
+            .iter()
+            .map(|r| format!("{} (Table 2: {})", r.label, r.action)),
+    );
     let mut t = Table::new(head);
     for truth in &e.truths {
         let s = &truth.solution;
@@ -138,10 +142,12 @@ pub fn solver_table(e: &Emergence) -> Table {
 
 /// The best cell by `f` (first in grid order on ties).
 fn best_by(e: &Emergence, f: impl Fn(&CellSummary) -> f64) -> Option<&CellSummary> {
-    e.cells.iter().fold(None, |best: Option<&CellSummary>, c| match best {
-        Some(b) if f(b) >= f(c) => Some(b),
-        _ => Some(c),
-    })
+    e.cells
+        .iter()
+        .fold(None, |best: Option<&CellSummary>, c| match best {
+            Some(b) if f(b) >= f(c) => Some(b),
+            _ => Some(c),
+        })
 }
 
 fn cell_name(e: &Emergence, c: &CellSummary) -> String {
@@ -164,23 +170,26 @@ pub fn answer(e: &Emergence) -> Vec<String> {
     let mut out = Vec::new();
     let rule = |i: usize| move |c: &CellSummary| c.rules.get(i).map_or(0.0, |r| r[1]);
     if let Some(b) = best_by(e, rule(0)) {
-        let at_paper = e
+        // The paper's agent: Q-learning with the constant α = 0.3, at the smallest budget.
+        let paper = e
             .cells
             .iter()
-            .filter(|c| c.cell.step.name() == "0.3")
-            .map(|c| rule(0)(c))
-            .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))));
+            .find(|c| {
+                c.cell.learner == glance_core::config::LearnerKind::QLearning
+                    && c.cell.step.name() == "0.3"
+            })
+            .map(|c| {
+                format!(
+                    "; the paper's agent (Q-learning, constant α = 0.3, {} episodes) on {}",
+                    c.cell.episodes,
+                    of_seeds(rule(0)(c), c.seeds)
+                )
+            })
+            .unwrap_or_default();
         out.push(format!(
-            "**Does rule 1's anticipatory attention (0001019 → F+FR) emerge from consequences alone?** At best on {} seeds ({}){}.",
+            "**Does rule 1's anticipatory attention (0001019 → F+FR) emerge from consequences alone?** At best on {} seeds ({}){paper}.",
             of_seeds(rule(0)(b), b.seeds),
             cell_name(e, b),
-            match at_paper {
-                Some(v) => format!(
-                    "; with the paper's constant α = 0.3 on at most {} seeds",
-                    of_seeds(v, b.seeds)
-                ),
-                None => String::new(),
-            }
         ));
     }
     if let Some(b) = best_by(e, rule(1)) {
@@ -237,7 +246,11 @@ pub fn terminal(e: &Emergence) -> String {
 
 /// White (0) to dark blue (1).
 fn colour(v: f64) -> RGBColor {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let lerp = |a: f64, b: f64| (a + (b - a) * v).round() as u8;
     RGBColor(lerp(247.0, 8.0), lerp(251.0, 48.0), lerp(255.0, 107.0))
 }
@@ -253,10 +266,7 @@ fn panel_h(e: &Emergence) -> u32 {
 fn size(e: &Emergence) -> (u32, u32) {
     let cols = e.plan.learners.len().max(1) as u32;
     let rows = e.plan.extras.len().max(1) as u32;
-    (
-        (PANEL_W * cols).max(700),
-        TITLE_H + panel_h(e) * rows + 10,
-    )
+    ((PANEL_W * cols).max(700), TITLE_H + panel_h(e) * rows + 10)
 }
 
 /// One heat map figure: learners across, extra settings down, each panel α
