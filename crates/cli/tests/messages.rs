@@ -67,6 +67,16 @@ fn each_subcommand_names_only_its_own_defaults() {
             &["glance-reproduce", "per critic", "each command"],
         ),
         (
+            &["experiment", "emergence", "--help"],
+            "glance-experiments/emergence",
+            &[
+                "glance-reproduce",
+                "per arm",
+                "each command",
+                "base-episodes",
+            ],
+        ),
+        (
             &["reproduce", "--help"],
             "[default: glance-reproduce]",
             &["glance-experiments"],

@@ -99,6 +99,7 @@ impl Kind {
             Kind::Experiment(name) if name == "reproduce" => "Map c, both critics, many seeds: the paper's Fig. 4 and Table 2.".into(),
             Kind::Experiment(name) if name == "learners" => "Every learner and attention baseline under both critics.".into(),
             Kind::Experiment(name) if name == "transfer" => "Learning on a chain of maps, carrying the Q-table, against the last map from scratch.".into(),
+            Kind::Experiment(name) if name == "emergence" => "Learner × step size × episodes × seeds under the traffic critic: when Table 2's attention emerges, against the exact solver.".into(),
             Kind::Experiment(_) => "An experiment folder: what this build can read of it.".into(),
             Kind::Sweep => "The cross product of configuration values × seeds.".into(),
             Kind::Other => "A folder of results: what this build can read of it.".into(),
