@@ -126,14 +126,14 @@ fn draw_line(img: &mut Image, a: (f32, f32), b: (f32, f32), w: i64, rgb: [f32; 3
 }
 
 /// Where the saliency map starts to tint the scene, and how opaque its most
-/// salient point is: below [`HEAT_FLOOR`] the scene shows untouched, so that a
+/// salient point is: below `HEAT_FLOOR` the scene shows untouched, so that a
 /// reader sees what was looked at as well as where.
 const HEAT_FLOOR: f32 = 0.15;
 const HEAT_ALPHA: f32 = 0.6;
 
 /// The scene in its own colours with the saliency map laid over it as a
 /// red–yellow heat map whose opacity grows with saliency (none below
-/// [`HEAT_FLOOR`], [`HEAT_ALPHA`] at the peak), and the fixation path: thin
+/// `HEAT_FLOOR`, `HEAT_ALPHA` at the peak), and the fixation path: thin
 /// lines, an open ring at each fixation and its number beside it.
 pub fn overlay(img: &Image, s: &SaliencyMap, fix: &[Fixation]) -> Image {
     let up = s.upsampled();

@@ -110,6 +110,45 @@ where
     Ok(())
 }
 
+/// A key beside the data, not over it: split `area` into the plot (left) and
+/// a column on the right holding one line and label per entry (a thin grey
+/// line for a reference); returns the plot's part. The column is as wide as
+/// the longest label needs, within [110, 260] pixels.
+pub fn key_beside<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(&str, RGBColor, bool)],
+) -> DrawResult<DrawingArea<DB, Shift>>
+where
+    DB::ErrorType: 'static,
+{
+    if entries.is_empty() {
+        return Ok(area.clone());
+    }
+    let longest = entries
+        .iter()
+        .map(|e| e.0.chars().count())
+        .max()
+        .unwrap_or(0);
+    let width = (longest as i32 * 7 + 40).clamp(110, 260);
+    let (w, _) = area.dim_in_pixel();
+    let (plot, key) = area.split_horizontally(w as i32 - width);
+    for (i, (label, color, reference)) in entries.iter().enumerate() {
+        let y = 44 + 18 * i as i32;
+        let style = if *reference {
+            color.mix(0.5).stroke_width(1)
+        } else {
+            color.stroke_width(2)
+        };
+        key.draw(&PathElement::new(vec![(4, y), (22, y)], style))?;
+        key.draw(&Text::new(
+            label.to_string(),
+            (28, y - 7),
+            ("sans-serif", 12).into_font().color(&BLACK),
+        ))?;
+    }
+    Ok(plot)
+}
+
 fn draw_stack<DB: DrawingBackend, F: Figure>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
@@ -210,7 +249,13 @@ impl Figure for Panel {
             (lo, hi) = (0.0, 1.0);
         }
         let pad = ((hi - lo) * 0.05).max(1e-3);
-        let mut chart = ChartBuilder::on(area)
+        let entries: Vec<(&str, RGBColor, bool)> = panel
+            .series
+            .iter()
+            .map(|s| (s.label.as_str(), s.color, false))
+            .collect();
+        let area = key_beside(area, &entries)?;
+        let mut chart = ChartBuilder::on(&area)
             .caption(&panel.title, ("sans-serif", 16))
             .margin(8)
             .x_label_area_size(34)
@@ -240,15 +285,9 @@ impl Figure for Panel {
                 )))?;
             }
             let pts = s.mean.iter().enumerate().map(|(i, v)| (i as f64 + 1.0, *v));
-            let color = s.color;
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(1)))?
-                .label(&s.label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+            chart.draw_series(LineSeries::new(pts, s.color.stroke_width(1)))?;
         }
-        legend(&mut chart, SeriesLabelPosition::LowerRight)
+        Ok(())
     }
 }
 
@@ -322,7 +361,20 @@ impl Figure for PointPanel {
             Some(f) if y0 >= f => f.max(y0 - ypad),
             _ => y0 - ypad,
         };
-        let mut chart = ChartBuilder::on(area)
+        let grey = RGBColor(0, 0, 0);
+        let entries: Vec<(&str, RGBColor, bool)> = panel
+            .references
+            .iter()
+            .map(|(label, _)| (label.as_str(), grey, true))
+            .chain(
+                panel
+                    .series
+                    .iter()
+                    .map(|s| (s.label.as_str(), s.color, false)),
+            )
+            .collect();
+        let area = key_beside(area, &entries)?;
+        let mut chart = ChartBuilder::on(&area)
             .caption(&panel.title, ("sans-serif", 16))
             .margin(8)
             .x_label_area_size(34)
@@ -339,37 +391,79 @@ impl Figure for PointPanel {
             .label_style(("sans-serif", 12))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
-        for (label, y) in &panel.references {
-            let grey = BLACK.mix(0.5);
-            chart
-                .draw_series(LineSeries::new(
-                    [(x0 - xpad, *y), (x1 + xpad, *y)],
-                    grey.stroke_width(1),
-                ))?
-                .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        for (_, y) in &panel.references {
+            chart.draw_series(LineSeries::new(
+                [(x0 - xpad, *y), (x1 + xpad, *y)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))?;
         }
         for s in &panel.series {
             let color = s.color;
             let means = s.points.iter().map(|p| (p.0, p.1));
-            chart
-                .draw_series(LineSeries::new(means, color.stroke_width(2)))?
-                .label(&s.label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
+            chart.draw_series(LineSeries::new(means, color.stroke_width(2)))?;
             chart.draw_series(s.points.iter().map(|p| {
                 let (low, high) = bar(p);
                 ErrorBar::new_vertical(p.0, low, p.1, high, color.filled(), 8)
             }))?;
         }
-        legend(&mut chart, SeriesLabelPosition::UpperRight)
+        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The numbers after `key="` in every element of `svg` that has it.
+    fn attr_values(svg: &str, key: &str) -> Vec<String> {
+        svg.split(&format!("{key}=\""))
+            .skip(1)
+            .filter_map(|r| r.split('"').next())
+            .map(str::to_string)
+            .collect()
+    }
+
+    #[test]
+    fn the_key_stands_beside_the_data_not_over_it() {
+        let series = (0..5)
+            .map(|i| Series {
+                label: format!("arm-{i}"),
+                mean: (0..50).map(|t| (t * (i + 1)) as f64).collect(),
+                band: None,
+                color: PALETTE[i],
+            })
+            .collect();
+        let panel = Panel {
+            title: "t".into(),
+            y_label: "y".into(),
+            series,
+        };
+        let svg = svg_string("key", &[panel]).unwrap();
+        // The right-most point of any curve lies left of every label of the key.
+        // (The curves have 50 points; the key's own strokes have two.)
+        let right = attr_values(&svg, "points")
+            .iter()
+            .map(|pts| {
+                pts.split_whitespace()
+                    .filter_map(|p| p.split(',').next()?.parse::<f64>().ok())
+                    .collect::<Vec<_>>()
+            })
+            .filter(|xs| xs.len() > 2)
+            .flatten()
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(right > 400.0, "no curve found: {svg}");
+        let labels: Vec<f64> = svg
+            .split("<text")
+            .skip(1)
+            .filter(|t| t.contains("arm-"))
+            .filter_map(|t| attr_values(t, "x").first()?.parse().ok())
+            .collect();
+        assert_eq!(labels.len(), 5, "{svg}");
+        assert!(
+            labels.iter().all(|&x| x > right),
+            "a label of the key at x = {labels:?} is over the data, which reaches x = {right}"
+        );
+    }
 
     #[test]
     fn no_tick_label_reads_minus_zero() {

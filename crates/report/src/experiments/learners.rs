@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use glance_core::config::CriticKind;
+use glance_core::config::{CriticKind, LearnerKind};
 use glance_lab::learners::Learners;
 use glance_lab::stats::{Estimate, MA_WINDOW, final_reward};
 
@@ -90,26 +90,66 @@ pub fn terminal(l: &Learners) -> String {
     Terminal::default().render(&doc)
 }
 
+/// Which panel of the curves an arm is drawn in.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum ArmGroup {
+    Learner,
+    Baseline,
+    Visual,
+}
+
+impl ArmGroup {
+    fn of(kind: &str) -> ArmGroup {
+        if kind.starts_with("visual") {
+            ArmGroup::Visual
+        } else if LearnerKind::ALL.iter().any(|k| k.name() == kind) {
+            ArmGroup::Learner
+        } else {
+            ArmGroup::Baseline
+        }
+    }
+}
+
 /// Draw the curves and write `report.md` (the lab wrote `learners.csv`).
 pub fn write(l: &Learners) -> Result<()> {
     let out = &l.options.out;
-    let panels: Vec<Panel> = [CriticKind::Rules, CriticKind::Traffic]
-        .into_iter()
-        .map(|critic| Panel {
-            title: format!(
-                "{} critic: {MA_WINDOW}-episode average reward, mean ± 1 s.d. over seeds",
-                critic.name()
-            ),
-            y_label: "avg reward".into(),
-            series: l
-                .every_arm()
-                .into_iter()
-                .filter(|(_, c, _)| c.critic == critic)
+    // Small multiples: per critic, the learners in one panel and the
+    // baselines (and the visual arms) each in their own, with Q-learning
+    // repeated as the reference, so that no panel overlays more than five
+    // curves; an arm keeps its colour in every panel.
+    let mut panels: Vec<Panel> = Vec::new();
+    for critic in [CriticKind::Rules, CriticKind::Traffic] {
+        let arms: Vec<_> = l
+            .every_arm()
+            .into_iter()
+            .filter(|(_, c, _)| c.critic == critic)
+            .collect();
+        for (group, wanted) in [
+            ("learners", ArmGroup::Learner),
+            ("baselines against Q-learning", ArmGroup::Baseline),
+            ("visual arms against Q-learning", ArmGroup::Visual),
+        ] {
+            let series: Vec<_> = arms
+                .iter()
                 .enumerate()
+                .filter(|(_, (kind, _, _))| {
+                    let g = ArmGroup::of(kind);
+                    g == wanted || (wanted != ArmGroup::Learner && *kind == "q-learning")
+                })
                 .map(|(i, (kind, c, _))| band_series(kind, &c.curve_ma, i))
-                .collect(),
-        })
-        .collect();
+                .collect();
+            if series.len() > usize::from(wanted != ArmGroup::Learner) {
+                panels.push(Panel {
+                    title: format!(
+                        "{} critic: {group} (mean ± 1 s.d. over seeds)",
+                        critic.name()
+                    ),
+                    y_label: format!("{MA_WINDOW}-episode avg reward"),
+                    series,
+                });
+            }
+        }
+    }
     let title = format!(
         "every learner on map {}, {} seeds",
         l.options.base.map, l.options.seeds
@@ -144,4 +184,36 @@ pub fn write(l: &Learners) -> Result<()> {
         &intro,
         table(l),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_panel_of_the_curves_overlays_more_than_five_arms() {
+        // Every arm the experiment can have, with --visual.
+        let kinds: Vec<&str> = LearnerKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .chain([
+                "random-attention",
+                "always-FR",
+                "always-N",
+                "oracle",
+                "visual-top-down",
+                "visual-bottom-up",
+            ])
+            .collect();
+        for wanted in [ArmGroup::Learner, ArmGroup::Baseline, ArmGroup::Visual] {
+            let n = kinds
+                .iter()
+                .filter(|k| {
+                    ArmGroup::of(k) == wanted
+                        || (wanted != ArmGroup::Learner && **k == "q-learning")
+                })
+                .count();
+            assert!((2..=5).contains(&n), "a panel of {n} curves");
+        }
+    }
 }
