@@ -42,23 +42,26 @@ pub fn recorded_bytes(steps: usize, state_bytes: usize) -> u64 {
         .saturating_mul(2)
 }
 
+/// The smallest side of a drawn cell, in pixels (the visual sensor's smallest tile).
+pub const MIN_FRAME_TILE: u32 = 8;
+
+/// The longest side of a drawing of the map (`map show --png`, a replay's
+/// frames, the report's maps), in pixels: 4096 × 4096 RGB is 48 MiB a frame.
+pub const MAX_DRAWING_SIDE: u32 = 4096;
+
 /// Refuse to draw an episode of `steps` steps on a map of `width` × `height`
 /// cells whose world state takes `state_bytes` bytes (0 for a map drawn
 /// alone): more than [`MAX_REPLAY_STEPS`] steps, a map with more than 512
 /// cells on a side (a drawing is at most [`MAX_DRAWING_SIDE`] pixels a side,
 /// at least [`MIN_FRAME_TILE`] a cell; larger maps are drawn with smaller
-/// cells, see [`crate::mapview::tile_for`]), or a recorded episode larger than
+/// cells, see `mapview::tile_for`), or a recorded episode larger than
 /// [`MAX_RECORDED_BYTES`]. The frames themselves are drawn one at a time.
-///
-/// [`MAX_DRAWING_SIDE`]: crate::mapview::MAX_DRAWING_SIDE
-/// [`MIN_FRAME_TILE`]: crate::mapview::MIN_FRAME_TILE
 pub fn drawing(
     steps: usize,
     width: usize,
     height: usize,
     state_bytes: usize,
 ) -> Result<(), LimitError> {
-    use crate::mapview::{MAX_DRAWING_SIDE, MIN_FRAME_TILE};
     if steps > MAX_REPLAY_STEPS {
         return Err(LimitError(format!(
             "episode_steps = {steps}: more than the {MAX_REPLAY_STEPS} steps a replay draws (one frame a step; see docs/limits.md)"

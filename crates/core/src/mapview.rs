@@ -222,18 +222,13 @@ pub fn render_map(map: &Map) -> Picture {
 /// smaller cells (see [`tile_for`]).
 pub const FRAME_TILE: u32 = 32;
 
-/// The smallest side of a drawn cell, in pixels (the visual sensor's smallest tile).
-pub const MIN_FRAME_TILE: u32 = 8;
-
-/// The longest side of a drawing of the map (`map show --png`, a replay's
-/// frames, the report's maps), in pixels: 4096 × 4096 RGB is 48 MiB a frame.
-pub const MAX_DRAWING_SIDE: u32 = 4096;
+pub use crate::limits::{MAX_DRAWING_SIDE, MIN_FRAME_TILE};
 
 /// The side of a cell, in pixels, of the drawing of a map of `width` ×
 /// `height` cells: [`FRAME_TILE`], or less so that the drawing stays within
 /// [`MAX_DRAWING_SIDE`] pixels a side, but never below [`MIN_FRAME_TILE`]
 /// (a map of more than 512 cells a side is drawn larger; the commands that
-/// draw refuse it, see [`crate::limits::drawing`]).
+/// draw refuse it, see `limits::drawing`).
 pub fn tile_for(width: usize, height: usize) -> u32 {
     let side = width.max(height).max(1);
     let fit = (MAX_DRAWING_SIDE as usize / side).min(FRAME_TILE as usize) as u32;

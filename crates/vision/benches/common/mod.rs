@@ -6,7 +6,7 @@ use glance_vision::Image;
 use glance_vision::render::{Content, Lamp, RenderParams, Scene, Tile, render_into};
 
 /// A 640 × 480 street-like image: the FOV renderer's tiles at 240 px, cropped
-/// (the same image as `crates/glance/benches/vision.rs`).
+/// (the same image as `crates/core/benches/vision.rs`).
 pub fn photo() -> Image {
     let tile = |content, style| Tile { content, style };
     let scene = Scene {
