@@ -135,17 +135,22 @@ fn experiments_and_sweeps_write_their_report() {
     let ids = sections(&html);
     for id in [
         "summary",
+        "comparison",
+        "curves",
+        "featured",
         "replay",
         "attention",
-        "curves",
         "rules",
-        "tables",
     ] {
         assert!(
             ids.iter().any(|x| x == id),
             "reproduce: no {id} section in {ids:?}"
         );
     }
+    // A folder of many runs leads with what compares them; its tables are
+    // there, not in a section of their own below the featured run.
+    assert_eq!(&ids[..2], ["summary", "comparison"], "{ids:?}");
+    assert!(!ids.iter().any(|x| x == "tables"), "{ids:?}");
     assert!(html.contains("table2.csv") && html.contains("Table 2"));
     assert!(
         html.contains("run rules/seed-001"),
