@@ -40,10 +40,17 @@ fn big_map(dir: &Path) -> std::path::PathBuf {
         .iter()
         .map(|r| r.iter().collect::<String>() + "\n")
         .collect();
-    let path = dir.join("big.toml");
+    write_map(dir, "big", "the largest map", &text)
+}
+
+/// The map file `DIR/NAME.toml` of `grid`.
+fn write_map(dir: &Path, name: &str, description: &str, grid: &str) -> std::path::PathBuf {
+    let path = dir.join(format!("{name}.toml"));
     std::fs::write(
         &path,
-        format!("name = \"big\"\ndescription = \"the largest map\"\ngrid = \"\"\"\n{text}\"\"\"\n"),
+        format!(
+            "name = \"{name}\"\ndescription = \"{description}\"\ngrid = \"\"\"\n{grid}\"\"\"\n"
+        ),
     )
     .unwrap();
     path
@@ -133,12 +140,7 @@ fn a_map_longer_than_512_cells_on_a_side_is_refused_where_it_would_be_drawn() {
         text.push_str("#.#.#\n");
     }
     text.push_str("#...#\n#####\n");
-    let map = dir.path().join("long.toml");
-    std::fs::write(
-        &map,
-        format!("name = \"long\"\ndescription = \"a long ring\"\ngrid = \"\"\"\n{text}\"\"\"\n"),
-    )
-    .unwrap();
+    let map = write_map(dir.path(), "long", "a long ring", &text);
     ok(&["map", "check", s(&map)]);
     let png = dir.path().join("long.png");
     let o = glance(&["map", "show", s(&map), "--png", s(&png)]);

@@ -233,21 +233,18 @@ pub struct Plan {
 }
 
 fn learner_of(name: &str) -> Result<LearnerKind> {
-    let all = [
-        LearnerKind::QLearning,
-        LearnerKind::Sarsa,
-        LearnerKind::ExpectedSarsa,
-        LearnerKind::DoubleQ,
-        LearnerKind::QLambda,
-        LearnerKind::DynaQ,
-        LearnerKind::PrioritizedSweeping,
-    ];
-    all.into_iter()
+    let all: Vec<LearnerKind> = LearnerKind::ALL
+        .into_iter()
+        .chain(LearnerKind::MODEL_BASED)
+        .collect();
+    all.iter()
+        .copied()
         .find(|l| l.name() == name.trim())
         .ok_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|l| l.name()).collect();
             LabError::Refused(format!(
                 "--learners: unknown learner `{name}`; give some of {}",
-                all.map(|l| l.name()).join(", ")
+                names.join(", ")
             ))
         })
 }
@@ -742,10 +739,9 @@ impl Emergence {
         out
     }
 
-    /// `emergence.csv`: one row per cell and seed.
-    pub fn csv(&self) -> String {
-        let mut out = self.cell_columns();
-        out.push_str(",seed");
+    /// The four columns of each Table 2 rule, as both CSV files name them.
+    fn rule_columns(&self) -> String {
+        let mut out = String::new();
         for r in &self.rules {
             let l = column_label(r);
             let _ = write!(
@@ -753,6 +749,14 @@ impl Emergence {
                 ",rule{l}_motor,rule{l}_attention,rule{l}_solver,rule{l}_decided"
             );
         }
+        out
+    }
+
+    /// `emergence.csv`: one row per cell and seed.
+    pub fn csv(&self) -> String {
+        let mut out = self.cell_columns();
+        out.push_str(",seed");
+        out.push_str(&self.rule_columns());
         out.push_str(",all_rules_solver_decided,eval_episodes,eval_red_lights,no_red_light,eval_reward,final_reward,exact_discounted,exact_reward_per_step,exact_red_lights,memoryless_discounted,fraction_of_memoryless,reaches_95\n");
         for row in &self.rows {
             out.push_str(&self.cell_fields(row.cell));
@@ -795,13 +799,7 @@ impl Emergence {
     pub fn summary_csv(&self) -> String {
         let mut out = self.cell_columns();
         out.push_str(",seeds");
-        for r in &self.rules {
-            let l = column_label(r);
-            let _ = write!(
-                out,
-                ",rule{l}_motor,rule{l}_attention,rule{l}_solver,rule{l}_decided"
-            );
-        }
+        out.push_str(&self.rule_columns());
         out.push_str(",all_rules_solver_decided,no_red_light,reaches_95,target,fraction_of_memoryless_mean,fraction_of_memoryless_min,eval_reward_mean,meets_item6\n");
         for c in &self.cells {
             out.push_str(&self.cell_fields(c.cell));
