@@ -622,6 +622,57 @@ fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
 }
 
 #[test]
+fn solve_td_fixed_point_reports_the_q_learning_fixed_point_and_checks_its_epsilon() {
+    let args = ["solve", "--map", "a", "--critic", "traffic", "--td-fixed-point"];
+    let text = ok(&args);
+    assert!(
+        text.contains("Q-learning's fixed point over the seven-digit state, ε = 0.02"),
+        "{text}"
+    );
+    assert!(text.contains("| 1010003 |"), "{text}");
+    let mut json_args = args.to_vec();
+    json_args.extend(["--td-epsilon", "0.1,1", "--json"]);
+    let doc: serde_json::Value = serde_json::from_str(&ok(&json_args)).unwrap();
+    let td = doc["td_fixed_point"].as_array().unwrap();
+    assert_eq!(td.len(), 2);
+    let mem = doc["memoryless"]["discounted"].as_f64().unwrap();
+    for (t, eps) in td.iter().zip([0.1, 1.0]) {
+        assert_eq!(t["epsilon"].as_f64(), Some(eps));
+        let under = &t["under_memoryless"];
+        assert!(under["discounted"].as_f64().unwrap() <= mem + 1e-9, "{t}");
+        for k in ["0001019", "1010002", "1010003", "1011019"] {
+            assert!(under["table2_states"][k]["margin"].as_f64().unwrap() >= 0.0);
+        }
+        for run in ["from_memoryless", "from_uniform"] {
+            let end = t[run]["end"].as_str().unwrap();
+            assert!(["converged", "chatters", "unsettled"].contains(&end), "{end}");
+            assert!(!t[run]["members"].as_array().unwrap().is_empty());
+        }
+    }
+    // Uniform exploration's visitation does not depend on Q: one fixed point.
+    assert_eq!(td[1]["from_uniform"]["end"], "converged");
+    // Without the flag the JSON is as before.
+    let plain: serde_json::Value =
+        serde_json::from_str(&ok(&["solve", "--map", "a", "--critic", "traffic", "--json"]))
+            .unwrap();
+    assert!(plain.get("td_fixed_point").is_none());
+
+    for bad in ["0", "1.5", "-0.1"] {
+        let flag = format!("--td-epsilon={bad}");
+        let mut a = args.to_vec();
+        a.push(&flag);
+        let err = fails(&a);
+        assert!(err.contains("--td-epsilon") && err.contains("(0, 1]"), "{err}");
+    }
+    let err = fails(&["solve", "--map", "a", "--critic", "traffic", "--td-epsilon", "0.1"]);
+    assert!(err.contains("--td-fixed-point"), "{err}");
+    let mut soft = args.to_vec();
+    soft.extend(["--set", "policy=softmax"]);
+    let err = fails(&soft);
+    assert!(err.contains("softmax") && err.contains("--td-epsilon"), "{err}");
+}
+
+#[test]
 fn the_anticipation_configuration_trains_and_keeps_decision_statistics() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("ant");

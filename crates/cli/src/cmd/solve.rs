@@ -8,10 +8,11 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args as ClapArgs;
-use glance_core::config::Config;
+use glance_core::config::{Config, PolicyKind};
 use glance_core::critic::table2;
 use glance_core::qtable_file::read_qtable;
 use glance_core::setup::Setup;
+use glance_core::solve::td::{TdEnd, TdMixed, TdQ, TdRun};
 use glance_core::solve::{Attentions, Found, Model, Solution, Value, greedy_policy, solve};
 use glance_core::state;
 use glance_report::render::{Document, Markdown, Renderer, Table};
@@ -38,7 +39,26 @@ pub struct Args {
     /// --policy also run) instead of tables.
     #[arg(long)]
     json: bool,
+    /// Also compute, exactly, the fixed point of Q-learning over the
+    /// seven-digit state (docs/solver.md): under the best memoryless policy
+    /// made ε-greedy, and iterated (Q → ε-greedy behaviour → visitation → Q)
+    /// from it and from uniform exploration; JSON key td_fixed_point.
+    #[arg(long)]
+    td_fixed_point: bool,
+    /// The exploration ε of the behaviour for --td-fixed-point, in (0, 1]
+    /// (a comma-separated list gives one result per ε) [default: the
+    /// configuration's epsilon_end, the ε of training's last episodes].
+    #[arg(
+        long,
+        value_name = "E",
+        value_delimiter = ',',
+        requires = "td_fixed_point"
+    )]
+    td_epsilon: Vec<f64>,
 }
+
+/// The most rounds of Q → behaviour → visitation → Q before giving up.
+const TD_ROUNDS: usize = 100;
 
 pub fn run(args: Args) -> Result<()> {
     let (config, run_policy) = match &args.policy {
@@ -68,6 +88,7 @@ pub fn run(args: Args) -> Result<()> {
             None,
         ),
     };
+    let epsilons = td_epsilons(&args, &config)?;
     let setup = Setup::new(config)?;
     let started = Instant::now();
     let model = Model::of_setup(&setup)?;
@@ -79,6 +100,35 @@ pub fn run(args: Args) -> Result<()> {
         let polished = model.improve(&p, Attentions::Free);
         (p, value, polished)
     });
+    let td: Vec<TdReport> = epsilons
+        .iter()
+        .map(|&eps| {
+            let from_memoryless =
+                model.td_fixed_point(&Model::greedy_of(&sol.memoryless.policy), eps, TD_ROUNDS);
+            let from_uniform = model.td_fixed_point(&Model::uniform(), eps, TD_ROUNDS);
+            let rest_memoryless = model.td_mixed(&from_memoryless);
+            // The same cycle from both starts rests at the same point.
+            let same = |a: &TdRun, b: &TdRun| {
+                a.cycle.len() == b.cycle.len()
+                    && a.cycle
+                        .iter()
+                        .all(|m| b.cycle.iter().any(|n| n.ties == m.ties))
+            };
+            let rest_uniform = if same(&from_memoryless, &from_uniform) {
+                rest_memoryless.clone()
+            } else {
+                model.td_mixed(&from_uniform)
+            };
+            TdReport {
+                epsilon: eps,
+                under: model.td_under(&Model::greedy_of(&sol.memoryless.policy), eps, None),
+                from_memoryless,
+                from_uniform,
+                rest_memoryless,
+                rest_uniform,
+            }
+        })
+        .collect();
     let seconds = started.elapsed().as_secs_f64();
     let c = &setup.config;
     if args.json {
@@ -112,6 +162,12 @@ pub fn run(args: Args) -> Result<()> {
                 obj.insert("improved".into(), found_json(polished));
             }
             doc.insert("run".into(), o);
+        }
+        if args.td_fixed_point {
+            doc.insert(
+                "td_fixed_point".into(),
+                Json::Array(td.iter().map(|t| t.json(&sol)).collect()),
+            );
         }
         doc.insert("seconds".into(), json!(seconds));
         println!("{}", serde_json::to_string_pretty(&Json::Object(doc))?);
@@ -166,6 +222,9 @@ pub fn run(args: Args) -> Result<()> {
         doc.heading(2, "The run's greedy policy, in the states it meets")
             .table(t);
         print!("\n{}", Markdown.render(&doc));
+    }
+    for t in &td {
+        print!("\n{}", Markdown.render(&t.document(&sol)));
     }
     let mut doc = Document::new();
     doc.heading(2, "Best memoryless policy found, in the states it meets")
@@ -282,4 +341,289 @@ fn rules_table(f: &Found, other: &Found) -> Table {
         ]);
     }
     t
+}
+
+/// The ε values of `--td-fixed-point`, checked: the flag's, or the
+/// configuration's `epsilon_end` (none without the flag).
+fn td_epsilons(args: &Args, config: &Config) -> Result<Vec<f64>> {
+    if !args.td_fixed_point {
+        return Ok(Vec::new());
+    }
+    let eps = if args.td_epsilon.is_empty() {
+        if config.policy != PolicyKind::EpsilonGreedy {
+            bail!(
+                "--td-fixed-point models ε-greedy exploration, and this configuration explores by softmax (policy = \"softmax\"): give --td-epsilon"
+            );
+        }
+        vec![config.epsilon_end]
+    } else {
+        args.td_epsilon.clone()
+    };
+    for &e in &eps {
+        if !(e > 0.0 && e <= 1.0) {
+            bail!(
+                "--td-epsilon {e}: ε must be in (0, 1] (the fixed point weighs every action by how often the behaviour tries it, so every action must be tried)"
+            );
+        }
+    }
+    Ok(eps)
+}
+
+/// The Q-learning fixed points of one ε.
+struct TdReport {
+    epsilon: f64,
+    /// Behaviour fixed at the best memoryless policy, made ε-greedy.
+    under: TdQ,
+    /// Iterated from that behaviour.
+    from_memoryless: TdRun,
+    /// Iterated from uniform exploration.
+    from_uniform: TdRun,
+    /// Where each run's chattering between two actions of one state rests.
+    rest_memoryless: Option<TdMixed>,
+    rest_uniform: Option<TdMixed>,
+}
+
+fn action_name(a: usize) -> String {
+    Action::from_index(a).map_or("?".into(), |a| a.to_string())
+}
+
+/// Table 2's states, by code.
+fn table2_codes() -> Vec<usize> {
+    let mut codes: Vec<usize> = table2().iter().map(|r| r.state).collect();
+    codes.sort_unstable();
+    codes.dedup();
+    codes
+}
+
+/// The codes the best memoryless policy meets where `q`'s greedy action differs from it.
+fn differing(q: &TdQ, sol: &Solution) -> Vec<usize> {
+    (0..state::N_STATES)
+        .filter(|&s| sol.memoryless.visits[s] > 0.0 && q.greedy[s] != sol.memoryless.policy[s])
+        .collect()
+}
+
+fn td_q_json(q: &TdQ, sol: &Solution) -> Json {
+    let mut o = value_json(&q.value);
+    if let Some(obj) = o.as_object_mut() {
+        obj.insert(
+            "fraction_of_memoryless".into(),
+            json!(q.value.discounted / sol.memoryless.value.discounted),
+        );
+        let mut rows = Map::new();
+        for s in table2_codes() {
+            let (runner, margin) = q.runner_up(s);
+            let g = q.greedy[s] as usize;
+            let mem = sol.memoryless.policy[s] as usize;
+            rows.insert(
+                state::format(s),
+                json!({
+                    "memoryless": action_name(mem),
+                    "greedy": action_name(g),
+                    "q_greedy": q.get(s, g),
+                    "runner_up": action_name(runner),
+                    "margin": margin,
+                    "q_memoryless_action": q.get(s, mem),
+                    "memoryless_action_behind_by": q.get(s, g) - q.get(s, mem),
+                    "updates_per_episode": q.weight[s],
+                }),
+            );
+        }
+        obj.insert("table2_states".into(), Json::Object(rows));
+        obj.insert(
+            "differs_from_memoryless".into(),
+            Json::Object(
+                differing(q, sol)
+                    .into_iter()
+                    .map(|s| {
+                        (
+                            state::format(s),
+                            json!({
+                                "greedy": action_name(q.greedy[s] as usize),
+                                "memoryless": action_name(sol.memoryless.policy[s] as usize),
+                            }),
+                        )
+                    })
+                    .collect(),
+            ),
+        );
+        obj.insert(
+            "policy".into(),
+            Json::Object(
+                (0..state::N_STATES)
+                    .filter(|&s| q.visits[s] > 0.0)
+                    .map(|s| (state::format(s), json!(action_name(q.greedy[s] as usize))))
+                    .collect(),
+            ),
+        );
+        obj.insert(
+            "state_values".into(),
+            Json::Object(
+                (0..state::N_STATES)
+                    .filter(|&s| q.weight[s] > 0.0)
+                    .map(|s| (state::format(s), json!(q.get(s, q.greedy[s] as usize))))
+                    .collect(),
+            ),
+        );
+        obj.insert("sweeps".into(), json!(q.sweeps));
+    }
+    o
+}
+
+fn end_name(end: TdEnd) -> (&'static str, usize) {
+    match end {
+        TdEnd::Converged => ("converged", 1),
+        TdEnd::Chatters(p) => ("chatters", p),
+        TdEnd::Unsettled => ("unsettled", 0),
+    }
+}
+
+fn td_run_json(run: &TdRun, rest: Option<&TdMixed>, sol: &Solution) -> Json {
+    let (end, period) = end_name(run.end);
+    json!({
+        "end": end,
+        "period": period,
+        "rounds": run.rounds,
+        "members": run.cycle.iter().map(|q| td_q_json(q, sol)).collect::<Vec<_>>(),
+        "rest": rest.map(|m| json!({
+            "state": state::format(m.code),
+            "actions": [action_name(m.a1), action_name(m.a2)],
+            "probability_of_first": m.lambda,
+            "q": [m.q.get(m.code, m.a1), m.q.get(m.code, m.a2)],
+            "fixed_point": td_q_json(&m.q, sol),
+        })),
+    })
+}
+
+impl TdReport {
+    fn json(&self, sol: &Solution) -> Json {
+        json!({
+            "epsilon": self.epsilon,
+            "under_memoryless": td_q_json(&self.under, sol),
+            "from_memoryless": td_run_json(&self.from_memoryless, self.rest_memoryless.as_ref(), sol),
+            "from_uniform": td_run_json(&self.from_uniform, self.rest_uniform.as_ref(), sol),
+        })
+    }
+
+    fn document(&self, sol: &Solution) -> Document {
+        let mut doc = Document::new();
+        doc.heading(
+            2,
+            format!(
+                "Q-learning's fixed point over the seven-digit state, ε = {} (exact)",
+                self.epsilon
+            ),
+        );
+        let mem = sol.memoryless.value.discounted;
+        let describe = |q: &TdQ| {
+            let diff = differing(q, sol);
+            format!(
+                "Its greedy policy: discounted {:.4} ({:.2}% of the best memoryless value found), {:.4} per step, {:.4} red lights per episode; it differs from the best memoryless policy in {} of the {} states that policy meets{}.",
+                q.value.discounted,
+                100.0 * q.value.discounted / mem,
+                q.value.reward_per_step,
+                q.value.red_lights,
+                diff.len(),
+                sol.memoryless.visits.iter().filter(|&&v| v > 0.0).count(),
+                if diff.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " ({})",
+                        diff.iter()
+                            .map(|&s| format!(
+                                "{} {} for {}",
+                                state::format(s),
+                                action_name(q.greedy[s] as usize),
+                                action_name(sol.memoryless.policy[s] as usize)
+                            ))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                }
+            )
+        };
+        doc.paragraph(
+            "Behaviour fixed at the best memoryless policy found, made ε-greedy: the values Q-learning converges to under it.",
+        )
+        .table(self.table(&self.under, sol))
+        .paragraph(describe(&self.under));
+        for (name, run, rest) in [
+            (
+                "the best memoryless policy found",
+                &self.from_memoryless,
+                &self.rest_memoryless,
+            ),
+            (
+                "uniform exploration",
+                &self.from_uniform,
+                &self.rest_uniform,
+            ),
+        ] {
+            let how = match run.end {
+                TdEnd::Converged => format!(
+                    "converges: after {} rounds the behaviour its Q makes is the one that made it",
+                    run.rounds
+                ),
+                TdEnd::Chatters(p) => format!(
+                    "chatters: after {} rounds the greedy policies cycle with period {p}, none reproducing itself",
+                    run.rounds
+                ),
+                TdEnd::Unsettled => format!(
+                    "does not settle within {} rounds (the table shows the last)",
+                    run.rounds
+                ),
+            };
+            doc.paragraph(format!(
+                "Iterated (Q → ε-greedy behaviour → visitation → Q) from {name}: it {how}."
+            ));
+            let members = run.cycle.len();
+            for (i, q) in run.cycle.iter().enumerate() {
+                if members > 1 {
+                    doc.paragraph(format!("Member {} of {members} of the cycle:", i + 1));
+                }
+                doc.table(self.table(q, sol)).paragraph(describe(q));
+            }
+            if let Some(m) = rest {
+                doc.paragraph(format!(
+                    "The chattering rests where the behaviour in {} gives its greedy mass to {} with probability {:.4} and to {} otherwise: there Q({}) = {:.4} and Q({}) = {:.4} tie, so the greedy choice there is no choice (margin 0), and the other states keep the cycle's greedy actions:",
+                    state::format(m.code),
+                    action_name(m.a1),
+                    m.lambda,
+                    action_name(m.a2),
+                    action_name(m.a1),
+                    m.q.get(m.code, m.a1),
+                    action_name(m.a2),
+                    m.q.get(m.code, m.a2),
+                ))
+                .table(self.table(&m.q, sol));
+            }
+        }
+        doc
+    }
+
+    /// Table 2's states under a fixed point.
+    fn table(&self, q: &TdQ, sol: &Solution) -> Table {
+        let mut t = Table::new([
+            "State",
+            "Best memoryless",
+            "Greedy",
+            "Margin over runner-up",
+            "Q(greedy) − Q(best memoryless action)",
+            "Updates / episode",
+        ]);
+        for s in table2_codes() {
+            let (runner, margin) = q.runner_up(s);
+            let g = q.greedy[s] as usize;
+            let mem = sol.memoryless.policy[s] as usize;
+            t.row([
+                state::format(s),
+                action_name(mem),
+                action_name(g),
+                format!("{margin:.4} ({})", action_name(runner)),
+                format!("{:.4}", q.get(s, g) - q.get(s, mem)),
+                format!("{:.3}", q.weight[s]),
+            ]);
+        }
+        t
+    }
 }

@@ -28,6 +28,7 @@
 //! Σ_{t<T} γᵗ rₜ and the reward per step (1/T) Σ_{t<T} rₜ, both expected.
 
 pub mod model;
+pub mod td;
 
 use glance_world::{Action, Attention, Motor};
 use serde::Serialize;

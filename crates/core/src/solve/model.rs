@@ -305,3 +305,45 @@ fn outcomes() -> [glance_world::StepOutcome; KINDS] {
         },
     ]
 }
+
+#[cfg(test)]
+impl Model {
+    /// A chain given by its tables (for tests): no lights (every digit 9);
+    /// per pose, the occupancy bits that make its state code and where each
+    /// motor (F, TR, TL, N) lands; the reward of every (state code, action);
+    /// the start distribution over poses.
+    pub(crate) fn by_hand(
+        occupancy: Vec<u8>,
+        land: Vec<[u32; 4]>,
+        reward: impl Fn(usize, usize) -> f64,
+        start: Vec<f64>,
+        gamma: f64,
+        steps: usize,
+    ) -> Model {
+        let n = occupancy.len();
+        assert_eq!(land.len(), n);
+        assert_eq!(start.len(), n);
+        let mut table = vec![0.0; state::N_STATES * Action::COUNT * KINDS];
+        for s in 0..state::N_STATES {
+            for a in 0..Action::COUNT {
+                for k in 0..KINDS {
+                    table[(s * Action::COUNT + a) * KINDS + k] = reward(s, a);
+                }
+            }
+        }
+        Model {
+            poses: (0..n as PoseId).collect(),
+            phases: 1,
+            signals: 0,
+            flip_p: 0.0,
+            gamma,
+            steps,
+            occupancy,
+            land,
+            kind: vec![0; n * 4],
+            digit: vec![0; n * Attention::COUNT],
+            reward: table,
+            start,
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! The solver against hand-computed values, brute force, and the simulator.
 
+use super::td::TdEnd;
 use super::*;
 use crate::action::PaperActions;
 use crate::config::Config;
@@ -239,4 +240,172 @@ fn maps_beyond_the_limit_and_maps_with_road_users_are_refused_by_name() {
     let w = World::new(e, 0.1);
     let err = Model::new("e", &w, &traffic(), 0.9, 100).unwrap_err();
     assert!(err.to_string().contains("map e has road users"), "{err}");
+}
+
+/// The hand-made aliased chain of the TD fixed-point tests (no lights, every
+/// digit 9, γ = 0.9, 100-step episodes). Poses and their state codes:
+///
+/// ```text
+///   start ½: A (code A) ──F, TL, N──▶ X  (code B) ──any──▶ G (code E) ⟲ +1 for F
+///                       └──TR──────▶ X′ (code C) ──any──▶ G
+///   start ½: S (code D) ──any──────▶ Y  (code B, or its own code when `alias` is false) ──any──▶ Z (code F) ⟲ 0
+/// ```
+///
+/// Rewards: in G, F earns +1 and the other motors 0; in A, F earns 0, TR
+/// −0.05 (the costly way to the same future) and TL, N −1; in every other
+/// code F earns 0 and the other motors −1; attending any cell costs 0.05 more.
+/// X and X′ are the same situation (G next); only X shares its code with Y,
+/// whose future is worthless: the shape of `1010003` on map c, where `F+N`
+/// enters the cross under the code `1011019` that every straight road shares
+/// and `F+R` buys an in-cross code of its own for 0.05.
+fn aliased_chain(alias: bool) -> Model {
+    const F: u32 = 5; // G
+    const Z: u32 = 6;
+    let occupancy = vec![1, 2, 3, if alias { 2 } else { 7 }, 4, 5, 6];
+    let land = vec![
+        [1, 2, 1, 1], // A: F → X, TR → X′, TL → X, N → X
+        [F; 4],       // X → G
+        [F; 4],       // X′ → G
+        [Z; 4],       // Y → Z
+        [3; 4],       // S → Y
+        [F; 4],       // G → G
+        [Z; 4],       // Z → Z
+    ];
+    let reward = |code: usize, a: usize| {
+        let (m, b) = (a / Attention::COUNT, a % Attention::COUNT);
+        let look = if b == Attention::NULL.index() {
+            0.0
+        } else {
+            -0.05
+        };
+        look + match (code, m) {
+            (5, 0) => 1.0,
+            (5, _) => 0.0,
+            (1, 0) => 0.0,
+            (1, 1) => -0.05,
+            (_, 0) => 0.0,
+            _ => -1.0,
+        }
+    };
+    Model::by_hand(
+        occupancy,
+        land,
+        reward,
+        vec![0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0],
+        0.9,
+        100,
+    )
+}
+
+/// The code of occupancy `o` with digit 9.
+fn code9(o: u8) -> usize {
+    state::encode(o, state::SignDigit::None)
+}
+
+/// The best memoryless policy of the aliased chain, by hand: every reward is
+/// ≤ 0 except G's +1 for F, so no policy (with memory or not) beats reaching
+/// G in two steps from A without a negative reward and taking F there for
+/// ever, and from S (which never reaches G) earning 0: "F+N everywhere",
+/// value ½ Σ_{t=2}^{99} 0.9ᵗ. At A, `TR+N` reaches the same future for −0.05:
+/// the best memoryless action at A is `F+N`, by 0.05 per visit.
+///
+/// The Q-learning fixed point, by hand, for any ε-greedy behaviour (ε > 0):
+/// Q(E, F+N) = 1 + 0.9 Q(E, F+N) = 10; V(F) = 0; V(C) = 0 + 0.9 × 10 = 9;
+/// code B averages X (G next) and Y (Z next) with weights w_X, w_Y ∝ their
+/// visits, so V(B) = 0.9 (10 w_X + 0 w_Y) = 9 w_X; at A,
+/// Q(A, F+N) = 0 + 0.9 V(B) = 8.1 w_X and Q(A, TR+N) = −0.05 + 0.9 × 9 = 8.05.
+/// Y is visited once in every S-start (d(Y) = ½) and X at most once in every
+/// A-start (d(X) ≤ ½), so w_X ≤ ½ and Q(A, F+N) ≤ 4.05 < 8.05: the fixed
+/// point's greedy action at A is `TR+N`, whatever the behaviour — not the best
+/// memoryless one. At the fixed point the behaviour takes TR at A with
+/// probability (1 − ε) + ε 7/28, so d(X) = ½ × 3ε/4 and w_X = 3ε/(3ε + 4):
+/// with ε = 0.02, Q(A, F+N) = 8.1 × 0.06/4.06 and `TR+N` leads it by
+/// 8.05 − 8.1 × 0.06/4.06 = 7.9302956… (and its runner-up, TR with a look,
+/// by 0.05); its greedy policy is worth 0.05 × ½ less than the best
+/// memoryless one.
+#[test]
+fn the_td_fixed_point_differs_from_the_best_memoryless_policy_on_an_aliased_chain() {
+    let m = aliased_chain(true);
+    let (a, b) = (code9(1), code9(2));
+    let sol = solve(&m);
+    let best = 0.5 * 0.81 * geometric(98);
+    assert!(close(sol.memoryless.value.discounted, best), "{sol:?}");
+    let f_n = Action::parse("F+N").unwrap().index();
+    let tr_n = Action::parse("TR+N").unwrap().index();
+    assert_eq!(sol.memoryless.policy[a] as usize, f_n);
+    let eps = 0.02;
+    for start in [Model::greedy_of(&sol.memoryless.policy), Model::uniform()] {
+        let run = m.td_fixed_point(&start, eps, 50);
+        assert_eq!(run.end, TdEnd::Converged, "{:?}", run.end);
+        let fp = run.last();
+        assert_eq!(fp.greedy[a] as usize, tr_n);
+        let w_x = 3.0 * eps / (3.0 * eps + 4.0);
+        assert!(close(fp.get(b, f_n), 9.0 * w_x), "{}", fp.get(b, f_n));
+        assert!(close(fp.get(a, tr_n), 8.05), "{}", fp.get(a, tr_n));
+        assert!(close(fp.get(a, f_n), 8.1 * w_x), "{}", fp.get(a, f_n));
+        let gap = fp.get(a, tr_n) - fp.get(a, f_n);
+        assert!(close(gap, 8.05 - 8.1 * 0.06 / 4.06), "{gap}");
+        // The runner-up is TR with a look (−0.05 more): the first of six ties.
+        let (runner, margin) = fp.runner_up(a);
+        assert_eq!(runner, Action::parse("TR+FL").unwrap().index());
+        assert!(close(margin, 0.05), "{margin}");
+        assert!(close(fp.value.discounted, best - 0.025), "{:?}", fp.value);
+    }
+    // Under the best memoryless policy made ε-greedy (F at A but for the
+    // ε/4 of TR): w_X = (1 − ε/4)/(2 − ε/4) < ½, so still `TR+N` at A.
+    let under = m.td_under(&Model::greedy_of(&sol.memoryless.policy), eps, None);
+    let w_x = (1.0 - eps / 4.0) / (2.0 - eps / 4.0);
+    assert_eq!(under.greedy[a] as usize, tr_n);
+    assert!(close(under.get(a, f_n), 8.1 * w_x), "{}", under.get(a, f_n));
+}
+
+/// Without the alias (Y has a code of its own), V(B) = 9, so at A
+/// Q(F+N) = 8.1 > Q(TR+N) = 8.05 = Q(F+FR): the fixed point's greedy action
+/// is the best memoryless one, by 0.05, and so is its whole policy.
+#[test]
+fn the_td_fixed_point_agrees_with_the_best_memoryless_policy_without_the_alias() {
+    let m = aliased_chain(false);
+    let a = code9(1);
+    let sol = solve(&m);
+    let f_n = Action::parse("F+N").unwrap().index();
+    assert_eq!(sol.memoryless.policy[a] as usize, f_n);
+    for eps in [0.02, 0.3, 1.0] {
+        let run = m.td_fixed_point(&Model::uniform(), eps, 50);
+        assert_eq!(run.end, TdEnd::Converged);
+        let fp = run.last();
+        assert_eq!(fp.greedy[a] as usize, f_n);
+        assert!(close(fp.get(a, f_n), 8.1), "{}", fp.get(a, f_n));
+        assert!(close(fp.runner_up(a).1, 0.05), "{:?}", fp.runner_up(a));
+        assert!(close(fp.value.discounted, sol.memoryless.value.discounted));
+    }
+}
+
+/// On the ring road (no lights; its codes ask the same motor of every pose
+/// they stand for) the fixed point's greedy policy earns the optimum, +1
+/// every step.
+#[test]
+fn the_td_fixed_point_on_the_ring_earns_the_optimum() {
+    let m = model(&world(RING, 0.1), &traffic(), 100);
+    for eps in [0.02, 1.0] {
+        let run = m.td_fixed_point(&Model::uniform(), eps, 50);
+        assert_eq!(run.end, TdEnd::Converged);
+        assert!(close(run.last().value.discounted, geometric(100)));
+    }
+}
+
+/// The behaviour's visitation with ε = 0 is the policy's own: per code, the
+/// expected visits the exact evaluation counts (a lit map, flips included).
+#[test]
+fn the_behaviours_visitation_is_the_policys_own_when_it_never_explores() {
+    let m = model(&world(THETA, 0.2), &traffic(), 100);
+    let sol = solve(&m);
+    let d = m.behaviour_visitation(&Model::greedy_of(&sol.memoryless.policy), 0.0);
+    let mut per_code = vec![0.0; state::N_STATES];
+    for (x, w) in d.iter().enumerate() {
+        per_code[m.code(x)] += w;
+    }
+    for (s, (a, b)) in per_code.iter().zip(&sol.memoryless.visits).enumerate() {
+        assert!(close(*a, *b), "code {}: {a} vs {b}", state::format(s));
+    }
+    assert!(close(d.iter().sum::<f64>(), 100.0));
 }
