@@ -623,7 +623,14 @@ fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
 
 #[test]
 fn solve_td_fixed_point_reports_the_q_learning_fixed_point_and_checks_its_epsilon() {
-    let args = ["solve", "--map", "a", "--critic", "traffic", "--td-fixed-point"];
+    let args = [
+        "solve",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--td-fixed-point",
+    ];
     let text = ok(&args);
     assert!(
         text.contains("Q-learning's fixed point over the seven-digit state, ε = 0.02"),
@@ -645,16 +652,20 @@ fn solve_td_fixed_point_reports_the_q_learning_fixed_point_and_checks_its_epsilo
         }
         for run in ["from_memoryless", "from_uniform"] {
             let end = t[run]["end"].as_str().unwrap();
-            assert!(["converged", "chatters", "unsettled"].contains(&end), "{end}");
+            assert!(
+                ["converged", "chatters", "unsettled"].contains(&end),
+                "{end}"
+            );
             assert!(!t[run]["members"].as_array().unwrap().is_empty());
         }
     }
     // Uniform exploration's visitation does not depend on Q: one fixed point.
     assert_eq!(td[1]["from_uniform"]["end"], "converged");
     // Without the flag the JSON is as before.
-    let plain: serde_json::Value =
-        serde_json::from_str(&ok(&["solve", "--map", "a", "--critic", "traffic", "--json"]))
-            .unwrap();
+    let plain: serde_json::Value = serde_json::from_str(&ok(&[
+        "solve", "--map", "a", "--critic", "traffic", "--json",
+    ]))
+    .unwrap();
     assert!(plain.get("td_fixed_point").is_none());
 
     for bad in ["0", "1.5", "-0.1"] {
@@ -662,14 +673,28 @@ fn solve_td_fixed_point_reports_the_q_learning_fixed_point_and_checks_its_epsilo
         let mut a = args.to_vec();
         a.push(&flag);
         let err = fails(&a);
-        assert!(err.contains("--td-epsilon") && err.contains("(0, 1]"), "{err}");
+        assert!(
+            err.contains("--td-epsilon") && err.contains("(0, 1]"),
+            "{err}"
+        );
     }
-    let err = fails(&["solve", "--map", "a", "--critic", "traffic", "--td-epsilon", "0.1"]);
+    let err = fails(&[
+        "solve",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--td-epsilon",
+        "0.1",
+    ]);
     assert!(err.contains("--td-fixed-point"), "{err}");
     let mut soft = args.to_vec();
     soft.extend(["--set", "policy=softmax"]);
     let err = fails(&soft);
-    assert!(err.contains("softmax") && err.contains("--td-epsilon"), "{err}");
+    assert!(
+        err.contains("softmax") && err.contains("--td-epsilon"),
+        "{err}"
+    );
 }
 
 #[test]
