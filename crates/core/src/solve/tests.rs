@@ -409,3 +409,30 @@ fn the_behaviours_visitation_is_the_policys_own_when_it_never_explores() {
     }
     assert!(close(d.iter().sum::<f64>(), 100.0));
 }
+
+/// On map a with the paper's last ε the iteration chatters between two
+/// greedy actions of `1010002` (watch the light while waiting, or not); its
+/// rest point makes them tie, with the behaviour mixing them strictly, and
+/// keeps every other state's greedy actions.
+#[test]
+fn a_chattering_on_map_a_rests_where_its_two_actions_tie() {
+    let w = World::new(crate::setup::load_map("a").unwrap(), 0.1);
+    let m = Model::new("a", &w, &traffic(), 0.9, 100).unwrap();
+    let run = m.td_fixed_point(&Model::uniform(), 0.02, 100);
+    assert_eq!(run.end, TdEnd::Chatters(2), "{:?}", run.end);
+    let rest = m.td_mixed(&run).expect("a rest point");
+    assert_eq!(state::format(rest.code), "1010002");
+    let names = [rest.a1, rest.a2].map(|a| Action::from_index(a).unwrap().to_string());
+    assert!(names.contains(&"N+FR".to_string()) && names.contains(&"N+N".to_string()));
+    assert!(rest.lambda > 0.0 && rest.lambda < 1.0, "{}", rest.lambda);
+    let (q1, q2) = (
+        rest.q.get(rest.code, rest.a1),
+        rest.q.get(rest.code, rest.a2),
+    );
+    assert!((q1 - q2).abs() < 1e-6, "{q1} vs {q2}");
+    // In each member of the cycle the greedy action there leads clearly.
+    for member in &run.cycle {
+        let (_, margin) = member.runner_up(rest.code);
+        assert!(margin > 0.01, "{margin}");
+    }
+}
