@@ -24,12 +24,14 @@ def test_the_presets_are_the_papers_four_maps_and_the_city():
 def test_one_id_per_map_and_critic_is_registered_with_its_preset():
     ids = glance_rl.registry_ids()
     assert ids[:2] == ["glance/Drive-v0", "glance/DriveVisual-v0"]
-    # Map e has road users, which the environments do not perceive: only
-    # its traffic-critic DriveEnv is registered.
+    # Map e has road users, which the visual world does not draw: its
+    # DriveEnv ids (both critics, over the road-user state) are registered,
+    # no DriveVisual one.
     expected = [f"glance/{kind}-{m}-{c}-v0" for kind in ["Drive", "DriveVisual"]
                 for m in PRESETS for c in ["rules", "traffic"]
-                if m != "e" or (kind, c) == ("Drive", "traffic")]
-    assert ids[2:] == expected and len(ids) == 19
+                if m != "e" or kind == "Drive"]
+    assert ids[2:] == expected and len(ids) == 20
+    assert "glance/Drive-e-rules-v0" in ids and "glance/DriveVisual-e-rules-v0" not in ids
     for env_id in ids:
         spec = gym.spec(env_id)
         assert spec.max_episode_steps is None  # no registered TimeLimit
@@ -249,8 +251,6 @@ def test_the_docs_page_holds_each_environments_docstring():
 
 
 def test_map_e_refuses_what_the_environments_cannot_perceive():
-    with pytest.raises(ValueError, match="road users"):
-        glance_rl.DriveEnv(map="e", critic="rules")
     with pytest.raises(ValueError, match="does not render them"):
         glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20)
     env = glance_rl.DriveEnv(map="e", critic="traffic")
@@ -264,7 +264,8 @@ def test_road_user_keys_put_cars_on_any_map_and_report_collisions():
     assert "collision" not in env.step(0)[4]
     assert env.unwrapped.config["cars"] is None
     # cars=N on map c: cars drive, and driving blindly into them is a
-    # collision that earns collision_reward (the observation stays seven digits).
+    # collision that earns collision_reward (the observation is the road-user
+    # state: six occupancy integers, the attended location and its content).
     env = glance_rl.DriveEnv(map="c", critic="traffic", cars=20, collision_reward=-7.0,
                              episode_steps=400)
     assert env.unwrapped.config["cars"] == 20
@@ -275,7 +276,7 @@ def test_road_user_keys_put_cars_on_any_map_and_report_collisions():
     for _ in range(4000):
         action = forward if rng.random() < 0.7 else int(rng.integers(28))
         obs, reward, terminated, truncated, info = env.step(action)
-        assert obs.shape == (7,)
+        assert obs.shape == (8,)
         if info["collision"]:
             collisions += 1
             assert reward == -7.0
@@ -298,6 +299,13 @@ def test_road_user_keys_the_map_cannot_hold_are_refused_by_name():
         glance_rl.DriveEnv(map="c", critic="traffic", pedestrian_p=0.2)
     with pytest.raises(ValueError, match="car_red_run_p = 1.5 is outside"):
         glance_rl.DriveEnv(map="e", critic="traffic", car_red_run_p=1.5)
-    # With cars on it the rule critic is refused, as on map e.
-    with pytest.raises(ValueError, match="road users"):
-        glance_rl.DriveEnv(map="c", critic="rules", cars=3)
+    # The sight keys: sets need the traffic critic (the rules name one cell),
+    # the baselines are a learner's, and a paper map keeps the paper's sight.
+    with pytest.raises(ValueError, match="attention_cells = 2 needs critic = \"traffic\""):
+        glance_rl.DriveEnv(map="e", critic="rules", attention_cells=2)
+    with pytest.raises(ValueError, match="attention = \"random\" is a learner's baseline"):
+        glance_rl.DriveEnv(map="e", critic="traffic", attention="random")
+    with pytest.raises(ValueError, match="attention_cells = 2 on map c: .* seven digits"):
+        glance_rl.DriveEnv(map="c", critic="traffic", attention_cells=2)
+    with pytest.raises(ValueError, match="attends one cell"):
+        glance_rl.DriveVisualEnv(map="c", critic="traffic", attention="oracle", train_images=20)

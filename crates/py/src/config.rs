@@ -8,7 +8,7 @@ use pyo3::types::{PyDict, PyFloat, PyString};
 
 /// The keys that shape an environment (world, critic, episode length); the
 /// other keys of a configuration are about learning and belong to `glance_rl.train`.
-pub const ENV_KEYS: [&str; 16] = [
+pub const ENV_KEYS: [&str; 18] = [
     "map",
     "critic",
     "rules",
@@ -18,6 +18,8 @@ pub const ENV_KEYS: [&str; 16] = [
     "car_red_run_p",
     "pedestrian_p",
     "collision_reward",
+    "attention_cells",
+    "attention",
     "off_road_reward",
     "wrong_rule_reward",
     "default_reward",

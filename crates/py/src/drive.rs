@@ -2,16 +2,25 @@
 //! released: the core of `glance/Drive-v0` (N = 1) and of its native vector
 //! environment.
 //!
-//! Observation of one environment: seven integers, the occupancy of
-//! `FL FF FR L F R` (0 road, 1 building) and the sign index (0 nothing
-//! readable, 1 red, 2 green: the paper's digits 9, 2, 3).
+//! Observation of one environment on a paper map: seven integers, the
+//! occupancy of `FL FF FR L F R` (0 road, 1 building) and the sign index (0
+//! nothing readable, 1 red, 2 green: the paper's digits 9, 2, 3).
+//!
+//! On a world with road users (cars, pedestrians) the observation is the
+//! road-user state of the core ([`RoadView`]): the six occupancy integers,
+//! then per attention slot of the sight (k slots for at most k cells) the
+//! attended location (0–5 for `FL FF FR L F R`, 6 for an unused slot) and its
+//! content (0 nothing, 1 red, 2 green, 3 car, 4 pedestrian: the digits 9, 2,
+//! 3, 4, 5); for the oracle the six contents in field-of-view order. The
+//! actions are then those of the sight's sets ([`SetActions`]; k = 1: the
+//! paper's 28).
 
-use glance_core::action::{Look, PaperActions};
+use glance_core::action::{Look, MAX_K, PaperActions, SetActions, Sight};
 use glance_core::config::Config;
-use glance_core::env::Env;
-use glance_core::perception::Symbolic;
-use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
-use glance_core::world::{Action, Location};
+use glance_core::env::{Env, Transition};
+use glance_core::perception::{RoadView, Symbolic};
+use glance_core::setup::{Preset, Rng, STREAM_WORLD, Setup, stream};
+use glance_core::world::{Content, Location, SignValue, World, WorldState};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
@@ -22,8 +31,14 @@ use crate::args;
 use crate::errors::{detached, setup_error};
 use crate::saved;
 
-/// Width of one observation.
+/// Width of one observation on a paper map.
 pub const OBS_LEN: usize = 7;
+
+/// An attention slot the agent did not fill: its location integer.
+pub const SLOT_UNUSED: i64 = 6;
+
+/// Values of a content integer: nothing, red, green, car, pedestrian.
+pub const CONTENTS: i64 = 5;
 
 /// What a batch step returns, one entry (or row) per environment.
 struct Batch {
@@ -39,9 +54,9 @@ struct Batch {
 }
 
 impl Batch {
-    fn new(n: usize) -> Batch {
+    fn new(n: usize, width: usize) -> Batch {
         Batch {
-            obs: vec![0; n * OBS_LEN],
+            obs: vec![0; n * width],
             reward: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
@@ -54,9 +69,173 @@ impl Batch {
     }
 }
 
+/// One environment of the core: the paper's seven digits and 28 actions, or on
+/// a world with road users the road-user state and the sight's sets (the
+/// preset `glance train` runs there, [`Preset::Roads`]).
+#[derive(Clone)]
+enum Sim<'a> {
+    Paper(Env<'a, Symbolic, PaperActions, Rng>),
+    Roads(Env<'a, RoadView, SetActions, Rng>),
+}
+
+/// Forward a call to the environment inside, whatever its preset.
+macro_rules! each {
+    ($sim:expr, $env:ident => $body:expr) => {
+        match $sim {
+            Sim::Paper($env) => $body,
+            Sim::Roads($env) => $body,
+        }
+    };
+}
+
+impl<'a> Sim<'a> {
+    /// An environment of `setup`'s preset whose world draws from `rng`.
+    fn new(setup: &'a Setup, rng: Rng) -> Sim<'a> {
+        match setup.preset() {
+            Preset::Roads(sight) => Sim::Roads(Env::new(
+                &setup.world,
+                RoadView::new(sight),
+                SetActions::new(sight),
+                &setup.critic,
+                rng,
+            )),
+            _ => Sim::Paper(Env::new(
+                &setup.world,
+                Symbolic,
+                PaperActions,
+                &setup.critic,
+                rng,
+            )),
+        }
+    }
+
+    #[inline]
+    fn reset(&mut self) -> usize {
+        each!(self, e => e.reset())
+    }
+
+    #[inline(always)]
+    fn step(&mut self, action: usize) -> Transition {
+        each!(self, e => e.step(action))
+    }
+
+    fn restore(&mut self, ws: WorldState, look: Look) -> usize {
+        each!(self, e => e.restore(ws, look))
+    }
+
+    fn state(&self) -> usize {
+        each!(self, e => e.state())
+    }
+
+    fn world_state(&self) -> &WorldState {
+        each!(self, e => e.world_state())
+    }
+
+    fn world(&self) -> &'a World {
+        each!(self, e => e.world())
+    }
+
+    fn rng(&self) -> &Rng {
+        each!(self, e => e.rng())
+    }
+}
+
+/// What an observation is made of: the paper's seven digits, or the road-user
+/// state of a sight (module doc).
+#[derive(Clone, Debug)]
+enum Layout {
+    Paper,
+    Roads(RoadView),
+}
+
+impl Layout {
+    fn of(setup: &Setup) -> Layout {
+        match setup.preset() {
+            Preset::Roads(sight) => Layout::Roads(RoadView::new(sight)),
+            _ => Layout::Paper,
+        }
+    }
+
+    /// Integers per observation.
+    fn width(&self) -> usize {
+        match self {
+            Layout::Paper => OBS_LEN,
+            Layout::Roads(v) => match v.sight() {
+                Sight::Oracle => 6 + MAX_K,
+                Sight::Cells(k) => 6 + 2 * k,
+            },
+        }
+    }
+
+    /// The number of values of each integer (Gymnasium's `MultiDiscrete` nvec).
+    fn nvec(&self) -> Vec<i64> {
+        let mut out = vec![2; 6];
+        match self {
+            Layout::Paper => out.push(3),
+            Layout::Roads(v) => match v.sight() {
+                Sight::Oracle => out.extend([CONTENTS; MAX_K]),
+                Sight::Cells(k) => {
+                    for _ in 0..k {
+                        out.extend([SLOT_UNUSED + 1, CONTENTS]);
+                    }
+                }
+            },
+        }
+        out
+    }
+
+    /// The observation of state index `state` into `out` (`width()` integers).
+    #[inline]
+    fn write(&self, state: usize, out: &mut [i64]) {
+        match self {
+            Layout::Paper => out.copy_from_slice(&observation(state)),
+            Layout::Roads(view) => road_observation(view, state, out),
+        }
+    }
+}
+
+/// The content integer of what is on an attended cell.
+fn content_index(c: Content) -> i64 {
+    match c {
+        Content::Nothing => 0,
+        Content::Sign(SignValue::Red) => 1,
+        Content::Sign(SignValue::Green) => 2,
+        Content::Car => 3,
+        Content::Pedestrian => 4,
+    }
+}
+
+/// The road-user observation of a state index (module doc).
+fn road_observation(view: &RoadView, state: usize, out: &mut [i64]) {
+    out.fill(0);
+    let Some((occ, look, contents)) = view.decode(state) else {
+        return;
+    };
+    for (i, o) in out[..6].iter_mut().enumerate() {
+        *o = (occ >> (5 - i) & 1) as i64;
+    }
+    let slots = &mut out[6..];
+    if view.sight() == Sight::Oracle {
+        for (o, c) in slots.iter_mut().zip(&contents) {
+            *o = content_index(*c);
+        }
+        return;
+    }
+    for pair in slots.chunks_exact_mut(2) {
+        pair[0] = SLOT_UNUSED;
+    }
+    for (pair, (loc, c)) in slots
+        .chunks_exact_mut(2)
+        .zip(look.locations().zip(&contents))
+    {
+        pair[0] = loc as i64;
+        pair[1] = content_index(*c);
+    }
+}
+
 /// One environment and its episode bookkeeping.
 struct Lane<'a> {
-    env: Env<'a, Symbolic, PaperActions, Rng>,
+    env: Sim<'a>,
     /// Steps taken in the current episode.
     steps: u64,
     /// The cells attended at the last step (for drawing).
@@ -131,6 +310,8 @@ type Reset<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>);
 #[pyclass(module = "glance_rl._core")]
 pub struct Drive {
     cell: Cell,
+    /// What an observation is made of.
+    layout: Layout,
     /// The map drawn once, on the first `rgb`.
     canvas: std::sync::OnceLock<glance_core::mapview::Canvas>,
     n: usize,
@@ -151,7 +332,7 @@ fn lanes(setup: &Setup, n: usize) -> Result<Lanes<'_>, PyErr> {
         ))
     })?;
     lanes.extend((0..n).map(|_| Lane {
-        env: setup.env(STREAM_WORLD),
+        env: Sim::new(setup, stream(setup.config.seed, STREAM_WORLD)),
         steps: 0,
         attention: Look::NONE,
         pending_reset: false,
@@ -193,19 +374,14 @@ impl Drive {
             return Err(PyValueError::new_err("a saved Drive without environments"));
         }
         let setup = Setup::new(s.config).map_err(setup_error)?;
-        paper_percepts(&setup, false)?;
+        drive_percepts(&setup)?;
         let episode_steps = setup.config.episode_steps as u64;
+        let layout = Layout::of(&setup);
         let cell = Cell::try_new(setup, |setup| -> PyResult<Lanes<'_>> {
             let mut lanes = Vec::with_capacity(n);
             for l in &s.lanes {
                 saved::check(&setup.world, &s.map_text, &l.world)?;
-                let mut env = Env::new(
-                    &setup.world,
-                    Symbolic,
-                    PaperActions,
-                    &setup.critic,
-                    l.rng.clone(),
-                );
+                let mut env = Sim::new(setup, l.rng.clone());
                 if env.restore(l.world.clone(), l.look()) != l.state {
                     return Err(PyValueError::new_err(
                         "the saved environment perceives another state than it saved",
@@ -222,6 +398,7 @@ impl Drive {
         })?;
         Ok(Drive {
             cell,
+            layout,
             canvas: std::sync::OnceLock::new(),
             n,
             autoreset: s.autoreset,
@@ -243,6 +420,21 @@ impl Drive {
                 "environment {i} does not exist: there are {}",
                 self.n
             )))
+        }
+    }
+
+    /// How action indices are laid out, for messages.
+    fn action_layout(&self) -> String {
+        let setup = self.cell.borrow_owner();
+        match setup.preset() {
+            Preset::Roads(Sight::Cells(1)) | Preset::Paper => "motor × 7 + attention".into(),
+            Preset::Roads(Sight::Oracle) => {
+                "the four motor actions F TR TL N: the oracle attends every cell".into()
+            }
+            _ => format!(
+                "motor × {} + attention set",
+                setup.n_actions() / glance_core::world::Motor::ALL.len()
+            ),
         }
     }
 
@@ -273,11 +465,13 @@ impl Drive {
             .map_err(|e| PyValueError::new_err(e.0))?;
         let config = crate::config::from_dict(config, Some((what, &crate::config::ENV_KEYS)))?;
         let setup = Setup::new(config).map_err(setup_error)?;
-        paper_percepts(&setup, false)?;
+        drive_percepts(&setup)?;
         let episode_steps = setup.config.episode_steps as u64;
+        let layout = Layout::of(&setup);
         let cell = Cell::try_new(setup, |s| lanes(s, num_envs))?;
         Ok(Drive {
             cell,
+            layout,
             canvas: std::sync::OnceLock::new(),
             n: num_envs,
             autoreset,
@@ -335,6 +529,94 @@ impl Drive {
         self.config().to_toml()
     }
 
+    /// Number of actions: 28 (motor × 7 + attention) on a paper map and with
+    /// one cell, 4 × the attention sets of the sight otherwise.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.cell.borrow_owner().n_actions()
+    }
+
+    /// Number of states (state indices are 0 to `n_states - 1`).
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.cell.borrow_owner().n_states()
+    }
+
+    /// The values of each observation integer (a `MultiDiscrete`'s nvec).
+    #[getter]
+    fn observation_nvec(&self) -> Vec<i64> {
+        self.layout.nvec()
+    }
+
+    /// Whether the world has road users (cars, pedestrians): then the
+    /// observation is the road-user state.
+    #[getter]
+    fn road_users(&self) -> bool {
+        self.cell.borrow_owner().world.has_road_users()
+    }
+
+    /// The printed form of a state index, as `glance train` writes states
+    /// (`policy.csv`, rules files): `1010002` on a paper map, `1010002@FR` on a
+    /// world with road users.
+    fn state_code(&self, i: &Bound<'_, PyAny>) -> PyResult<String> {
+        let i = args::signed(i, "i")?;
+        let setup = self.cell.borrow_owner();
+        match usize::try_from(i) {
+            Ok(s) if s < setup.n_states() => Ok(setup.format_state(s)),
+            _ => Err(PyValueError::new_err(format!(
+                "state {i} is not a state: states are 0 to {}",
+                setup.n_states() - 1
+            ))),
+        }
+    }
+
+    /// The state index of a printed state ([`Drive::state_code`]).
+    fn state_index(&self, code: &str) -> PyResult<usize> {
+        self.cell
+            .borrow_owner()
+            .parse_state(code)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "{code:?} is not a state of {}: {}",
+                    self.what,
+                    if self.road_users() {
+                        "six 0/1 occupancy digits (FL FF FR L F R), then 9 (nothing attended) or D@LOC per attended cell, D one of 9 2 3 (on a building) or 9 4 5 (on a road)"
+                    } else {
+                        "six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
+                    }
+                ))
+            })
+    }
+
+    /// The name of action `a`: `F+FR` (motor, then the attended cells, `N`
+    /// for none; `F+FL+R` for a set of two).
+    fn action_name(&self, a: &Bound<'_, PyAny>) -> PyResult<String> {
+        let a = args::signed(a, "a")?;
+        let setup = self.cell.borrow_owner();
+        match usize::try_from(a) {
+            Ok(i) if i < setup.n_actions() => Ok(setup.format_action(i)),
+            _ => Err(PyValueError::new_err(format!(
+                "action {a} is not an action: actions are 0 to {} ({})",
+                setup.n_actions() - 1,
+                self.action_layout()
+            ))),
+        }
+    }
+
+    /// The action index of a name ([`Drive::action_name`]).
+    fn action_index(&self, name: &str) -> PyResult<usize> {
+        self.cell
+            .borrow_owner()
+            .parse_action(name)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "{name:?} is not an action of {}: a motor action (F, TR, TL, N), `+`, then the attended cells ({})",
+                    self.what,
+                    self.action_layout()
+                ))
+            })
+    }
+
     /// Start a new episode in every environment. `seeds`, one per environment,
     /// restart each environment's random stream as a training run with that
     /// seed would; without them each stream goes on. Returns the observations
@@ -355,29 +637,25 @@ impl Drive {
                 s.len()
             )));
         }
+        let w = self.layout.width();
         let (obs, states) = detached(py, || {
-            let mut obs = vec![0i64; n * OBS_LEN];
+            let mut obs = vec![0i64; n * w];
             let mut states = vec![0i64; n];
+            let layout = &self.layout;
             self.cell.with_dependent_mut(|setup, lanes| {
                 for (i, lane) in lanes.iter_mut().enumerate() {
                     if let Some(seeds) = &seeds {
-                        lane.env = Env::new(
-                            &setup.world,
-                            Symbolic,
-                            PaperActions,
-                            &setup.critic,
-                            stream(seeds[i], STREAM_WORLD),
-                        );
+                        lane.env = Sim::new(setup, stream(seeds[i], STREAM_WORLD));
                     }
                     let s = lane.env.reset();
                     (lane.steps, lane.attention, lane.pending_reset) = (0, Look::NONE, false);
                     states[i] = s as i64;
-                    obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(s));
+                    layout.write(s, &mut obs[i * w..(i + 1) * w]);
                 }
             });
             Ok((obs, states))
         })?;
-        let obs = Array2::from_shape_vec((n, OBS_LEN), obs)
+        let obs = Array2::from_shape_vec((n, w), obs)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((obs.into_pyarray(py), states.into_pyarray(py)))
     }
@@ -402,21 +680,23 @@ impl Drive {
             })
             .collect::<PyResult<_>>()?;
         let k = indices.len();
+        let w = self.layout.width();
         let (obs, states) = detached(py, || {
-            let mut obs = vec![0i64; k * OBS_LEN];
+            let mut obs = vec![0i64; k * w];
             let mut states = vec![0i64; k];
+            let layout = &self.layout;
             self.cell.with_dependent_mut(|_, lanes| {
                 for (j, &i) in indices.iter().enumerate() {
                     let lane = &mut lanes[i];
                     let s = lane.env.reset();
                     (lane.steps, lane.attention, lane.pending_reset) = (0, Look::NONE, false);
                     states[j] = s as i64;
-                    obs[j * OBS_LEN..(j + 1) * OBS_LEN].copy_from_slice(&observation(s));
+                    layout.write(s, &mut obs[j * w..(j + 1) * w]);
                 }
             });
             Ok((obs, states))
         })?;
-        let obs = Array2::from_shape_vec((k, OBS_LEN), obs)
+        let obs = Array2::from_shape_vec((k, w), obs)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((obs.into_pyarray(py), states.into_pyarray(py)))
     }
@@ -439,13 +719,15 @@ impl Drive {
                 actions.len()
             )));
         }
+        let n_actions = self.cell.borrow_owner().n_actions();
         if let Some(bad) = actions
             .iter()
-            .find(|&&a| !(0..Action::COUNT as i64).contains(&a))
+            .find(|&&a| !(0..n_actions as i64).contains(&a))
         {
             return Err(PyValueError::new_err(format!(
-                "action {bad} is not an action: actions are 0 to {} (motor × 7 + attention)",
-                Action::COUNT - 1
+                "action {bad} is not an action: actions are 0 to {} ({})",
+                n_actions - 1,
+                self.action_layout()
             )));
         }
         let actions = actions.to_vec();
@@ -467,7 +749,7 @@ impl Drive {
             info.set_item(key, v.into_pyarray(py))?;
             info.set_item(format!("_{key}"), &all)?;
         }
-        let obs = Array2::from_shape_vec((n, OBS_LEN), batch.obs)
+        let obs = Array2::from_shape_vec((n, self.layout.width()), batch.obs)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         pyo3::types::PyTuple::new(
             py,
@@ -494,7 +776,7 @@ impl Drive {
                 "step {}/{}  state {}",
                 lane.steps,
                 self.episode_steps,
-                glance_core::state::format(lane.env.state())
+                self.cell.borrow_owner().format_state(lane.env.state())
             ),
         ))
     }
@@ -541,13 +823,15 @@ fn index(i: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
 impl Drive {
     fn step_batch(&mut self, actions: &[i64]) -> Batch {
         let (episode_steps, autoreset) = (self.episode_steps, self.autoreset);
-        let mut b = Batch::new(actions.len());
+        let w = self.layout.width();
+        let mut b = Batch::new(actions.len(), w);
+        let layout = &self.layout;
         // One thread: splitting a batch across the cores with rayon measured no
         // faster on this 2-core machine (README, Python, Speed).
         self.cell.with_dependent_mut(|_, lanes| {
             for (i, (lane, &a)) in lanes.iter_mut().zip(actions).enumerate() {
                 let o = lane.step(a as usize, episode_steps, autoreset);
-                b.obs[i * OBS_LEN..(i + 1) * OBS_LEN].copy_from_slice(&observation(o.state));
+                layout.write(o.state, &mut b.obs[i * w..(i + 1) * w]);
                 b.state[i] = o.state as i64;
                 b.reward[i] = o.reward;
                 b.truncated[i] = o.truncated;
@@ -561,27 +845,44 @@ impl Drive {
     }
 }
 
-/// The Python environments perceive the paper's seven digits. On a map with
-/// road users the rule critic's rules are over the road-user states (the
-/// attended cell and what is on it), and the visual world draws no cars, so
-/// both are refused here rather than run with rewards or images that do not
-/// match; the traffic critic's rewards do not depend on the state and run
-/// (the cars are then felt through collisions, not seen).
-pub(crate) fn paper_percepts(setup: &Setup, visual: bool) -> PyResult<()> {
-    use glance_core::config::CriticKind;
-    if !setup.world.has_road_users() {
-        return Ok(());
+/// What `Drive` runs: the paper's preset, or on a world with road users the
+/// road-user state ([`Preset::Roads`]). The bottleneck's sets on a paper map
+/// ([`Preset::Sets`]) and the attention baselines (a learner's restriction,
+/// not an environment's) are refused with what to use instead.
+fn drive_percepts(setup: &Setup) -> PyResult<()> {
+    let config = &setup.config;
+    if config.attention.is_forced() {
+        return Err(PyValueError::new_err(format!(
+            "attention = \"{}\" is a learner's baseline (glance_rl.train, glance train): an environment takes attention = \"learned\" (the agent chooses) or \"oracle\" (every cell in view, no choice)",
+            config.attention
+        )));
     }
+    if let Preset::Sets(sight) = setup.preset() {
+        return Err(PyValueError::new_err(format!(
+            "{} on map {}: the environments' attention sets are those of worlds with road users (map e, or cars = N); on a map without road users the observation is the paper's seven digits (attention_cells = 1); glance_rl.train and glance train run the bottleneck's sets there",
+            match sight {
+                Sight::Oracle => "attention = \"oracle\"".to_string(),
+                Sight::Cells(k) => format!("attention_cells = {k}"),
+            },
+            config.map
+        )));
+    }
+    Ok(())
+}
+
+/// The visual environment draws no cars or pedestrians and attends one cell:
+/// a world with road users, or another sight than one cell, is refused.
+pub(crate) fn visual_percepts(setup: &Setup) -> PyResult<()> {
     let map = &setup.config.map;
-    if visual {
+    if setup.world.has_road_users() {
         return Err(PyValueError::new_err(format!(
-            "map {map} has road users (cars, pedestrians): the visual environment does not render them; use DriveEnv with critic='traffic', or the command line (glance train --map {map})"
+            "map {map} has road users (cars, pedestrians): the visual environment does not render them; use DriveEnv, or the command line (glance train --map {map})"
         )));
     }
-    if setup.config.critic == CriticKind::Rules {
-        return Err(PyValueError::new_err(format!(
-            "map {map} has road users: its rules are over the road-user states (the attended cell and what is on it), which the Python environments do not perceive (their observation is the paper's seven digits); use critic='traffic', or the command line (glance train --map {map} --critic rules)"
-        )));
+    if setup.config.sight() != Sight::Cells(1) {
+        return Err(PyValueError::new_err(
+            "the visual environment attends one cell: attention_cells = 1 and attention = \"learned\" only (DriveEnv takes the others on worlds with road users)",
+        ));
     }
     Ok(())
 }

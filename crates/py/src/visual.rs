@@ -123,7 +123,7 @@ impl DriveVisual {
         restore: Option<(&saved::Lane, &PerceptionState, &str)>,
     ) -> PyResult<DriveVisual> {
         let setup = Setup::new(config).map_err(setup_error)?;
-        crate::drive::paper_percepts(&setup, true)?;
+        crate::drive::visual_percepts(&setup)?;
         let vp = params(bottom_up, train_images);
         let classifiers = classifiers(&vp, classifier_seed)?;
         let perception = Visual::new(vp, classifiers.clone(), 0)

@@ -14,7 +14,9 @@ OpenStack's ``glance``, and the Gymnasium ids keep the ``glance/`` namespace):
 - :func:`saliency` and :func:`gist` run the early visual stage on any image;
 - :func:`maps` lists the built-in maps; :func:`decode_action`,
   :func:`encode_action`, :func:`state_code` and :func:`state_index` convert
-  between indices and the paper's names;
+  between indices and the paper's names (on worlds with road users, the
+  environment's own ``action_name``, ``state_code`` and
+  :func:`observation_code`);
 - :mod:`glance_rl.sb3` (Stable-Baselines3's ``VecEnv`` over the native vector
   environment) and :mod:`glance_rl.rllib` (``register_env`` for RLlib).
 
@@ -43,6 +45,7 @@ from glance_rl.envs import (
     DriveVisualEnv,
     SubEnv,
     default_config,
+    observation_code,
     register_envs,
     registry_ids,
 )
@@ -65,6 +68,7 @@ __all__ = [
     "encode_action",
     "gist",
     "maps",
+    "observation_code",
     "register_envs",
     "registry_ids",
     "saliency",

@@ -30,7 +30,16 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover (Python 3.10: the backport, a dependency there)
     import tomli as tomllib
 
+#: The observation's nvec on a map without road users: the paper's seven digits.
 OBSERVATION_NVEC = [2, 2, 2, 2, 2, 2, 3]
+#: The location integer of an attention slot on a world with road users:
+#: ``FL FF FR L F R``, then ``N`` (6) for a slot nothing was attended in.
+LOCATIONS: tuple[str, ...] = ("FL", "FF", "FR", "L", "F", "R", "N")
+#: The content integer of an attended cell on a world with road users, and
+#: the digit the command line prints for it: nothing (9), a red light (2), a
+#: green light (3), a car (4), a pedestrian (5).
+CONTENTS: tuple[str, ...] = ("nothing", "red", "green", "car", "pedestrian")
+CONTENT_DIGITS: tuple[str, ...] = ("9", "2", "3", "4", "5")
 RENDER_MODES = ["rgb_array", "ansi"]
 #: The keys that shape an environment (world, critic, episode length).
 ENV_KEYS: tuple[str, ...] = tuple(_core.ENV_KEYS)
@@ -79,17 +88,16 @@ def _seed(seed: Any, name: str = "seed") -> int:
     return s
 
 
-def _action(action: Any) -> int:
-    """An action index (NumPy integers and 0-d arrays too), or the error naming it."""
+def _action(action: Any, n: int = _core.N_ACTIONS) -> int:
+    """An action index below ``n`` (NumPy integers and 0-d arrays too), or the error naming it."""
     if isinstance(action, np.ndarray) and action.shape == ():
         action = action.item()
     if isinstance(action, (bool, np.bool_)) or not hasattr(action, "__index__"):
-        raise TypeError(f"action = {action!r}: give an integer action, 0 to {_core.N_ACTIONS - 1}")
+        raise TypeError(f"action = {action!r}: give an integer action, 0 to {n - 1}")
     a = operator.index(action)
-    if not 0 <= a < _core.N_ACTIONS:
-        raise ValueError(
-            f"action {a} is not an action: actions are 0 to {_core.N_ACTIONS - 1} (motor × 7 + attention)"
-        )
+    if not 0 <= a < n:
+        layout = "motor × 7 + attention" if n == _core.N_ACTIONS else f"motor × {n // 4} + attention set"
+        raise ValueError(f"action {a} is not an action: actions are 0 to {n - 1} ({layout})")
     return a
 
 
@@ -173,29 +181,54 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     and may attend one of them; only an attended cell's traffic light is read.
     It learns an augmented action: a motor action and where to look at the
     next step. Map ``e`` adds cars and pedestrians (docs/road-users.md), and
-    ``cars=N`` adds cars to any map. With road users the observation stays the
-    paper's seven digits: a car on an attended cell is not seen, only felt
-    through ``collision_reward`` and ``info["collision"]``, and the critic
-    must be ``"traffic"`` (the rule critic's rules there are over states these
-    environments do not perceive; the command line learns them).
+    ``cars=N`` adds cars to any map. With road users what is on a cell (a
+    light's colour, a car, a pedestrian) is seen only through attention, and
+    the observation says where each thing was seen: it is the state
+    ``glance train`` learns there (the road-user state below), and the agent
+    may attend sets of cells (``attention_cells=k``) or be the oracle.
 
     ## Action Space
 
     ``Discrete(28)``: index = motor × 7 + attention, motor in ``F TR TL N``
     (forward, turn right, turn left, stay) and attention in ``FL FF FR L F R N``
     (``N``: look nowhere). :func:`glance_rl.decode_action` and
-    :func:`glance_rl.encode_action` convert.
+    :func:`glance_rl.encode_action` convert. On a world with road users and
+    ``attention_cells=k``: ``Discrete(4 × C)``, index = motor × C + set, the C
+    attention sets of at most k cells (by size, each size in field-of-view
+    order, then the empty set: k = 1 is the 28 above, k = 2 gives 88, k = 3
+    168); ``attention="oracle"``: ``Discrete(4)``, the motor actions alone.
+    ``env.unwrapped.action_name(a)`` (``"F+FR"``, ``"N+F+FR"``) and
+    ``action_index(name)`` convert.
 
     ## Observation Space
 
-    ``MultiDiscrete([2, 2, 2, 2, 2, 2, 3])``, ``int64``: the occupancy of ``FL
-    FF FR L F R`` (0 road, 1 building) and the sign index of the cell attended
-    at the previous step: 0 nothing readable (the paper's digit 9), 1 red (2),
-    2 green (3). ``info["state"]`` is the seven-digit string as the paper
-    prints it (``"1010002"``: one cell before a cross, light red),
-    ``info["state_index"]`` its index in 0–191, and after a step
-    ``info["off_road"]``, ``info["red_light"]``, ``info["signal_entry"]`` (and,
-    on a map with road users, ``info["collision"]``) say what the move did.
+    On a map without road users (``a``–``d``): ``MultiDiscrete([2, 2, 2, 2, 2,
+    2, 3])``, ``int64``: the occupancy of ``FL FF FR L F R`` (0 road, 1
+    building) and the sign index of the cell attended at the previous step: 0
+    nothing readable (the paper's digit 9), 1 red (2), 2 green (3).
+    ``info["state"]`` is the seven-digit string as the paper prints it
+    (``"1010002"``: one cell before a cross, light red), ``info["state_index"]``
+    its index in 0–191.
+
+    On a world with road users (map ``e``, or ``cars``/``pedestrian_p`` above
+    0): the road-user state, ``MultiDiscrete([2] * 6 + [7, 5] * k)``,
+    ``int64``: the six occupancy integers, then one pair per attention slot
+    (k slots, k = ``attention_cells``, default 1): the location attended at
+    the previous step (0–5 for ``FL FF FR L F R``, :data:`LOCATIONS`; 6 for a
+    slot left empty) and what is on it (:data:`CONTENTS`: 0 nothing, 1 red
+    light, 2 green light, 3 car, 4 pedestrian; the command line's digits 9, 2,
+    3, 4, 5). Attended cells fill the slots in field-of-view order; the first
+    observation of an episode attends nothing (every slot ``[6, 0]``). With
+    ``attention="oracle"``: ``MultiDiscrete([2] * 6 + [5] * 6)``, the content
+    of each of the six cells. ``info["state"]`` is the state as ``glance
+    train`` prints it (``"1010002@FR"``: red light at ``FR``; ``"0001014@F"``:
+    a car ahead; ``"1011019"``: nothing attended; ``"1010002@FR,4@F"`` for two
+    cells) and ``info["state_index"]`` its index, as in the command line's
+    Q-table.
+
+    After a step ``info["off_road"]``, ``info["red_light"]``,
+    ``info["signal_entry"]`` (and, on a world with road users,
+    ``info["collision"]``) say what the move did.
 
     ## Rewards
 
@@ -205,8 +238,13 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     action there, ``default_reward`` (0) in a state no rule names.
     ``critic="traffic"`` pays consequences: ``move_reward`` (1) for a legal
     move, ``stop_reward`` (−0.5) for waiting, ``red_light_reward`` (−10) added
-    for running a red light, ``attention_reward`` (−0.05) added for looking.
-    Under both, an illegal move earns ``off_road_reward`` (−2) alone.
+    for running a red light, ``attention_reward`` (−0.05) added per cell
+    looked at (none for the oracle). Under both, an illegal move earns
+    ``off_road_reward`` (−2) alone, and a collision with a car or a pedestrian
+    ``collision_reward`` (−20) alone. On a world with road users the rule
+    critic's default rules are ``rules/road-users.toml`` (over the road-user
+    states, as ``glance train --critic rules`` there); it takes one cell
+    (``attention_cells=1``).
 
     ## Starting State
 
@@ -232,9 +270,12 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     ``stop_reward=-0.5``, ``red_light_reward=-10``, ``attention_reward=-0.05``,
     and the road-user keys ``cars=None``, ``car_red_run_p=None``,
     ``pedestrian_p=None`` (unset: the map's own; ``cars=4`` puts four cars on
-    any map, ``pedestrian_p`` needs crossing cells) and ``collision_reward=-20``.
-    Learning keys (``alpha`` …) are refused with a ``TypeError`` that sends
-    them to :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
+    any map, ``pedestrian_p`` needs crossing cells), ``collision_reward=-20``,
+    and the sight on a world with road users: ``attention_cells=1`` (0–6, with
+    the traffic critic above 1) and ``attention="learned"`` (or ``"oracle"``;
+    the baselines ``"random"``, ``"F"`` … are a learner's and refused; on
+    maps without road users only the defaults). Learning keys (``alpha`` …)
+    are refused with a ``TypeError`` that sends them to :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
     top-down with the agent, its field of view and the attended cell),
     ``"ansi"`` (the same as coloured text) or ``None``; ``"human"`` is refused.
     ``env.unwrapped.config`` reads the resolved keys back.
@@ -243,13 +284,16 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
 
     ``glance/Drive-v0`` (map c, rule critic: the paper's experiment) and
     ``glance/Drive-{map}-{critic}-v0`` for every built-in map ``a``–``e`` and
-    critic ``rules``, ``traffic`` (:func:`registry_ids`); each also has the
-    native vector entry point, :class:`DriveVectorEnv`.
+    critic ``rules``, ``traffic`` (:func:`registry_ids`; map ``e``'s are
+    ``glance/Drive-e-rules-v0`` and ``glance/Drive-e-traffic-v0``); each also
+    has the native vector entry point, :class:`DriveVectorEnv`.
 
     ## Version History
 
     * v0: the paper's world (issue #14 added the per-map ids, ``config=``,
-      pickling and ``spec.max_episode_steps``).
+      pickling and ``spec.max_episode_steps``; issue #15 the road users, their
+      state as the observation on worlds with them, the sight keys and
+      ``glance/Drive-e-rules-v0``).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
@@ -263,8 +307,8 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
         _check_render_mode(render_mode)
         self.render_mode = render_mode
         self._core = _core.Drive(_merged(DRIVE_ID, config, keywords), 1, False, DRIVE_ID)
-        self.action_space = spaces.Discrete(_core.N_ACTIONS)
-        self.observation_space = spaces.MultiDiscrete(OBSERVATION_NVEC, dtype=np.int64)
+        self.action_space = spaces.Discrete(self._core.n_actions)
+        self.observation_space = spaces.MultiDiscrete(self._core.observation_nvec, dtype=np.int64)
         self._seeded = False
 
     @classmethod
@@ -292,13 +336,13 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         seed = _restart_seed(self, seed, options)
         obs, states = self._core.reset(None if seed is None else [seed])
-        return obs[0], _state_info(int(states[0]))
+        return obs[0], _state_info(self._core, int(states[0]))
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self._core.step(
-            np.array([_action(action)], dtype=np.int64)
+            np.array([_action(action, self._core.n_actions)], dtype=np.int64)
         )
-        out = _state_info(int(info["state_index"][0]))
+        out = _state_info(self._core, int(info["state_index"][0]))
         for key in ("off_road", "red_light", "signal_entry", "collision"):
             if key in info:
                 out[key] = bool(info[key][0])
@@ -319,9 +363,51 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
         """The cells ``FL FF FR L F R`` as (row, column)."""
         return self._core.field_of_view(0)
 
+    @property
+    def road_users(self) -> bool:
+        """Whether the world has road users: then the observation is the road-user state."""
+        return self._core.road_users
 
-def _state_info(index: int) -> dict[str, Any]:
-    return {"state": _core.state_code(index), "state_index": index}
+    def action_name(self, action: Any) -> str:
+        """The name of an action of this environment's space (``"F+FR"``, ``"N+F+FR"``)."""
+        return self._core.action_name(_action(action, self._core.n_actions))
+
+    def action_index(self, name: str) -> int:
+        """The action named ``name`` (:meth:`action_name`)."""
+        return self._core.action_index(name)
+
+    def state_code(self, index: Any) -> str:
+        """A state index as ``glance train`` prints it (``info["state"]``)."""
+        return self._core.state_code(index)
+
+    def state_index(self, code: str) -> int:
+        """The index of a printed state (:meth:`state_code`)."""
+        return self._core.state_index(code)
+
+
+def _state_info(core: _core.Drive, index: int) -> dict[str, Any]:
+    return {"state": core.state_code(index), "state_index": index}
+
+
+def observation_code(obs: Any, oracle: bool = False) -> str:
+    """An observation of :class:`DriveEnv` as ``glance train`` prints its
+    state: ``"1010002"`` (seven integers, a map without road users),
+    ``"1010002@FR"`` or ``"1010002@FR,4@F"`` (the road-user state; ``"1011019"``
+    when nothing was attended), or with ``oracle`` the six contents after the
+    occupancy (``"101000992999"``). Decoded in Python from the documented
+    observation space (:class:`DriveEnv`), not asked of the extension."""
+    o = [int(x) for x in np.asarray(obs).reshape(-1)]
+    occ = "".join(str(x) for x in o[:6])
+    if oracle:
+        return occ + "".join(CONTENT_DIGITS[x] for x in o[6:])
+    if len(o) == 7:
+        return occ + "923"[o[6]]
+    cells = [
+        f"{CONTENT_DIGITS[o[i + 1]]}@{LOCATIONS[o[i]]}"
+        for i in range(6, len(o), 2)
+        if o[i] != LOCATIONS.index("N")
+    ]
+    return occ + (",".join(cells) if cells else "9")
 
 
 class SubEnv:
@@ -408,14 +494,20 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
 
     ## Action Space
 
-    ``MultiDiscrete([28] * N)``: one action per environment (integers).
+    ``MultiDiscrete([28] * N)``: one action per environment (integers); on a
+    world with road users, :class:`DriveEnv`'s action count of the sight (88
+    for ``attention_cells=2``, 4 for the oracle) per environment.
 
     ## Observation Space
 
     ``MultiDiscrete`` of shape (N, 7): one row per environment, as
-    :class:`DriveEnv`'s. ``info`` holds NumPy arrays (``state_index``,
-    ``off_road``, ``red_light``, ``signal_entry`` and, on a map with road
-    users, ``collision``, each with its ``_key`` mask); with ``info_strings=True`` also ``state``, the seven-digit strings.
+    :class:`DriveEnv`'s; on a world with road users the road-user state,
+    shape (N, 6 + 2k) (N × 12 for the oracle), each row what a single
+    :class:`DriveEnv` with that seed observes. ``info`` holds NumPy arrays
+    (``state_index``, ``off_road``, ``red_light``, ``signal_entry`` and, on a
+    map with road users, ``collision``, each with its ``_key`` mask); with
+    ``info_strings=True`` also ``state``, the states as ``glance train`` prints
+    them.
 
     ## Rewards
 
@@ -448,7 +540,8 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
     ## Version History
 
     * v0: as :class:`DriveEnv` (issue #14 added ``call``, ``get_attr``,
-      ``set_attr``, pickling and ``spec.max_episode_steps``).
+      ``set_attr``, pickling and ``spec.max_episode_steps``; issue #15 the
+      road-user state and the sight keys).
     """
 
     metadata = {
@@ -470,9 +563,11 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
         self._core = _core.Drive(_merged(DRIVE_ID, config, keywords), num_envs, True, DRIVE_ID)
         self.num_envs = self._core.num_envs
         self._info_strings = bool(info_strings)
-        self.single_action_space = spaces.Discrete(_core.N_ACTIONS)
+        self.single_action_space = spaces.Discrete(self._core.n_actions)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.single_observation_space = spaces.MultiDiscrete(OBSERVATION_NVEC, dtype=np.int64)
+        self.single_observation_space = spaces.MultiDiscrete(
+            self._core.observation_nvec, dtype=np.int64
+        )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._sub = tuple(SubEnv(self, i) for i in range(self.num_envs))
         self._seeded = False
@@ -527,22 +622,33 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
             raise ValueError(
                 f"actions of shape {actions.shape} and type {actions.dtype}: give {self.num_envs} integer actions"
             )
+        n = self._core.n_actions
         if actions.dtype != np.int64 and (
-            actions.min(initial=0) < 0 or actions.max(initial=0) >= _core.N_ACTIONS
+            actions.min(initial=0) < 0 or actions.max(initial=0) >= n
         ):
-            bad = actions[(actions < 0) | (actions >= _core.N_ACTIONS)][0]
-            raise ValueError(
-                f"action {bad} is not an action: actions are 0 to {_core.N_ACTIONS - 1} (motor × 7 + attention)"
-            )
+            _action(actions[(actions < 0) | (actions >= n)][0], n)
         obs, reward, terminated, truncated, info = self._core.step(
             actions.astype(np.int64, copy=False)
         )
         self._add_strings(info, info["state_index"])
         return obs, reward, terminated, truncated, info
 
+    @property
+    def road_users(self) -> bool:
+        """Whether the world has road users: then the observation is the road-user state."""
+        return self._core.road_users
+
+    def action_name(self, action: Any) -> str:
+        """The name of an action of the single action space (:meth:`DriveEnv.action_name`)."""
+        return self._core.action_name(_action(action, self._core.n_actions))
+
+    def state_code(self, index: Any) -> str:
+        """A state index as ``glance train`` prints it (:meth:`DriveEnv.state_code`)."""
+        return self._core.state_code(index)
+
     def _add_strings(self, info: dict[str, Any], states: np.ndarray) -> None:
         if self._info_strings:
-            info["state"] = np.array([_core.state_code(int(s)) for s in states], dtype=object)
+            info["state"] = np.array([self._core.state_code(int(s)) for s in states], dtype=object)
             info["_state"] = info["_state_index"]
 
     def render(self) -> tuple[Any, ...] | None:
@@ -686,7 +792,7 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, image, state = self._core.reset(_restart_seed(self, seed, options))
-        info = _state_info(state)
+        info = {"state": _core.state_code(state), "state_index": state}
         info["image"] = image
         return obs, info
 
@@ -717,15 +823,15 @@ def registry_ids() -> list[str]:
     """Every id glance_rl registers: ``glance/Drive-v0`` and
     ``glance/DriveVisual-v0`` (map c, rule critic: the paper's), then
     ``glance/Drive-{map}-{critic}-v0`` and ``glance/DriveVisual-{map}-{critic}-v0``
-    for every built-in map and critic, except on maps with road users (``e``):
-    there only ``Drive-e-traffic-v0``, since the environments perceive the
-    paper's seven digits (the rule critic's rules there are over road-user
-    states, and the visual world does not draw cars)."""
+    for every built-in map and critic, except ``DriveVisual`` on maps with
+    road users (``e``: the visual world does not draw cars and pedestrians).
+    ``Drive-e-rules-v0`` pays the rules of ``rules/road-users.toml`` over the
+    road-user state."""
     ids = [DRIVE_ID, VISUAL_ID]
     for kind in ("Drive", "DriveVisual"):
         for m in _core.maps():
             for c in CRITICS:
-                if m.get("road_users") and (kind == "DriveVisual" or c == "rules"):
+                if m.get("road_users") and kind == "DriveVisual":
                     continue
                 ids.append(f"glance/{kind}-{m['name']}-{c}-v0")
     return ids

@@ -13,7 +13,8 @@ all N in one Rust call and converts what differs:
   streams going on, as a single environment's unseeded ``reset()`` does);
 - **infos**: one dict per environment, with the keys a single
   ``glance/Drive-v0`` gives (``state``, ``state_index``, ``off_road``,
-  ``red_light``, ``signal_entry``) and SB3's ``TimeLimit.truncated``;
+  ``red_light``, ``signal_entry``, and ``collision`` on a world with road
+  users) and SB3's ``TimeLimit.truncated``;
 - **seeds**: ``seed(s)`` then ``reset()`` seeds environment i with s + i, as
   ``DummyVecEnv`` does; so the adapter gives, step for step, what
   ``DummyVecEnv`` over single environments with the same seeds gives
@@ -36,12 +37,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from glance_rl import _core
 from glance_rl.envs import DriveVectorEnv
-
-#: The seven-digit code of every state index.
-_CODES = [_core.state_code(i) for i in range(_core.N_STATES)]
-
 
 class DriveVecEnv(VecEnv):
     """A :class:`glance_rl.DriveVectorEnv` as an SB3 ``VecEnv`` (module docstring)."""
@@ -53,6 +49,7 @@ class DriveVecEnv(VecEnv):
             )
         self.venv = venv
         self._actions: np.ndarray | None = None
+        self._codes: dict[int, str] = {}
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
 
     def reset(self) -> VecEnvObs:
@@ -65,11 +62,18 @@ class DriveVecEnv(VecEnv):
                 raise ValueError("give a seed for every environment or for none")
             obs, info = self.venv.reset(seed=[int(s) for s in self._seeds if s is not None])
         self.reset_infos = [
-            {"state": _CODES[s], "state_index": s} for s in info["state_index"].tolist()
+            {"state": self._code(s), "state_index": s} for s in info["state_index"].tolist()
         ]
         self._reset_seeds()
         self._reset_options()
         return obs
+
+    def _code(self, s: int) -> str:
+        """The printed state of index ``s`` (asked of the extension once per state)."""
+        code = self._codes.get(s)
+        if code is None:
+            code = self._codes[s] = self.venv._core.state_code(s)
+        return code
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs)
@@ -88,7 +92,7 @@ class DriveVecEnv(VecEnv):
         trunc = (truncated & ~terminated).tolist()
         infos: list[dict[str, Any]] = [
             {
-                "state": _CODES[s],
+                "state": self._code(s),
                 "state_index": s,
                 "off_road": o,
                 "red_light": r,
@@ -97,13 +101,16 @@ class DriveVecEnv(VecEnv):
             }
             for s, o, r, e, t in zip(states, off, red, sig, trunc)
         ]
+        if "collision" in info:
+            for d, c in zip(infos, info["collision"].tolist()):
+                d["collision"] = c
         if dones.any():
             ended = np.flatnonzero(dones)
             reset_obs, reset_states = core.reset_at(ended.astype(np.int64))
             for k, i in enumerate(ended.tolist()):
                 infos[i]["terminal_observation"] = obs[i].copy()
                 s = int(reset_states[k])
-                self.reset_infos[i] = {"state": _CODES[s], "state_index": s}
+                self.reset_infos[i] = {"state": self._code(s), "state_index": s}
             obs[ended] = reset_obs
         return obs, reward.astype(np.float32), dones, infos
 

@@ -1,0 +1,207 @@
+"""Worlds with road users (map e, or cars on any map): the observation is the
+road-user state the command line learns (the six occupancy integers, the
+attended locations and what is on each), the action space is the sight's,
+the rule critic pays rules/road-users.toml, copies continue identically with
+the cars and pedestrians, and the vector environment's rows are single
+environments."""
+
+import copy
+import pickle
+import sys
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import glance_rl
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[2]
+LOCATIONS = ["FL", "FF", "FR", "L", "F", "R"]
+
+
+def attended(env, action):
+    """The cells an action of `env` attends, by its name (`F+FL+R`: FL and R)."""
+    name = env.unwrapped.action_name(action)
+    return [c for c in name.split("+")[1:] if c != "N"]
+
+
+def test_map_e_observes_the_road_user_state_of_its_sight():
+    env = gym.make("glance/Drive-e-traffic-v0")
+    assert env.unwrapped.road_users
+    assert env.action_space == gym.spaces.Discrete(28)
+    assert env.observation_space == gym.spaces.MultiDiscrete([2] * 6 + [7, 5], dtype=np.int64)
+    two = glance_rl.DriveEnv(map="e", critic="traffic", attention_cells=2)
+    assert two.action_space.n == 4 * 22
+    assert list(two.observation_space.nvec) == [2] * 6 + [7, 5, 7, 5]
+    oracle = glance_rl.DriveEnv(map="e", critic="traffic", attention="oracle")
+    assert oracle.action_space.n == 4
+    assert list(oracle.observation_space.nvec) == [2] * 6 + [5] * 6
+    # The paper's maps keep the paper's seven digits and 28 actions.
+    paper = glance_rl.DriveEnv(map="c")
+    assert not paper.road_users
+    assert list(paper.observation_space.nvec) == glance_rl.envs.OBSERVATION_NVEC
+
+
+@pytest.mark.parametrize("keys", [{}, {"attention_cells": 2}, {"attention_cells": 3},
+                                  {"attention": "oracle"}])
+def test_the_observation_is_the_state_the_command_line_prints(keys):
+    # Decoded in Python from the documented space, every observation is the
+    # printed state (the command line's form, as in rules files and
+    # policy.csv), its index that of glance train's Q-table, the attended
+    # locations those the previous action chose, and a content is a light
+    # only on a building and a car or pedestrian only on a road.
+    env = glance_rl.DriveEnv(map="e", critic="traffic", episode_steps=150, **keys)
+    oracle = keys.get("attention") == "oracle"
+    rng = np.random.default_rng(7)
+    obs, info = env.reset(seed=3)
+    assert obs in env.observation_space
+    if not oracle:
+        assert all(loc == 6 for loc in obs[6::2]), obs  # nothing attended yet
+    seen = set()
+    for t in range(600):
+        action = int(rng.integers(env.action_space.n))
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert obs in env.observation_space
+        code = glance_rl.observation_code(obs, oracle=oracle)
+        assert code == info["state"], (t, obs, info)
+        assert env.state_index(code) == info["state_index"]
+        occupancy = obs[:6]
+        if oracle:
+            pairs = list(zip(range(6), obs[6:]))
+        else:
+            pairs = [(int(loc), int(c)) for loc, c in zip(obs[6::2], obs[7::2]) if loc != 6]
+            assert [LOCATIONS[loc] for loc, _ in pairs] == attended(env, action), (t, action)
+            assert all(c == 0 for loc, c in zip(obs[6::2], obs[7::2]) if loc == 6)
+        for loc, c in pairs:
+            allowed = {0, 1, 2} if occupancy[loc] == 1 else {0, 3, 4}
+            assert c in allowed, (t, obs)
+            seen.add(int(c))
+        if truncated:
+            env.reset()
+    # Lights and cars are both seen on map e.
+    assert {1, 2} & seen and 3 in seen, seen
+
+
+def test_the_rule_critic_pays_rules_road_users_toml_on_map_e():
+    rules = tomllib.loads((ROOT / "rules" / "road-users.toml").read_text())["rule"]
+    by_state = {r["state"]: r for r in rules}
+    env = gym.make("glance/Drive-e-rules-v0", episode_steps=200)
+    u = env.unwrapped
+    config = u.config
+    assert config["critic"] == "rules" and config["map"] == "e"
+    rng = np.random.default_rng(11)
+    obs, info = env.reset(seed=2)
+    paid = {"rule": 0, "wrong": 0, "default": 0, "collision": 0}
+    for _ in range(3000):
+        rule = by_state.get(info["state"])
+        if rule is not None and rng.random() < 0.6:
+            action = u.action_index(f"{rule['action']}+{rule['attention']}")
+        else:
+            action = int(rng.integers(28))
+        state = info["state"]
+        obs, reward, terminated, truncated, info = env.step(action)
+        if info["collision"]:
+            expected, kind = config["collision_reward"], "collision"
+        elif info["off_road"]:
+            expected, kind = config["off_road_reward"], None
+        elif state in by_state:
+            r = by_state[state]
+            if u.action_name(action) == f"{r['action']}+{r['attention']}":
+                expected, kind = float(r["reward"]), "rule"
+            else:
+                expected, kind = config["wrong_rule_reward"], "wrong"
+        else:
+            expected, kind = config["default_reward"], "default"
+        assert reward == expected, (state, u.action_name(action), info)
+        if kind:
+            paid[kind] += 1
+        if truncated:
+            obs, info = env.reset()
+    assert all(n > 0 for n in paid.values()), paid
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+@pytest.mark.parametrize("keys", [{}, {"attention_cells": 2}])
+def test_a_copy_mid_episode_with_cars_continues_identically(how, keys):
+    env = glance_rl.DriveEnv(map="e", critic="traffic", episode_steps=60, **keys)
+    rng = np.random.default_rng(5)
+    env.reset(seed=9)
+    for _ in range(37):
+        env.step(int(rng.integers(env.action_space.n)))
+    twin = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+    assert twin.render_mode == env.render_mode and twin.observation_space == env.observation_space
+    collisions = 0
+    for _ in range(400):  # across several episode ends, the streams going on
+        a = int(rng.integers(env.action_space.n))
+        one, two = env.step(a), twin.step(a)
+        assert np.array_equal(one[0], two[0]) and one[1:4] == two[1:4] and one[4] == two[4]
+        collisions += one[4]["collision"]
+        if one[3]:
+            assert np.array_equal(env.reset()[0], twin.reset()[0])
+    assert collisions > 0
+
+
+def test_the_vector_environments_rows_are_single_environments_on_map_e():
+    n, steps = 3, 140
+    vec = gym.make_vec("glance/Drive-e-traffic-v0", num_envs=n, episode_steps=50,
+                       vectorization_mode="vector_entry_point", attention_cells=2)
+    assert vec.single_observation_space == gym.spaces.MultiDiscrete(
+        [2] * 6 + [7, 5, 7, 5], dtype=np.int64)
+    assert vec.single_action_space == gym.spaces.Discrete(88)
+    singles = [glance_rl.DriveEnv(map="e", critic="traffic", episode_steps=50,
+                                  attention_cells=2) for _ in range(n)]
+    obs, info = vec.reset(seed=4)
+    for i, e in enumerate(singles):
+        o, inf = e.reset(seed=4 + i)
+        assert np.array_equal(obs[i], o) and info["state_index"][i] == inf["state_index"]
+    rng = np.random.default_rng(3)
+    pending = [False] * n
+    collisions = 0
+    for _ in range(steps):
+        actions = rng.integers(88, size=n)
+        obs, reward, terminated, truncated, info = vec.step(actions)
+        for i, e in enumerate(singles):
+            if pending[i]:  # next-step autoreset: the vector env reset this one
+                o, inf = e.reset()
+                r, c, tr = 0.0, False, False
+            else:
+                o, r, _, tr, inf = e.step(int(actions[i]))
+                c = inf["collision"]
+            assert np.array_equal(obs[i], o), i
+            assert reward[i] == r and info["collision"][i] == c and truncated[i] == tr
+            collisions += c
+            pending[i] = tr
+    assert collisions > 0
+
+
+@pytest.mark.parametrize("keys", [{"attention_cells": 0}, {"attention_cells": 3},
+                                  {"attention": "oracle"}, {"cars": 6, "map": "c"}])
+def test_every_sight_passes_the_checker_with_warnings_as_errors(keys):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = glance_rl.DriveEnv(**{"map": "e", "critic": "traffic", **keys})
+        check_env(env, skip_render_check=True)
+        vec = glance_rl.DriveVectorEnv(num_envs=2, **{"map": "e", "critic": "traffic", **keys})
+        obs, _ = vec.reset(seed=1)
+        assert obs in vec.observation_space
+        obs = vec.step(vec.action_space.sample())[0]
+        assert obs in vec.observation_space
+
+
+def test_bad_actions_and_states_name_the_sight():
+    env = glance_rl.DriveEnv(map="e", critic="traffic", attention_cells=2)
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match=r"action 88 is not an action: actions are 0 to 87 \(motor × 22 \+ attention set\)"):
+        env.step(88)
+    with pytest.raises(ValueError, match="is not a state of glance/Drive-v0"):
+        env.unwrapped.state_index("1010002")
+    with pytest.raises(ValueError, match="is not an action of glance/Drive-v0"):
+        env.unwrapped.action_index("F+Q")
