@@ -6,7 +6,10 @@ the cars and pedestrians, and the vector environment's rows are single
 environments."""
 
 import copy
+import csv
+import os
 import pickle
+import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -25,6 +28,25 @@ else:  # pragma: no cover
 
 ROOT = Path(__file__).resolve().parents[2]
 LOCATIONS = ["FL", "FF", "FR", "L", "F", "R"]
+#: `glance_core::setup::stream`: seed s's stream k starts from s ^ (k × this).
+STREAM_MIX = 0x9E37_79B9_7F4A_7C15
+STREAM_WORLD, STREAM_EVAL = 1, 3
+
+
+def seed_of_stream(seed, stream):
+    """The seed whose world stream (what ``reset(seed=...)`` restarts) is
+    ``seed``'s stream ``stream`` in a run of the command line."""
+    mix = lambda k: (k * STREAM_MIX) % 2**64  # noqa: E731
+    return seed ^ mix(stream) ^ mix(STREAM_WORLD)
+
+
+def glance_command():
+    exe = Path(sys.executable).parent / "glance"
+    if not exe.exists():
+        if os.environ.get("GLANCE_REQUIRE_CLI") == "1":
+            pytest.fail(f"no glance command in {exe.parent}: install ./python-cli (the cli extra)")
+        pytest.skip("the glance command is not installed (pip install ./python-cli \"./python[cli]\")")
+    return str(exe)
 
 
 def attended(env, action):
@@ -88,6 +110,51 @@ def test_the_observation_is_the_state_the_command_line_prints(keys):
             env.reset()
     # Lights and cars are both seen on map e.
     assert {1, 2} & seen and 3 in seen, seen
+
+
+@pytest.mark.parametrize("critic", ["traffic", "rules"])
+def test_the_command_lines_evaluation_on_map_e_replays_in_the_environment(critic, tmp_path):
+    # glance train on map e writes policy.csv (the greedy action of every
+    # state it visited, by its printed state) and evaluation.csv (the greedy
+    # evaluation on the evaluation stream). The same greedy policy played in
+    # DriveEnv on that stream, looked up by info["state"] (action 0, the
+    # lowest index, in a state the run never visited), gives the same
+    # episodes: the same rewards, off-road moves, red lights and collisions.
+    # A state printed or observed otherwise than the command line does, or
+    # other road-user dynamics, would take other actions and part ways.
+    seed, episodes, steps = 6, 8, 80
+    run = tmp_path / "run"
+    subprocess.run([glance_command(), "train", "--map", "e", "--critic", critic,
+                    "--episodes", "60", "--steps", str(steps), "--seed", str(seed),
+                    "--set", f"eval_episodes={episodes}", "--out", str(run), "-q"],
+                   check=True, capture_output=True, text=True)
+    with open(run / "policy.csv", newline="") as f:
+        policy = {row["state"]: row["greedy_action"] for row in csv.DictReader(f)}
+    with open(run / "evaluation.csv", newline="") as f:
+        (cli,) = list(csv.DictReader(f))
+    env = glance_rl.DriveEnv(map="e", critic=critic, episode_steps=steps)
+    totals = {"reward": 0.0, "off_road": 0, "red_lights": 0, "signal_entries": 0,
+              "collisions": 0}
+    looked_up = 0
+    for episode in range(episodes):
+        obs, info = env.reset(seed=seed_of_stream(seed, STREAM_EVAL) if episode == 0 else None)
+        for _ in range(steps):
+            assert glance_rl.observation_code(obs) == info["state"]
+            name = policy.get(info["state"])
+            looked_up += name is not None
+            action = env.action_index(name) if name else 0
+            obs, reward, _, truncated, info = env.step(action)
+            totals["reward"] += reward
+            totals["off_road"] += info["off_road"]
+            totals["red_lights"] += info["red_light"]
+            totals["signal_entries"] += info["signal_entry"]
+            totals["collisions"] += info["collision"]
+        assert truncated
+    assert looked_up > episodes * steps // 2  # the run's states are the environment's
+    assert int(cli["episodes"]) == episodes
+    for key in ["off_road", "red_lights", "signal_entries", "collisions"]:
+        assert totals[key] == int(cli[key]), (key, totals, cli)
+    assert totals["reward"] / (episodes * steps) == pytest.approx(float(cli["avg_reward"]))
 
 
 def test_the_rule_critic_pays_rules_road_users_toml_on_map_e():
