@@ -72,10 +72,12 @@ impl Batch {
 /// One environment of the core: the paper's seven digits and 28 actions, or on
 /// a world with road users the road-user state and the sight's sets (the
 /// preset `glance train` runs there, [`Preset::Roads`]).
+/// The road-user environment is boxed: its perception's tables would make
+/// every paper lane (a batch's stride) two and a half times larger.
 #[derive(Clone)]
 enum Sim<'a> {
     Paper(Env<'a, Symbolic, PaperActions, Rng>),
-    Roads(Env<'a, RoadView, SetActions, Rng>),
+    Roads(Box<Env<'a, RoadView, SetActions, Rng>>),
 }
 
 /// Forward a call to the environment inside, whatever its preset.
@@ -92,13 +94,13 @@ impl<'a> Sim<'a> {
     /// An environment of `setup`'s preset whose world draws from `rng`.
     fn new(setup: &'a Setup, rng: Rng) -> Sim<'a> {
         match setup.preset() {
-            Preset::Roads(sight) => Sim::Roads(Env::new(
+            Preset::Roads(sight) => Sim::Roads(Box::new(Env::new(
                 &setup.world,
                 RoadView::new(sight),
                 SetActions::new(sight),
                 &setup.critic,
                 rng,
-            )),
+            ))),
             _ => Sim::Paper(Env::new(
                 &setup.world,
                 Symbolic,
@@ -303,7 +305,8 @@ impl Lane<'_> {
     }
 }
 
-/// What `reset` returns: observations (N × 7) and state indices (N).
+/// What `reset` returns: observations (N × the observation width: 7 on a
+/// paper map) and state indices (N).
 type Reset<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray1<i64>>);
 
 /// N environments of one configuration, each with its own random stream.
@@ -620,7 +623,7 @@ impl Drive {
     /// Start a new episode in every environment. `seeds`, one per environment,
     /// restart each environment's random stream as a training run with that
     /// seed would; without them each stream goes on. Returns the observations
-    /// (N × 7) and the state indices (N).
+    /// (N × the observation width) and the state indices (N).
     #[pyo3(signature = (seeds=None))]
     fn reset<'py>(
         &mut self,
@@ -663,7 +666,7 @@ impl Drive {
     /// Start a new episode in the environments `indices` only, their random
     /// streams going on (as an unseeded `reset`), and cancel a pending
     /// autoreset there: Stable-Baselines3's same-step reset. Returns their
-    /// observations (k × 7) and state indices (k), in the order given.
+    /// observations (k × the observation width) and state indices (k), in the order given.
     fn reset_at<'py>(
         &mut self,
         py: Python<'py>,
@@ -701,7 +704,8 @@ impl Drive {
         Ok((obs.into_pyarray(py), states.into_pyarray(py)))
     }
 
-    /// Take one action (index motor × 7 + attention) in every environment.
+    /// Take one action (motor × 7 + attention; on a world with road users,
+    /// motor × attention sets + set) in every environment.
     /// Returns `(obs, reward, terminated, truncated, info)`, NumPy arrays with
     /// one row per environment, and `info` a dict of arrays: `state_index`,
     /// `off_road`, `red_light`, `signal_entry` and, on a world with road

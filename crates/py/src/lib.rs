@@ -4,8 +4,9 @@
 //! classes in Gymnasium environments and friendly results; this crate does the
 //! work, with the GIL released:
 //!
-//! - [`drive::Drive`]: N symbolic environments of the paper's world stepped in
-//!   one call (the single Gymnasium environment is N = 1);
+//! - [`drive::Drive`]: N symbolic environments (the paper's seven digits, or
+//!   the road-user state on a world with cars and pedestrians) stepped in one
+//!   call (the single Gymnasium environment is N = 1);
 //! - [`visual::DriveVisual`]: one environment seen through the visual loop;
 //! - [`core`]: training runs, the built-in maps, action and state codes;
 //! - [`vision`]: saliency with fixations, and GIST, of any RGB image.
