@@ -246,6 +246,7 @@ def test_the_docs_page_holds_each_environments_docstring():
         first, rest = doc.split("\n", 1)
         body = re.sub(r"^## ", "#### ", rest.strip(), flags=re.M)
         assert f"### `glance_rl.{cls.__name__}`\n\n{first}\n\n{body}\n" in page, cls.__name__
+        assert page.count(f"### `glance_rl.{cls.__name__}`\n") == 1, cls.__name__
     for env_id in glance_rl.registry_ids():
         assert f"`{env_id}`" in page, env_id
 

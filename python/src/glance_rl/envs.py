@@ -183,8 +183,8 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     next step. Map ``e`` adds cars and pedestrians (docs/road-users.md), and
     ``cars=N`` adds cars to any map. With road users what is on a cell (a
     light's colour, a car, a pedestrian) is seen only through attention, and
-    the observation says where each thing was seen: it is the state
-    ``glance train`` learns there (the road-user state below), and the agent
+    the observation says where each thing was seen: it is the state the
+    command line learns there (the road-user state below), and the agent
     may attend sets of cells (``attention_cells=k``) or be the oracle.
 
     ## Action Space
@@ -243,7 +243,7 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     ``off_road_reward`` (−2) alone, and a collision with a car or a pedestrian
     ``collision_reward`` (−20) alone. On a world with road users the rule
     critic's default rules are ``rules/road-users.toml`` (over the road-user
-    states, as ``glance train --critic rules`` there); it takes one cell
+    states, as the command line's rule critic there); it takes one cell
     (``attention_cells=1``).
 
     ## Starting State
@@ -275,7 +275,8 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     the traffic critic above 1) and ``attention="learned"`` (or ``"oracle"``;
     the baselines ``"random"``, ``"F"`` … are a learner's and refused; on
     maps without road users only the defaults). Learning keys (``alpha`` …)
-    are refused with a ``TypeError`` that sends them to :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
+    are refused with a ``TypeError`` that sends them to
+    :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
     top-down with the agent, its field of view and the attended cell),
     ``"ansi"`` (the same as coloured text) or ``None``; ``"human"`` is refused.
     ``env.unwrapped.config`` reads the resolved keys back.
@@ -506,8 +507,8 @@ class DriveVectorEnv(_SpecWithLength, VectorEnv[np.ndarray, np.ndarray, np.ndarr
     :class:`DriveEnv` with that seed observes. ``info`` holds NumPy arrays
     (``state_index``, ``off_road``, ``red_light``, ``signal_entry`` and, on a
     map with road users, ``collision``, each with its ``_key`` mask); with
-    ``info_strings=True`` also ``state``, the states as ``glance train`` prints
-    them.
+    ``info_strings=True`` also ``state``, the states as the command line
+    prints them.
 
     ## Rewards
 
