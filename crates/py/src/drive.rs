@@ -18,7 +18,7 @@
 use glance_core::action::{Look, MAX_K, PaperActions, SetActions, Sight};
 use glance_core::config::Config;
 use glance_core::env::{Env, Transition};
-use glance_core::perception::{RoadView, Symbolic};
+use glance_core::perception::{Perception, RoadView, Symbolic};
 use glance_core::setup::{Preset, Rng, STREAM_WORLD, Setup, stream};
 use glance_core::world::{Content, Location, SignValue, World, WorldState};
 use numpy::ndarray::Array2;
@@ -147,13 +147,49 @@ impl<'a> Sim<'a> {
 #[derive(Clone, Debug)]
 enum Layout {
     Paper,
-    Roads(RoadView),
+    /// The sight, and the observation of every state index (`width` integers
+    /// each), shared by every environment of that sight in the process.
+    Roads(Sight, &'static [u8]),
+}
+
+/// The road-user observations of every state, per sight (k = 0 … 6, then the
+/// oracle), made on first use: a table lookup per step instead of decoding the
+/// state (at most 4.7 MB, for k = 6).
+static ROAD_TABLES: [std::sync::OnceLock<Vec<u8>>; MAX_K + 2] =
+    [const { std::sync::OnceLock::new() }; MAX_K + 2];
+
+/// Integers per road-user observation of `sight`.
+fn road_width(sight: Sight) -> usize {
+    match sight {
+        Sight::Oracle => 6 + MAX_K,
+        Sight::Cells(k) => 6 + 2 * k,
+    }
+}
+
+/// The observation table of `sight` ([`ROAD_TABLES`]).
+fn road_table(sight: Sight) -> &'static [u8] {
+    let slot = match sight {
+        Sight::Cells(k) => k.min(MAX_K),
+        Sight::Oracle => MAX_K + 1,
+    };
+    ROAD_TABLES[slot].get_or_init(|| {
+        let view = RoadView::new(sight);
+        let w = road_width(sight);
+        let mut row = vec![0i64; w];
+        let mut out = Vec::with_capacity(view.n_states() * w);
+        for s in 0..view.n_states() {
+            road_observation(&view, s, &mut row);
+            // Every integer is below 7.
+            out.extend(row.iter().map(|&x| x as u8));
+        }
+        out
+    })
 }
 
 impl Layout {
     fn of(setup: &Setup) -> Layout {
         match setup.preset() {
-            Preset::Roads(sight) => Layout::Roads(RoadView::new(sight)),
+            Preset::Roads(sight) => Layout::Roads(sight, road_table(sight)),
             _ => Layout::Paper,
         }
     }
@@ -162,10 +198,7 @@ impl Layout {
     fn width(&self) -> usize {
         match self {
             Layout::Paper => OBS_LEN,
-            Layout::Roads(v) => match v.sight() {
-                Sight::Oracle => 6 + MAX_K,
-                Sight::Cells(k) => 6 + 2 * k,
-            },
+            Layout::Roads(sight, _) => road_width(*sight),
         }
     }
 
@@ -174,10 +207,10 @@ impl Layout {
         let mut out = vec![2; 6];
         match self {
             Layout::Paper => out.push(3),
-            Layout::Roads(v) => match v.sight() {
+            Layout::Roads(sight, _) => match sight {
                 Sight::Oracle => out.extend([CONTENTS; MAX_K]),
                 Sight::Cells(k) => {
-                    for _ in 0..k {
+                    for _ in 0..*k {
                         out.extend([SLOT_UNUSED + 1, CONTENTS]);
                     }
                 }
@@ -191,7 +224,17 @@ impl Layout {
     fn write(&self, state: usize, out: &mut [i64]) {
         match self {
             Layout::Paper => out.copy_from_slice(&observation(state)),
-            Layout::Roads(view) => road_observation(view, state, out),
+            Layout::Roads(_, table) => {
+                let w = out.len();
+                match table.get(state * w..(state + 1) * w) {
+                    Some(row) => {
+                        for (o, &x) in out.iter_mut().zip(row) {
+                            *o = x as i64;
+                        }
+                    }
+                    None => out.fill(0),
+                }
+            }
         }
     }
 }
