@@ -272,3 +272,51 @@ def test_bad_actions_and_states_name_the_sight():
         env.unwrapped.state_index("1010002")
     with pytest.raises(ValueError, match="is not an action of glance/Drive-v0"):
         env.unwrapped.action_index("F+Q")
+
+
+def test_train_on_map_e_learns_over_the_environments_states_and_its_evaluation_replays():
+    # glance_rl.train on map e: the Q-table's rows are DriveEnv's state
+    # indices (the states named alike), and the greedy policy of that table
+    # (lowest index on ties) played in DriveEnv on the evaluation stream
+    # gives the run's own evaluation, collisions included.
+    seed, episodes, steps = 8, 5, 60
+    r = glance_rl.train({"map": "e", "critic": "traffic", "episodes": 80, "episode_steps": steps,
+                         "eval_episodes": episodes, "seed": seed})
+    env = glance_rl.DriveEnv(map="e", critic="traffic", episode_steps=steps)
+    assert r.q.shape == (env.unwrapped._core.n_states, env.action_space.n) == (1216, 28)
+    assert [env.state_code(i) for i in range(0, 1216, 97)] == r.states[::97]
+    assert r.actions == [env.action_name(a) for a in range(28)]
+    assert len(r.episodes["collisions"]) == 80 and r.episodes["collisions"].sum() > 0
+    totals = {"off_road": 0, "red_lights": 0, "signal_entries": 0, "collisions": 0}
+    reward = 0.0
+    for episode in range(episodes):
+        _, info = env.reset(seed=seed_of_stream(seed, STREAM_EVAL) if episode == 0 else None)
+        for _ in range(steps):
+            a = int(np.argmax(r.q[info["state_index"]]))
+            _, rew, _, _, info = env.step(a)
+            reward += rew
+            totals["off_road"] += info["off_road"]
+            totals["red_lights"] += info["red_light"]
+            totals["signal_entries"] += info["signal_entry"]
+            totals["collisions"] += info["collision"]
+    assert r.evaluation["episodes"] == episodes
+    assert {k: r.evaluation[k] for k in totals} == totals
+    assert reward / (episodes * steps) == pytest.approx(r.evaluation["avg_reward"])
+
+
+def test_train_on_map_e_with_the_rule_critic_reads_out_the_road_user_rules():
+    r = glance_rl.train({"map": "e", "critic": "rules", "episodes": 150, "eval_episodes": 2,
+                         "seed": 4})
+    rules = tomllib.loads((ROOT / "rules" / "road-users.toml").read_text())["rule"]
+    assert list(r.table2["rule"]) == [x["label"] for x in rules]
+    assert list(r.table2["state"]) == [x["state"] for x in rules]
+    assert list(r.table2["expected"]) == [f"{x['action']}+{x['attention']}" for x in rules]
+    # A matched row is the greedy action of its state in the Q-table.
+    for state, expected, matched in zip(r.table2["state"], r.table2["expected"],
+                                        r.table2["matched"]):
+        greedy = r.actions[int(np.argmax(r.q[r.states.index(state)]))]
+        assert matched == (greedy == expected), (state, greedy, expected)
+    assert any(r.table2["matched"])
+    # The rule table names states and actions as the command line does.
+    assert all("@" in s or s.endswith("9") for s in r.rules["state"])
+    assert set(r.rules["table2_rule"]) - {""} <= {x["label"] for x in rules}

@@ -166,7 +166,7 @@ fn train<'py>(
         bar.finish_and_clear();
         trainer.finish().map_err(setup_error)
     })?;
-    run_dict(py, &run, &setup.rules)
+    run_dict(py, &run, &setup)
 }
 
 /// Per-episode columns, named as in `metrics.csv`.
@@ -225,22 +225,43 @@ fn col<T, U>(items: &[T], f: impl Fn(&T) -> U) -> Vec<U> {
     items.iter().map(f).collect()
 }
 
-fn run_dict<'py>(
-    py: Python<'py>,
-    run: &RunResult,
-    table2: &[Rule],
-) -> PyResult<Bound<'py, PyDict>> {
+fn run_dict<'py>(py: Python<'py>, run: &RunResult, setup: &Setup) -> PyResult<Bound<'py, PyDict>> {
+    let table2: &[Rule] = &setup.rules;
+    let road_users = setup.world.has_road_users();
     let d = PyDict::new(py);
     d.set_item("config", run.config.to_toml())?;
-    d.set_item("episodes", episode_columns(py, &run.episodes)?)?;
+    let episodes = episode_columns(py, &run.episodes)?;
+    if road_users {
+        let c: Vec<u32> = run.episodes.iter().map(|m| m.collisions).collect();
+        episodes.set_item("collisions", c.into_pyarray(py))?;
+    }
+    d.set_item("episodes", episodes)?;
     let e = PyDict::new(py);
     e.set_item("episodes", run.eval.episodes)?;
     e.set_item("avg_reward", run.eval.avg_reward)?;
     e.set_item("off_road", run.eval.off_road)?;
     e.set_item("red_lights", run.eval.red_lights)?;
     e.set_item("signal_entries", run.eval.signal_entries)?;
+    if road_users {
+        e.set_item("collisions", run.eval.collisions)?;
+    }
     d.set_item("evaluation", e)?;
+    if setup.preset().paper_shaped() {
+        paper_readout(py, &d, run, table2)?;
+    } else {
+        sets_readout(py, &d, run, setup)?;
+    }
+    arrays(py, &d, run, setup)?;
+    Ok(d)
+}
 
+/// The learned rule table and Table 2's rows, of the paper's states and actions.
+fn paper_readout(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    run: &RunResult,
+    table2: &[Rule],
+) -> PyResult<()> {
     let readout = |e: glance_core::readout::NotPaperShaped| PyValueError::new_err(e.to_string());
     let lines = rule_table(&run.q).map_err(readout)?;
     let rules = PyDict::new(py);
@@ -279,7 +300,73 @@ fn run_dict<'py>(
     t2.set_item("attention_matched", col(&matches, |m| m.attention))?;
     t2.set_item("matched", col(&matches, |m| m.full()))?;
     d.set_item("table2", t2)?;
+    Ok(())
+}
 
+/// The learned rule table and the rules' rows of a run whose states or
+/// actions are not the paper's (a world with road users, the bottleneck's
+/// sets): states and actions as the run prints them (`policy.csv`), the
+/// attention a set of cells (`FL+FF`); the rules are the run's (on a world
+/// with road users `rules/road-users.toml` unless `rules` names a file).
+fn sets_readout(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    run: &RunResult,
+    setup: &Setup,
+) -> PyResult<()> {
+    let q = &run.q;
+    let decode = |a: usize| setup.decode(a).unwrap_or((Motor::N, Look::NONE));
+    let visited: Vec<usize> = (0..q.n_states())
+        .filter(|&s| q.state_visits(s) > 0)
+        .collect();
+    let greedy: Vec<usize> = visited.iter().map(|&s| q.greedy(s)).collect();
+    let label_of = |s: usize| {
+        setup
+            .rules
+            .iter()
+            .find(|r| r.state == s)
+            .map_or(String::new(), |r| r.label.clone())
+    };
+    let rules = PyDict::new(py);
+    rules.set_item("table2_rule", col(&visited, |&s| label_of(s)))?;
+    rules.set_item("state", col(&visited, |&s| setup.format_state(s)))?;
+    rules.set_item("action", col(&greedy, |&a| setup.format_action(a)))?;
+    rules.set_item("motor", col(&greedy, |&a| decode(a).0.name()))?;
+    rules.set_item("attention", col(&greedy, |&a| decode(a).1.name()))?;
+    let values: Vec<f64> = visited
+        .iter()
+        .zip(&greedy)
+        .map(|(&s, &a)| q.get(s, a))
+        .collect();
+    rules.set_item("q", values.into_pyarray(py))?;
+    let visits: Vec<u64> = visited.iter().map(|&s| q.state_visits(s)).collect();
+    rules.set_item("visits", visits.into_pyarray(py))?;
+    d.set_item("rules", rules)?;
+
+    let t2 = PyDict::new(py);
+    let rows = &setup.rules;
+    let chosen = |r: &Rule| decode(q.greedy(r.state.min(q.n_states().saturating_sub(1))));
+    let wanted = |r: &Rule| (r.action.motor, Look::attention(r.action.attention));
+    let seen = |r: &Rule| r.state < q.n_states() && q.state_visits(r.state) > 0;
+    t2.set_item("rule", col(rows, |r| r.label.clone()))?;
+    t2.set_item("state", col(rows, |r| setup.format_state(r.state)))?;
+    t2.set_item("expected", col(rows, |r| r.action.to_string()))?;
+    t2.set_item("visited", col(rows, seen))?;
+    t2.set_item(
+        "motor_matched",
+        col(rows, |r| seen(r) && chosen(r).0 == wanted(r).0),
+    )?;
+    t2.set_item(
+        "attention_matched",
+        col(rows, |r| seen(r) && chosen(r).1 == wanted(r).1),
+    )?;
+    t2.set_item("matched", col(rows, |r| seen(r) && chosen(r) == wanted(r)))?;
+    d.set_item("table2", t2)?;
+    Ok(())
+}
+
+/// The Q-table and its visits as arrays, and the names of their axes.
+fn arrays(py: Python<'_>, d: &Bound<'_, PyDict>, run: &RunResult, setup: &Setup) -> PyResult<()> {
     let (ns, na) = (run.q.n_states(), run.q.n_actions());
     let shape = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
     d.set_item(
@@ -296,13 +383,13 @@ fn run_dict<'py>(
     )?;
     d.set_item(
         "states",
-        (0..ns).map(glance_core::state::format).collect::<Vec<_>>(),
+        (0..ns).map(|s| setup.format_state(s)).collect::<Vec<_>>(),
     )?;
     d.set_item(
         "actions",
-        Action::all().map(|a| a.to_string()).collect::<Vec<_>>(),
+        (0..na).map(|a| setup.format_action(a)).collect::<Vec<_>>(),
     )?;
-    Ok(d)
+    Ok(())
 }
 
 /// The world as text: the map, the agent as an arrow, its field of view on a

@@ -24,10 +24,17 @@ class TrainResult:
         config: the resolved configuration (every key, as ``config.toml``).
         episodes: per learning episode, columns as in ``metrics.csv``
             (``pandas.DataFrame(result.episodes)``).
-        evaluation: the greedy policy over ``eval_episodes`` episodes.
+        evaluation: the greedy policy over ``eval_episodes`` episodes (with
+            ``collisions`` on a world with road users, as ``evaluation.csv``).
         rules: the learned rule table (every visited state's greedy action), as columns.
-        table2: which rows of the paper's Table 2 the greedy policy matches, as columns.
-        q: Q-values, states × actions (192 × 28); ``states`` and ``actions`` name the axes.
+        table2: which rows of the paper's Table 2 the greedy policy matches, as
+            columns; on a world with road users (or with the bottleneck's
+            sets) the rows of the run's rules (``rules/road-users.toml`` by
+            default there), states and actions as the command line prints them.
+        q: Q-values, states × actions (192 × 28 for the paper's states and
+            actions; on a world with road users the road-user states, e.g.
+            1216 × 28 on map e, the rows of ``DriveEnv``'s ``state_index``);
+            ``states`` and ``actions`` name the axes.
         visits: updates per (state, action).
     """
 
@@ -42,7 +49,7 @@ class TrainResult:
     actions: list[str]
 
     def table2_recovered(self) -> bool:
-        """Whether the greedy policy matches every row of Table 2."""
+        """Whether the greedy policy matches every row of Table 2 (of the run's rules)."""
         return all(self.table2["matched"])
 
 
