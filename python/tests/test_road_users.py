@@ -320,3 +320,19 @@ def test_train_on_map_e_with_the_rule_critic_reads_out_the_road_user_rules():
     # The rule table names states and actions as the command line does.
     assert all("@" in s or s.endswith("9") for s in r.rules["state"])
     assert set(r.rules["table2_rule"]) - {""} <= {x["label"] for x in rules}
+
+
+def test_the_text_rendering_draws_the_cars_and_every_attended_cell():
+    import re
+
+    env = glance_rl.DriveEnv(map="e", critic="traffic", render_mode="ansi", attention_cells=2)
+    env.reset(seed=1)
+    env.step(env.action_index("F+F+FR"))
+    text = env.render()
+    grid = re.sub(r"\x1b\[[0-9;]*m", "", text).splitlines()[:-1]
+    # Map e's 8 cars (two may share a cell, one per lane); no car letters on a paper map.
+    assert 1 <= sum(line.count("c") for line in grid) <= 8
+    assert text.count("\x1b[30;43m") == 2  # both attended cells on yellow
+    paper = glance_rl.DriveEnv(map="c", render_mode="ansi")
+    paper.reset(seed=1)
+    assert not any("c" in line for line in paper.render().splitlines()[:-1])

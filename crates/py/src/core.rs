@@ -393,7 +393,8 @@ fn arrays(py: Python<'_>, d: &Bound<'_, PyDict>, run: &RunResult, setup: &Setup)
 }
 
 /// The world as text: the map, the agent as an arrow, its field of view on a
-/// blue ground and the attended cell on a yellow one, then `status`.
+/// blue ground and the attended cells on a yellow one, other cars as `c` and
+/// pedestrians as `p` (on a world with road users), then `status`.
 pub fn ansi(world: &World, ws: &WorldState, attention: Look, status: &str) -> String {
     let text = glance_core::mapview::render_text(world.map(), false);
     let (pos, heading) = world.pose(ws.pose);
@@ -401,14 +402,26 @@ pub fn ansi(world: &World, ws: &WorldState, attention: Look, status: &str) -> St
         .iter()
         .map(|&l| world.cell_at(ws.pose, l))
         .collect();
-    let attended = attention.first().map(|l| world.cell_at(ws.pose, l));
+    let attended: Vec<(i32, i32)> = attention
+        .locations()
+        .map(|l| world.cell_at(ws.pose, l))
+        .collect();
+    let cars: Vec<(i32, i32)> = world.car_poses(ws).map(|(p, _)| p).collect();
+    let pedestrians: Vec<(i32, i32)> = world.pedestrian_cells(ws).collect();
     let mut out = String::new();
     for (r, line) in text.lines().enumerate() {
         for (c, ch) in line.chars().enumerate() {
             let cell = (r as i32, c as i32);
+            let ch = if cars.contains(&cell) {
+                'c'
+            } else if pedestrians.contains(&cell) {
+                'p'
+            } else {
+                ch
+            };
             let (ground, shown) = if cell == pos {
                 ("\x1b[1;31m", heading_arrow(heading))
-            } else if Some(cell) == attended {
+            } else if attended.contains(&cell) {
                 ("\x1b[30;43m", ch)
             } else if fov.contains(&cell) {
                 ("\x1b[37;44m", ch)

@@ -277,8 +277,9 @@ class DriveEnv(_SpecWithLength, gym.Env[np.ndarray, np.int64]):
     maps without road users only the defaults). Learning keys (``alpha`` …)
     are refused with a ``TypeError`` that sends them to
     :func:`glance_rl.train`. ``render_mode``: ``"rgb_array"`` (the map
-    top-down with the agent, its field of view and the attended cell),
-    ``"ansi"`` (the same as coloured text) or ``None``; ``"human"`` is refused.
+    top-down with the agent, its field of view and the attended cells, cars
+    and pedestrians), ``"ansi"`` (the same as coloured text, cars ``c`` and
+    pedestrians ``p``) or ``None``; ``"human"`` is refused.
     ``env.unwrapped.config`` reads the resolved keys back.
 
     ## Registered ids
