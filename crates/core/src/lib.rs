@@ -53,6 +53,7 @@ pub mod config;
 pub mod critic;
 pub mod env;
 pub mod io;
+pub mod layout;
 pub mod limits;
 pub mod lit_rules;
 pub mod mapview;

@@ -2,21 +2,30 @@
 //! visited state by its seven-digit code and its values and visits by action
 //! name, and, when the learner kept decision statistics (`decision_stats`, or
 //! a model-based learner), whether its greedy choice is decided (`decision`).
+//!
+//! A run on a map with road users writes the same file over its own states
+//! and actions ([`Layout::Roads`]): two more keys after `version`,
+//! `"state_format": "road-users"` and `"sight": "k=1"`, and the states in
+//! [`RoadView`](crate::perception::road::RoadView)'s printed form
+//! (`1010002@FR`). A file without `state_format` is the paper's, byte for
+//! byte as before road users existed.
 
 use std::path::Path;
 
 use glance_learn::{Decision, QTable};
-use glance_world::Action;
 use serde_json::{Map, Value, json};
 
+use crate::action::Sight;
 use crate::io::read_text;
+use crate::layout::Layout;
 use crate::readout::Decisions;
-use crate::state;
 
 /// The format name and version written into every Q-table file.
 pub const QTABLE_FORMAT: &str = "glance-qtable";
 /// The Q-table file version this build reads and writes.
 pub const QTABLE_VERSION: u64 = 1;
+/// The `state_format` of a table over the states of a map with road users.
+pub const ROAD_USERS_FORMAT: &str = "road-users";
 
 /// A `qtable.json` that cannot be read; the message names the file.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -33,7 +42,15 @@ pub fn qtable_json(q: &QTable) -> String {
 /// infinite: a pair updated fewer than twice) and whether it is decided.
 /// Without decisions the file is exactly [`qtable_json`]'s.
 pub fn qtable_json_with(q: &QTable, decisions: &[Option<Decision>]) -> String {
-    let names: Vec<String> = Action::all().map(|a| a.to_string()).collect();
+    qtable_json_in(&Layout::Paper, q, decisions)
+}
+
+/// [`qtable_json_with`] for a table of `layout`'s states and actions (see the
+/// module doc); [`Layout::Paper`] writes exactly [`qtable_json_with`]'s file.
+pub fn qtable_json_in(layout: &Layout, q: &QTable, decisions: &[Option<Decision>]) -> String {
+    let names: Vec<String> = (0..layout.n_actions())
+        .map(|a| layout.action_name(a))
+        .collect();
     let mut states = Map::new();
     for s in 0..q.n_states() {
         if q.state_visits(s) == 0 {
@@ -64,40 +81,91 @@ pub fn qtable_json_with(q: &QTable, decisions: &[Option<Decision>]) -> String {
                 }),
             );
         }
-        states.insert(state::format(s), entry);
+        states.insert(layout.format_state(s), entry);
     }
-    let doc = json!({
-        "format": QTABLE_FORMAT,
-        "version": QTABLE_VERSION,
-        "actions": names,
-        "states": states,
-    });
+    let mut doc = Map::new();
+    doc.insert("format".into(), json!(QTABLE_FORMAT));
+    doc.insert("version".into(), json!(QTABLE_VERSION));
+    if let Layout::Roads(_) = layout {
+        doc.insert("state_format".into(), json!(ROAD_USERS_FORMAT));
+        doc.insert("sight".into(), json!(layout.sight().name()));
+    }
+    doc.insert("actions".into(), json!(names));
+    doc.insert("states".into(), Value::Object(states));
+    let doc = Value::Object(doc);
     let mut text = serde_json::to_string_pretty(&doc).unwrap_or_default();
     text.push('\n');
     text
 }
 
-/// Read a `qtable.json` back; every problem names the file.
+/// A `qtable.json` read back: what its states and actions are, the table and
+/// the decisions it holds (empty when none).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SavedTable {
+    pub layout: Layout,
+    pub q: QTable,
+    pub decisions: Decisions,
+}
+
+/// Read a `qtable.json` of the paper's states back; every problem names the file.
 pub fn read_qtable(path: &Path) -> Result<QTable, QTableError> {
-    let text = read_text(path)
-        .map_err(|e| QTableError(format!("{}: cannot read the Q-table: {e}", path.display())))?;
-    parse_qtable(&path.display().to_string(), &text)
+    read_qtable_decisions(path).map(|(q, _)| q)
 }
 
-/// Read a `qtable.json` back with its decisions (empty when it holds none).
+/// Read a `qtable.json` of the paper's states back with its decisions (empty when it holds none).
 pub fn read_qtable_decisions(path: &Path) -> Result<(QTable, Decisions), QTableError> {
-    let text = read_text(path)
-        .map_err(|e| QTableError(format!("{}: cannot read the Q-table: {e}", path.display())))?;
-    parse_qtable_decisions(&path.display().to_string(), &text)
+    let t = read_table(path)?;
+    paper_only(&path.display().to_string(), t)
 }
 
-/// Parse the text of a `qtable.json`; `name` names it in every error.
+/// Read any `qtable.json` back (the paper's states or a map with road users').
+pub fn read_table(path: &Path) -> Result<SavedTable, QTableError> {
+    let text = read_text(path)
+        .map_err(|e| QTableError(format!("{}: cannot read the Q-table: {e}", path.display())))?;
+    parse_table(&path.display().to_string(), &text)
+}
+
+/// Parse the text of a `qtable.json` of the paper's states; `name` names it in every error.
 pub fn parse_qtable(name: &str, text: &str) -> Result<QTable, QTableError> {
     parse_qtable_decisions(name, text).map(|(q, _)| q)
 }
 
 /// [`parse_qtable`] with the decisions the file holds (empty when none).
 pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisions), QTableError> {
+    paper_only(name, parse_table(name, text)?)
+}
+
+/// The table and decisions of a file of the paper's states; another is refused by name.
+fn paper_only(name: &str, t: SavedTable) -> Result<(QTable, Decisions), QTableError> {
+    if !t.layout.is_paper() {
+        return Err(QTableError(format!(
+            "{name}: holds a Q-table over {}, not the paper's seven-digit states; this reads only the paper's",
+            t.layout.describe()
+        )));
+    }
+    Ok((t.q, t.decisions))
+}
+
+/// The layout a file names: none, the paper's; `road-users` with its sight.
+fn layout_of(doc: &Value, bad: &dyn Fn(&str) -> QTableError) -> Result<Layout, QTableError> {
+    match doc.get("state_format") {
+        None => Ok(Layout::Paper),
+        Some(Value::String(f)) if f == ROAD_USERS_FORMAT => {
+            let sight = doc
+                .get("sight")
+                .and_then(Value::as_str)
+                .ok_or_else(|| bad("a road-user Q-table names no \"sight\" (e.g. \"k=1\")"))?;
+            let sight = Sight::parse(sight).map_err(|e| bad(&format!("sight: {e}")))?;
+            Ok(Layout::roads(sight))
+        }
+        Some(f) => Err(bad(&format!(
+            "unknown state_format {f}; this glance reads the paper's states (no state_format) and \"{ROAD_USERS_FORMAT}\""
+        ))),
+    }
+}
+
+/// Parse the text of any `qtable.json`; `name` names it in every error.
+pub fn parse_table(name: &str, text: &str) -> Result<SavedTable, QTableError> {
     let bad = |what: &str| QTableError(format!("{name}: {what}"));
     let doc: Value = serde_json::from_str(text)
         .map_err(|e| bad(&format!("not a glance Q-table (invalid JSON: {e})")))?;
@@ -115,6 +183,7 @@ pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisio
         }
         None => return Err(bad("the Q-table has no format version")),
     }
+    let layout = layout_of(&doc, &bad)?;
     let states = doc
         .get("states")
         .and_then(Value::as_object)
@@ -124,12 +193,19 @@ pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisio
             "the Q-table holds no state (a run writes every state it visited)",
         ));
     }
-    let mut values = vec![0.0; state::N_STATES * Action::COUNT];
-    let mut visits = vec![0u32; state::N_STATES * Action::COUNT];
-    let mut decisions: Decisions = vec![None; state::N_STATES];
+    let (n_states, n_actions) = (layout.n_states(), layout.n_actions());
+    let names: Vec<String> = (0..n_actions).map(|a| layout.action_name(a)).collect();
+    let mut values = vec![0.0; n_states * n_actions];
+    let mut visits = vec![0u32; n_states * n_actions];
+    let mut decisions: Decisions = vec![None; n_states];
     for (code, entry) in states {
-        let s = state::parse(code)
-            .ok_or_else(|| bad(&format!("state {code:?} is not a seven-digit state")))?;
+        let s = layout.parse_state(code).ok_or_else(|| match layout {
+            Layout::Paper => bad(&format!("state {code:?} is not a seven-digit state")),
+            Layout::Roads(_) => bad(&format!(
+                "state {code:?} is not one of {}",
+                layout.describe()
+            )),
+        })?;
         let qv = entry.get("q").and_then(Value::as_object);
         let nv = entry.get("action_visits").and_then(Value::as_object);
         let (Some(qv), Some(nv)) = (qv, nv) else {
@@ -138,20 +214,25 @@ pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisio
             )));
         };
         for key in qv.keys().chain(nv.keys()) {
-            if Action::parse(key).is_none() {
-                return Err(bad(&format!(
-                    "state {code}: unknown action {key:?}; actions are a motor (F, TR, TL, N), `+` and an attention (FL, FF, FR, L, F, R, N)"
-                )));
+            if layout.parse_action(key).is_none() {
+                return Err(bad(&match layout {
+                    Layout::Paper => format!(
+                        "state {code}: unknown action {key:?}; actions are a motor (F, TR, TL, N), `+` and an attention (FL, FF, FR, L, F, R, N)"
+                    ),
+                    Layout::Roads(_) => format!(
+                        "state {code}: unknown action {key:?} for sight {}; actions are a motor (F, TR, TL, N), `+` and the attended cells joined by `+` (or N)",
+                        layout.sight().name()
+                    ),
+                }));
             }
         }
-        for a in Action::all() {
-            let name = a.to_string();
+        for (a, name) in names.iter().enumerate() {
             let v = qv
-                .get(&name)
+                .get(name)
                 .and_then(Value::as_f64)
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| bad(&format!("state {code}: no finite number for action {name}")))?;
-            let n = match nv.get(&name) {
+            let n = match nv.get(name) {
                 None => {
                     return Err(bad(&format!(
                         "state {code}: no visit count for action {name}"
@@ -163,8 +244,8 @@ pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisio
                     ))
                 })?,
             };
-            values[s * Action::COUNT + a.index()] = v;
-            visits[s * Action::COUNT + a.index()] = u32::try_from(n).map_err(|_| {
+            values[s * n_actions + a] = v;
+            visits[s * n_actions + a] = u32::try_from(n).map_err(|_| {
                 bad(&format!(
                     "state {code}: the visit count of action {name} is {n}, more than the {} a table counts",
                     u32::MAX
@@ -173,28 +254,32 @@ pub fn parse_qtable_decisions(name: &str, text: &str) -> Result<(QTable, Decisio
         }
         if let Some(d) = entry.get("decision") {
             decisions[s] = Some(
-                parse_decision(d, &values[s * Action::COUNT..][..Action::COUNT])
+                parse_decision(d, &values[s * n_actions..][..n_actions], &layout)
                     .map_err(|what| bad(&format!("state {code}: decision: {what}")))?,
             );
         }
     }
-    let q = QTable::from_parts(state::N_STATES, Action::COUNT, values, visits)
+    let q = QTable::from_parts(n_states, n_actions, values, visits)
         .ok_or_else(|| bad("the Q-table has the wrong shape"))?;
     if decisions.iter().all(Option::is_none) {
         decisions.clear();
     }
-    Ok((q, decisions))
+    Ok(SavedTable {
+        layout,
+        q,
+        decisions,
+    })
 }
 
 /// A state's `decision` object, its greedy action the row's (lowest index on ties).
-fn parse_decision(d: &Value, row: &[f64]) -> Result<Decision, String> {
+fn parse_decision(d: &Value, row: &[f64], layout: &Layout) -> Result<Decision, String> {
     let runner = d
         .get("runner_up")
         .and_then(Value::as_str)
         .ok_or("no \"runner_up\" action name")?;
-    let runner_up = Action::parse(runner)
-        .ok_or_else(|| format!("unknown runner-up action {runner:?}"))?
-        .index();
+    let runner_up = layout
+        .parse_action(runner)
+        .ok_or_else(|| format!("unknown runner-up action {runner:?}"))?;
     // A missing or null standard error is an infinite one (fewer than two targets).
     let num = |key: &str| match d.get(key) {
         None | Some(Value::Null) => Ok(f64::INFINITY),
@@ -221,6 +306,8 @@ fn parse_decision(d: &Value, row: &[f64]) -> Result<Decision, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state;
+    use glance_world::Action;
 
     #[test]
     fn decisions_are_written_and_read_back_and_absent_ones_leave_the_file_as_it_was() {
@@ -265,6 +352,8 @@ mod tests {
 #[cfg(test)]
 mod reader_tests {
     use super::*;
+    use crate::state;
+    use glance_world::Action;
 
     /// A table of one visited state, its JSON edited by `edit`.
     fn edited(edit: impl Fn(&mut Value)) -> Result<QTable, QTableError> {
@@ -332,5 +421,103 @@ mod reader_tests {
         .unwrap_err()
         .0;
         assert!(e.contains("more than the 4294967295"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod road_tests {
+    use super::*;
+
+    /// A table over the road-user states of `sight` with a few visited states.
+    fn table(layout: &Layout, codes: &[&str]) -> QTable {
+        let mut q = QTable::new(layout.n_states(), layout.n_actions());
+        for (i, code) in codes.iter().enumerate() {
+            let s = layout.parse_state(code).unwrap();
+            let a = (3 * i + 1) % layout.n_actions();
+            q.set(s, a, 0.25 + i as f64);
+            q.visit(s, a);
+            q.visit(s, 0);
+        }
+        q
+    }
+
+    #[test]
+    fn a_road_user_table_round_trips_with_its_layout_and_decisions() {
+        for (sight, codes) in [
+            (Sight::Cells(1), vec!["1010002@FR", "0001014@F", "1010009"]),
+            (Sight::Cells(2), vec!["0010002@FR,4@F", "0001015@F"]),
+            (Sight::Oracle, vec!["101000992999"]),
+        ] {
+            let layout = Layout::roads(sight);
+            let q = table(&layout, &codes);
+            let s = layout.parse_state(codes[0]).unwrap();
+            let mut decisions: Decisions = vec![None; layout.n_states()];
+            decisions[s] = Some(Decision {
+                greedy: q.greedy(s),
+                runner_up: 0,
+                margin: 0.25,
+                se_greedy: 0.5,
+                se_runner_up: f64::INFINITY,
+                decided: false,
+            });
+            for d in [Vec::new(), decisions] {
+                let text = qtable_json_in(&layout, &q, &d);
+                for code in &codes {
+                    assert!(text.contains(&format!("\"{code}\"")), "{code}: {text}");
+                }
+                assert!(text.contains(&format!("\"sight\": \"{}\"", sight.name())));
+                let back = parse_table("q.json", &text).unwrap();
+                assert_eq!(back.layout, layout);
+                assert_eq!(back.q, q);
+                assert_eq!(back.decisions, d);
+                // Written again, the same bytes.
+                assert_eq!(qtable_json_in(&back.layout, &back.q, &back.decisions), text);
+                // A reader of the paper's states says what the file holds.
+                let e = parse_qtable("q.json", &text).map(|_| ()).unwrap_err().0;
+                assert!(
+                    e.contains("q.json: holds a Q-table over the states of a map with road users"),
+                    "{e}"
+                );
+            }
+        }
+    }
+
+    /// The message of a file that does not read (the table itself is not printed).
+    fn err(text: &str) -> String {
+        parse_table("q.json", text).map(|_| ()).unwrap_err().0
+    }
+
+    #[test]
+    fn the_papers_file_is_unchanged_and_bad_road_files_are_refused_by_name() {
+        let mut q = QTable::new(crate::state::N_STATES, glance_world::Action::COUNT);
+        q.set(5, 3, 1.5);
+        q.visit(5, 3);
+        let paper = qtable_json_in(&Layout::Paper, &q, &[]);
+        assert_eq!(paper, qtable_json(&q));
+        assert!(!paper.contains("state_format") && !paper.contains("sight"));
+        assert!(
+            paper.starts_with(
+                "{\n  \"format\": \"glance-qtable\",\n  \"version\": 1,\n  \"actions\""
+            )
+        );
+        let layout = Layout::roads(Sight::Cells(1));
+        let text = qtable_json_in(&layout, &table(&layout, &["0001014@F"]), &[]);
+        let e = err(&text.replace("0001014@F", "0011004@FR"));
+        assert!(
+            e.contains(
+                "state \"0011004@FR\" is not one of the states of a map with road users (sight k=1)"
+            ),
+            "{e}"
+        );
+        let e = err(&text.replace("\"road-users\"", "\"cars\""));
+        assert!(e.contains("unknown state_format \"cars\""), "{e}");
+        let e = err(&text.replace("\"k=1\"", "\"k=9\""));
+        assert!(e.contains("q.json: sight: k = 9"), "{e}");
+        // A k = 2 action in a k = 1 file.
+        let e = err(&text.replacen("\"F+FL\": ", "\"F+FL+FF\": ", 1));
+        assert!(
+            e.contains("unknown action \"F+FL+FF\" for sight k=1"),
+            "{e}"
+        );
     }
 }

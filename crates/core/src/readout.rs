@@ -4,9 +4,11 @@
 //! Table 2 from `rules/table2.toml`: Table 2 is written down once.
 
 use glance_learn::{Agent, Decision, Learner, QTable};
-use glance_world::Action;
+use glance_world::{Action, Motor};
 
+use crate::action::Look;
 use crate::critic::Rule;
+use crate::layout::Layout;
 use crate::state;
 
 /// A Q-table that is not over the paper's states and actions, where only those make sense.
@@ -153,6 +155,107 @@ pub fn rule_table_decided(
     Ok(lines)
 }
 
+/// A Q-table whose shape is not that of the layout it is read through.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the Q-table is {states} states × {actions} actions, not the {want_states} × {want_actions} of {layout}"
+)]
+pub struct WrongShape {
+    pub states: usize,
+    pub actions: usize,
+    pub want_states: usize,
+    pub want_actions: usize,
+    /// What the layout's states are ([`Layout::describe`]).
+    pub layout: String,
+}
+
+fn require(layout: &Layout, q: &QTable) -> Result<(), WrongShape> {
+    if layout.fits(q.n_states(), q.n_actions()) {
+        Ok(())
+    } else {
+        Err(WrongShape {
+            states: q.n_states(),
+            actions: q.n_actions(),
+            want_states: layout.n_states(),
+            want_actions: layout.n_actions(),
+            layout: layout.describe(),
+        })
+    }
+}
+
+/// [`check_rule`] for a table of any layout: the rule's state and action are
+/// found in the layout ([`Layout::rule_cell`]); a rule whose state the layout
+/// does not hold is never visited. On [`Layout::Paper`] it is [`check_rule`].
+pub fn check_rule_in(layout: &Layout, rule: &Rule, q: &QTable) -> Result<RowMatch, WrongShape> {
+    require(layout, q)?;
+    let Some((s, a)) = layout.rule_cell(rule) else {
+        return Ok(RowMatch::default());
+    };
+    let visited = q.state_visits(s) > 0;
+    let (motor, look) = layout.decode(q.greedy(s));
+    let (want_motor, want_look) = layout.decode(a);
+    Ok(RowMatch {
+        visited,
+        motor: visited && motor == want_motor,
+        attention: visited && look == want_look,
+    })
+}
+
+/// `rules` checked against a table of `layout`, rule by rule.
+pub fn check_rules_in(
+    layout: &Layout,
+    rules: &[Rule],
+    q: &QTable,
+) -> Result<Vec<RowMatch>, WrongShape> {
+    rules.iter().map(|r| check_rule_in(layout, r, q)).collect()
+}
+
+/// One line of a learned rule table of any layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayoutLine {
+    pub state: usize,
+    /// The greedy action's index, motor action and attended cells.
+    pub action: usize,
+    pub motor: Motor,
+    pub look: Look,
+    pub q: f64,
+    pub visits: u64,
+    /// Q(greedy) − Q(runner-up).
+    pub margin: f64,
+    /// Whether the greedy choice is decided; `None` without statistics.
+    pub decided: Option<bool>,
+}
+
+/// [`rule_table_decided`] for a table of any layout, sorted by printed state.
+pub fn rule_table_in(
+    layout: &Layout,
+    q: &QTable,
+    decisions: &[Option<Decision>],
+) -> Result<Vec<LayoutLine>, WrongShape> {
+    require(layout, q)?;
+    let mut lines: Vec<(String, LayoutLine)> = (0..q.n_states())
+        .filter(|&s| q.state_visits(s) > 0)
+        .map(|s| {
+            let a = q.greedy(s);
+            let (motor, look) = layout.decode(a);
+            let decision = decisions.get(s).copied().flatten();
+            let line = LayoutLine {
+                state: s,
+                action: a,
+                motor,
+                look,
+                q: q.get(s, a),
+                visits: q.state_visits(s),
+                margin: decision.map_or_else(|| margin(q, s), |d| d.margin),
+                decided: decision.map(|d| d.decided),
+            };
+            (layout.format_state(s), line)
+        })
+        .collect();
+    lines.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(lines.into_iter().map(|(_, l)| l).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,6 +281,56 @@ mod tests {
             assert_eq!(rule.reward, reward);
         }
         assert_eq!(table2(), rules);
+    }
+
+    #[test]
+    fn the_layout_read_out_is_the_papers_on_its_states_and_reads_road_user_rules() {
+        use crate::action::Sight;
+        use crate::critic::{ROAD_USERS_RULES, StateFormat, parse_rules_for};
+        // The paper's: the same matches and lines as the paper-only functions.
+        let mut q = QTable::new(state::N_STATES, Action::COUNT);
+        let s = state::parse("1010002").unwrap();
+        q.set(s, Action::parse("N+FR").unwrap().index(), 1.0);
+        q.visit(s, 0);
+        let t = state::parse("0001019").unwrap();
+        q.set(t, Action::parse("N+FR").unwrap().index(), 1.0);
+        q.visit(t, 0);
+        assert_eq!(
+            check_rules_in(&Layout::Paper, &table2(), &q).unwrap(),
+            check_rules(&table2(), &q).unwrap()
+        );
+        let paper = rule_table(&q).unwrap();
+        let any = rule_table_in(&Layout::Paper, &q, &[]).unwrap();
+        assert_eq!(paper.len(), any.len());
+        for (p, a) in paper.iter().zip(&any) {
+            assert_eq!(
+                (p.state, p.action.index(), p.q, p.visits),
+                (a.state, a.action, a.q, a.visits)
+            );
+        }
+        // A road-user table: rule 2 (red at FR: N+FR) matched, rule 1c not visited.
+        let rules = parse_rules_for("r.toml", ROAD_USERS_RULES, StateFormat::RoadUsers).unwrap();
+        let layout = Layout::roads(Sight::Cells(1));
+        let mut q = QTable::new(layout.n_states(), layout.n_actions());
+        let red = layout.parse_state("1010002@FR").unwrap();
+        q.set(red, layout.parse_action("N+FR").unwrap(), 2.0);
+        q.visit(red, 0);
+        let m = check_rules_in(&layout, &rules, &q).unwrap();
+        let of = |label: &str| m[rules.iter().position(|r| r.label == label).unwrap()];
+        assert!(of("2").full());
+        assert!(!of("1c").visited);
+        let lines = rule_table_in(&layout, &q, &[]).unwrap();
+        assert_eq!(lines.len(), 1);
+        assert_eq!(
+            (lines[0].motor, lines[0].look.name()),
+            (Motor::N, "FR".to_string())
+        );
+        // A table of the wrong shape names both shapes.
+        let e = check_rules_in(&layout, &rules, &QTable::new(192, 28)).unwrap_err();
+        assert!(
+            e.to_string().contains("192 states × 28 actions, not the 1216 × 28 of the states of a map with road users (sight k=1)"),
+            "{e}"
+        );
     }
 
     #[test]

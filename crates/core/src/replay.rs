@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use glance_learn::{Agent, QTable};
-use glance_world::{Attention, Location, Pos, World, WorldState};
+use glance_world::{Attention, Content, Location, Pos, World, WorldState};
 
 use crate::action::{ActionSpace, PaperActions};
 use crate::env::{Env, Mode, Observer, Transition, run_episode};
@@ -174,6 +174,27 @@ pub struct AttentionMap {
     pub by_location: [u64; Attention::COUNT],
     /// Steps observed.
     pub steps: u64,
+    /// Per map cell looked at: the looks that found there a light facing the
+    /// agent, a car or a pedestrian, and nothing ([`FOUND`]), as
+    /// [`World::content`] tells it after the move (what the attended percept held).
+    pub found_at: BTreeMap<Pos, [u64; 3]>,
+    /// Per attended location `FL FF FR L F R`: the looks that found a light,
+    /// a road user and nothing.
+    pub found_by_location: [[u64; 3]; 6],
+    /// Steps with a collision, over the episodes observed.
+    pub collisions: u64,
+}
+
+/// What a look can find, in the order of [`AttentionMap::found_at`].
+pub const FOUND: [&str; 3] = ["light", "road user", "nothing"];
+
+/// The index into [`FOUND`] of what is on a cell.
+pub fn found_index(content: Content) -> usize {
+    match content {
+        Content::Sign(_) => 0,
+        Content::Car | Content::Pedestrian => 1,
+        Content::Nothing => 2,
+    }
 }
 
 impl AttentionMap {
@@ -186,14 +207,20 @@ impl AttentionMap {
             for (t, r) in ep.steps.iter().enumerate() {
                 m.steps += 1;
                 let look = r.transition.look;
+                m.collisions += r.transition.outcome.collision as u64;
                 if look.is_empty() {
                     m.by_location[Attention::NULL.index()] += 1;
                 }
-                let pose = ep.world_at(t + 1).pose;
+                let after = ep.world_at(t + 1);
+                let pose = after.pose;
                 for loc in look.locations() {
                     m.by_location[loc as usize] += 1;
-                    *m.looked_at.entry(world.cell_at(pose, loc)).or_default() += 1;
+                    let cell = world.cell_at(pose, loc);
+                    *m.looked_at.entry(cell).or_default() += 1;
                     m.from.entry(world.pose(pose).0).or_default()[loc as usize] += 1;
+                    let found = found_index(world.content(after, loc));
+                    m.found_at.entry(cell).or_default()[found] += 1;
+                    m.found_by_location[loc as usize][found] += 1;
                 }
             }
         }

@@ -17,6 +17,7 @@ use crate::critic::{
     TABLE2_RULES, parse_rules_for,
 };
 use crate::env::Env;
+use crate::layout::Layout;
 use crate::perception::visual::{AttentionMode, Classifiers, Visual, VisualParams};
 use crate::perception::{Perception, RoadView, Signs, Symbolic};
 
@@ -153,6 +154,13 @@ impl Preset {
     /// rule critic apply, and the Q-table is written as `qtable.json`.
     pub fn paper_shaped(self) -> bool {
         !matches!(self, Preset::Sets(_) | Preset::Roads(_))
+    }
+
+    /// A run of this preset keeps its Q-table as `qtable.json`: the paper's
+    /// states, or a map with road users' ([`Setup::layout`]); the bottleneck's
+    /// sight runs on the paper's maps keep `policy.csv` instead.
+    pub fn keeps_qtable(self) -> bool {
+        !matches!(self, Preset::Sets(_))
     }
 }
 
@@ -312,6 +320,16 @@ impl Setup {
             &self.critic,
             stream(self.config.seed, stream_id),
         )
+    }
+
+    /// The states and actions of this run's `qtable.json`; `None` for a sight
+    /// run on a map without road users (it keeps `policy.csv`).
+    pub fn layout(&self) -> Option<Layout> {
+        match self.preset {
+            Preset::Paper | Preset::Visual(_) => Some(Layout::Paper),
+            Preset::Roads(sight) => Some(Layout::roads(sight)),
+            Preset::Sets(_) => None,
+        }
     }
 
     /// Number of states of this run's perception.

@@ -6,6 +6,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use glance_core::perception::road::content_digit;
 use glance_core::replay::greedy_episodes;
 use glance_core::setup::Setup;
 use glance_core::state::SignDigit;
@@ -15,8 +16,16 @@ use glance_world::{Location, World, WorldState};
 use crate::Result;
 
 /// The sign digits of all six locations as the world is: what an agent without
-/// the bottleneck would see (FL FF FR L F R; 9 where no sign faces it).
+/// the bottleneck would see (FL FF FR L F R; 9 where no sign faces it). On a
+/// map with road users, the content digits: 2 red, 3 green, 4 a car, 5 a
+/// pedestrian, 9 nothing.
 pub fn situation(world: &World, ws: &WorldState) -> String {
+    if world.has_road_users() {
+        return Location::ALL
+            .iter()
+            .map(|&loc| content_digit(world.content(ws, loc)) as char)
+            .collect();
+    }
     Location::ALL
         .iter()
         .map(|&loc| SignDigit::of(world.sign(ws, loc)).digit())

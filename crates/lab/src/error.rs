@@ -5,7 +5,7 @@ use std::fmt::Display;
 use glance_core::checkpoint::CheckpointError;
 use glance_core::config::ConfigError;
 use glance_core::qtable_file::QTableError;
-use glance_core::readout::NotPaperShaped;
+use glance_core::readout::{NotPaperShaped, WrongShape};
 use glance_core::setup::SetupError;
 use glance_core::trainer::Diverged;
 use glance_vision::VisionError;
@@ -30,6 +30,8 @@ pub enum LabError {
     Map(#[from] MapErrors),
     #[error(transparent)]
     NotPaperShaped(#[from] NotPaperShaped),
+    #[error(transparent)]
+    WrongShape(#[from] WrongShape),
     #[error(transparent)]
     Io(#[from] std::io::Error),
     #[error(transparent)]

@@ -6,7 +6,10 @@
 //! On a map with road users `metrics.csv` and `evaluation.csv` end with a
 //! `collisions` column, and a run keeps `looks.csv` (where the greedy policy
 //! looked in each situation); on other maps neither, so their files are those
-//! of before road users existed.
+//! of before road users existed. A run of `glance train` there keeps its
+//! `qtable.json` over the road-user states (`1010002@FR`;
+//! [`glance_core::layout::Layout::Roads`]); the road-users experiment's runs
+//! keep `policy.csv` and `sight.csv` like the bottleneck's.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -14,9 +17,10 @@ use std::path::Path;
 use glance_core::action::Sight;
 use glance_core::config::Config;
 use glance_core::critic::table2;
+use glance_core::layout::Layout;
 use glance_core::metrics::{EpisodeMetrics, Evaluation, Looks, SITUATIONS};
 use glance_core::perception::visual::AttentionStats;
-use glance_core::qtable_file::{qtable_json_with, read_qtable_decisions};
+use glance_core::qtable_file::{qtable_json_in, read_table};
 use glance_core::readout::{RowMatch, check_rules, paper_shaped};
 use glance_core::setup::Setup;
 use glance_core::trainer::{RunResult, VisionStats};
@@ -243,18 +247,21 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
     let evaluation = evaluation_csv_for(&run.eval, roads);
     match kind {
         RunFiles::Table => {
-            if !paper_shaped(&run.q) {
+            let Some(layout) = setup
+                .layout()
+                .filter(|l| l.fits(run.q.n_states(), run.q.n_actions()))
+            else {
                 bail!(
                     "{}: a run of {} × {} values has no qtable.json; it is a sight run",
                     dir.display(),
                     run.q.n_states(),
                     run.q.n_actions()
                 );
-            }
+            };
             write_file(
                 dir,
                 "qtable.json",
-                qtable_json_with(&run.q, &run.decisions).as_bytes(),
+                qtable_json_in(&layout, &run.q, &run.decisions).as_bytes(),
             )?;
             write_file(dir, EVALUATION_FILE, evaluation.as_bytes())?;
         }
@@ -270,9 +277,24 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
 
 /// Read a finished run folder back, checking that it holds `config`'s run.
 pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
+    read_run_layout(dir, config).map(|(run, _)| run)
+}
+
+/// [`read_run`], with what the states and actions of its `qtable.json` are.
+pub fn read_run_layout(dir: &Path, config: &Config) -> Result<(RunResult, Layout)> {
     let episodes = read_metrics(dir, config)?;
-    let (q, decisions) = read_qtable_decisions(&dir.join("qtable.json"))?;
-    Ok(RunResult {
+    let path = dir.join("qtable.json");
+    let table = read_table(&path)?;
+    if table.layout.sight() != config.sight() {
+        bail!(
+            "{}: holds a Q-table of sight {}, but config.toml asks for sight {}",
+            path.display(),
+            table.layout.sight().name(),
+            config.sight().name()
+        );
+    }
+    let (q, decisions) = (table.q, table.decisions);
+    let run = RunResult {
         config: config.clone(),
         episodes,
         q,
@@ -281,7 +303,8 @@ pub fn read_run(dir: &Path, config: &Config) -> Result<RunResult> {
         eval_states: 0,
         vision: read_vision(dir)?,
         looks: read_looks(dir)?,
-    })
+    };
+    Ok((run, table.layout))
 }
 
 /// The episodes of `dir/metrics.csv`, after checking that `dir/config.toml` is `config`.

@@ -1,6 +1,6 @@
 // The replay player of a glance report: the map is drawn once by glance; each
-// frame the lights, the field of view, the attended cell and the agent are
-// drawn here from the frame data. The current step is kept in the body's
+// frame the lights, the field of view, the attended cells, the other road
+// users (cars, pedestrians) and the agent are drawn here from the frame data. The current step is kept in the body's
 // data-replay-step (for tests); `#play` in the address starts playback.
 (function () {
   "use strict";
@@ -59,6 +59,34 @@
     ctx.stroke();
   }
 
+  function car(x, y, fx, fy) {
+    // A smaller arrow-head along the car's heading, shifted to its lane (the right of the middle).
+    const c = R.tile / 2;
+    const reach = Math.floor((R.tile * 3) / 10);
+    const half = reach * 0.8;
+    const rx = -fy, ry = fx;
+    const shift = Math.floor(R.tile / 6);
+    const cx = x + c + rx * shift, cy = y + c + ry * shift;
+    ctx.beginPath();
+    ctx.moveTo(cx + fx * reach, cy + fy * reach);
+    ctx.lineTo(cx - fx * reach + rx * half, cy - fy * reach + ry * half);
+    ctx.lineTo(cx - fx * reach - rx * half, cy - fy * reach - ry * half);
+    ctx.closePath();
+    ctx.fillStyle = R.colours.car;
+    ctx.fill();
+    ctx.lineWidth = 1;
+    ctx.strokeStyle = R.colours.outline;
+    ctx.stroke();
+  }
+
+  function pedestrian(x, y) {
+    const a = Math.floor((R.tile * 3) / 8), b = Math.floor((R.tile * 5) / 8);
+    ctx.fillStyle = R.colours.outline;
+    ctx.fillRect(x + a - 1, y + a - 1, b - a + 2, b - a + 2);
+    ctx.fillStyle = R.colours.pedestrian;
+    ctx.fillRect(x + a, y + a, b - a, b - a);
+  }
+
   function draw(k) {
     t = Math.max(0, Math.min(R.steps, k));
     const f = R.frames[t];
@@ -67,15 +95,16 @@
       lights.forEach((l, i) => ctx.drawImage(f.lights[i] ? l.green : l.red, l.x, l.y));
       const [x0, y0, x1, y1] = f.fov;
       rect(x0, y0, x1, y1, R.colours.fov, 0.12, 2);
-      if (f.att) {
-        rect(f.att[0] - 1, f.att[1] - 1, f.att[0] + R.tile + 1, f.att[1] + R.tile + 1, R.colours.attend, 0.3, 3);
-      }
+      (f.att || []).forEach((a) =>
+        rect(a[0] - 1, a[1] - 1, a[0] + R.tile + 1, a[1] + R.tile + 1, R.colours.attend, 0.3, 3));
+      (f.cars || []).forEach((c) => car(c[0], c[1], c[2], c[3]));
+      (f.pedestrians || []).forEach((p) => pedestrian(p[0], p[1]));
       agent(f.agent[0], f.agent[1], f.agent[2], f.agent[3]);
     }
     counter.textContent = String(t);
     slider.value = String(t);
     caption.textContent = f.caption;
-    caption.classList.toggle("red", f.red);
+    caption.classList.toggle("red", f.red || f.collision === true);
     shown += 1;
     document.body.dataset.replayStep = String(t);
     document.body.dataset.replayDrawn = String(shown);

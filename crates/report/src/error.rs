@@ -4,7 +4,7 @@ use std::fmt::Display;
 
 use glance_core::config::ConfigError;
 use glance_core::qtable_file::QTableError;
-use glance_core::readout::NotPaperShaped;
+use glance_core::readout::{NotPaperShaped, WrongShape};
 use glance_core::setup::SetupError;
 use glance_lab::LabError;
 use glance_vision::VisionError;
@@ -22,6 +22,8 @@ pub enum ReportError {
     QTable(#[from] QTableError),
     #[error(transparent)]
     NotPaperShaped(#[from] NotPaperShaped),
+    #[error(transparent)]
+    WrongShape(#[from] WrongShape),
     #[error(transparent)]
     Vision(#[from] VisionError),
     #[error(transparent)]

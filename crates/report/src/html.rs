@@ -20,14 +20,15 @@ use std::path::{Component, Path, PathBuf};
 
 use base64::Engine as _;
 use glance_core::config::{AttentionChoice, Config, LearnerKind};
+use glance_core::layout::Layout;
 use glance_core::mapview::{self, Canvas, Picture};
-use glance_core::qtable_file::read_qtable;
-use glance_core::readout::{check_rule, rule_table};
-use glance_core::replay::{AttentionMap, Episode, greedy_episodes};
+use glance_core::metrics::{Looks, SITUATIONS};
+use glance_core::qtable_file;
+use glance_core::readout::{self, check_rule_in};
+use glance_core::replay::{AttentionMap, Episode, FOUND, greedy_episodes};
 use glance_core::setup::{Setup, load_map};
-use glance_core::state;
 use glance_lab::aliasing;
-use glance_lab::files::{EVALUATION_FILE, RunFiles, is_finished};
+use glance_lab::files::{EVALUATION_FILE, RunFiles, is_finished, read_looks};
 use glance_lab::folder::write_file;
 use glance_lab::stats::{Band, MA_WINDOW, moving_average};
 use glance_learn::QTable;
@@ -213,7 +214,10 @@ struct Featured {
     rel: PathBuf,
     config: Config,
     q: QTable,
-    /// The rules the run's greedy policy is compared with (its rules file, else Table 2).
+    /// What the table's states and actions are (its `qtable.json` says).
+    layout: Layout,
+    /// The rules the run's greedy policy is compared with (its rules file,
+    /// else Table 2, or on a map with road users `rules/road-users.toml`).
     rules: Vec<glance_core::critic::Rule>,
 }
 
@@ -221,14 +225,20 @@ impl Featured {
     fn read(dir: &Path, rel: &Path) -> Result<Featured> {
         let run = dir.join(rel);
         let config = Config::from_file(&run.join("config.toml"))?;
-        let q = read_qtable(&run.join("qtable.json"))?;
-        let rules = glance_core::setup::load_rules(&config.rules)?;
+        let table = qtable_file::read_table(&run.join("qtable.json"))?;
+        let rules = glance_core::setup::load_rules_for(&config.rules, table.layout.rules_format())?;
         Ok(Featured {
             rel: rel.to_path_buf(),
             config,
-            q,
+            q: table.q,
+            layout: table.layout,
             rules,
         })
+    }
+
+    /// Whether this is a run on a map with road users.
+    fn roads(&self) -> bool {
+        !self.layout.is_paper()
     }
 
     fn name(&self) -> String {
@@ -437,10 +447,11 @@ pub fn page(dir: &Path, chosen: Option<&Path>) -> Result<String> {
                 replay_section(f, setup, &canvas, first)?,
             ));
         }
+        let looks = read_looks(&dir.join(&f.rel))?;
         sections.push((
             "attention",
             "Attention",
-            attention_section(f, &setup.world, &canvas, &episodes)?,
+            attention_section(f, &setup.world, &canvas, &episodes, looks.as_ref())?,
         ));
     }
     if !many && let Some(findings) = findings_section(dir)? {
@@ -603,14 +614,21 @@ fn run_summary(dir: &Path, kind: &Kind, featured: Option<&Featured>) -> String {
     }
     out.push_str(&card(&c.seed.to_string(), "seed"));
     out.push_str(&card(&c.episodes.to_string(), "episodes"));
+    if f.roads() {
+        out.push_str(&card(&f.layout.sight().name(), "sight"));
+    }
     let m: Vec<bool> = f
         .rules
         .iter()
-        .map(|r| check_rule(r, &f.q).is_ok_and(|m| m.full()))
+        .map(|r| check_rule_in(&f.layout, r, &f.q).is_ok_and(|m| m.full()))
         .collect();
     out.push_str(&card(
         &format!("{} / {}", m.iter().filter(|m| **m).count(), m.len()),
-        "Table 2 rows matched",
+        if f.roads() {
+            "road-user rules matched"
+        } else {
+            "Table 2 rows matched"
+        },
     ));
     if let Some(v) = get("avg_reward") {
         out.push_str(&card(&number(&v), "greedy reward per step"));
@@ -699,10 +717,30 @@ fn replay_section(
             let (pos, heading) = world.pose(fr.ws.pose);
             let (x, y) = canvas.cell_xy(pos);
             let (fy, fx) = heading.forward();
-            let att = fr.attended.first().map(|loc| {
-                let (ax, ay) = canvas.cell_xy(world.cell_at(fr.ws.pose, loc));
-                serde_json::json!([ax, ay])
-            });
+            let att: Vec<serde_json::Value> = fr
+                .attended
+                .locations()
+                .map(|loc| {
+                    let (ax, ay) = canvas.cell_xy(world.cell_at(fr.ws.pose, loc));
+                    serde_json::json!([ax, ay])
+                })
+                .collect();
+            // The other road users: each car by its cell and heading, each pedestrian by its cell.
+            let cars: Vec<serde_json::Value> = world
+                .car_poses(&fr.ws)
+                .map(|(pos, heading)| {
+                    let (cx, cy) = canvas.cell_xy(pos);
+                    let (hy, hx) = heading.forward();
+                    serde_json::json!([cx, cy, hx, hy])
+                })
+                .collect();
+            let pedestrians: Vec<serde_json::Value> = world
+                .pedestrian_cells(&fr.ws)
+                .map(|pos| {
+                    let (px, py) = canvas.cell_xy(pos);
+                    serde_json::json!([px, py])
+                })
+                .collect();
             let green: Vec<u8> = canvas
                 .lights()
                 .iter()
@@ -715,8 +753,11 @@ fn replay_section(
                 "fov": canvas.fov_rect(world, fr.ws.pose),
                 "att": att,
                 "lights": green,
+                "cars": cars,
+                "pedestrians": pedestrians,
                 "caption": replay::caption(fr, steps),
                 "red": fr.last.is_some_and(|t| t.outcome.red_light),
+                "collision": fr.last.is_some_and(|t| t.outcome.collision),
             })
         })
         .collect();
@@ -734,6 +775,8 @@ fn replay_section(
             "attend": colour(mapview::ATTEND_COLOUR),
             "agent": colour(mapview::AGENT_COLOUR),
             "outline": colour(mapview::OUTLINE),
+            "car": colour(mapview::CAR_COLOUR),
+            "pedestrian": colour(mapview::PEDESTRIAN_COLOUR),
         },
         "frames": frame_data,
     });
@@ -742,8 +785,33 @@ fn replay_section(
         .with_context(|| "cannot encode the replay")?
         .replace('<', "\\u003c");
     let c = &f.config;
+    let road_users = if world.has_road_users() {
+        let hits = episode
+            .steps
+            .iter()
+            .filter(|r| r.transition.outcome.collision)
+            .count();
+        let at: Vec<String> = episode
+            .steps
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.transition.outcome.collision)
+            .map(|(t, _)| (t + 1).to_string())
+            .collect();
+        format!(
+            " The other road users move as they did: cars (blue arrow-heads, in their lane) and pedestrians on the crossings (magenta squares). This episode has <b>{hits}</b> collision{}{}; the caption of a step with a collision says so and turns red.",
+            if hits == 1 { "" } else { "s" },
+            if at.is_empty() {
+                String::new()
+            } else {
+                format!(" (after step {})", at.join(", "))
+            }
+        )
+    } else {
+        String::new()
+    };
     Ok(format!(
-        "<p>The first greedy evaluation episode of {} on map <code>{}</code> ({} steps), re-simulated from its Q-table: the agent (orange arrow), its six-cell field of view (blue) and the cell whose sign its state holds (yellow: the attention chosen with the previous action, Table 1). <code>glance replay DIR --out episode.gif</code> writes the same episode as a GIF.</p>\n<div class=\"player\" id=\"player\"><canvas id=\"replay-canvas\" width=\"{w}\" height=\"{h}\"></canvas>\n<div class=\"controls\"><button id=\"replay-first\" title=\"first step (Home)\">|◀</button><button id=\"replay-prev\" title=\"step back (←)\">◀</button><button id=\"replay-play\" title=\"play / pause (space)\">▶ play</button><button id=\"replay-next\" title=\"step forward (→)\">▶</button><button id=\"replay-last\" title=\"last step (End)\">▶|</button><input id=\"replay-slider\" type=\"range\" min=\"0\" max=\"{steps}\" value=\"0\"><label>speed <select id=\"replay-speed\"><option value=\"2\">2</option><option value=\"4\" selected>4</option><option value=\"8\">8</option><option value=\"16\">16</option></select> steps/s</label><span class=\"counter\">step <b id=\"replay-step\">0</b> / {steps}</span></div>\n<div class=\"caption\" id=\"replay-caption\"></div></div>\n<script type=\"application/json\" id=\"replay-data\">{json}</script>",
+        "<p>The first greedy evaluation episode of {} on map <code>{}</code> ({} steps), re-simulated from its Q-table: the agent (orange arrow), its six-cell field of view (blue) and the cell whose content its state holds (yellow: the attention chosen with the previous action, Table 1).{road_users} <code>glance replay DIR --out episode.gif</code> writes the same episode as a GIF.</p>\n<div class=\"player\" id=\"player\"><canvas id=\"replay-canvas\" width=\"{w}\" height=\"{h}\"></canvas>\n<div class=\"controls\"><button id=\"replay-first\" title=\"first step (Home)\">|◀</button><button id=\"replay-prev\" title=\"step back (←)\">◀</button><button id=\"replay-play\" title=\"play / pause (space)\">▶ play</button><button id=\"replay-next\" title=\"step forward (→)\">▶</button><button id=\"replay-last\" title=\"last step (End)\">▶|</button><input id=\"replay-slider\" type=\"range\" min=\"0\" max=\"{steps}\" value=\"0\"><label>speed <select id=\"replay-speed\"><option value=\"2\">2</option><option value=\"4\" selected>4</option><option value=\"8\">8</option><option value=\"16\">16</option></select> steps/s</label><span class=\"counter\">step <b id=\"replay-step\">0</b> / {steps}</span></div>\n<div class=\"caption\" id=\"replay-caption\"></div></div>\n<script type=\"application/json\" id=\"replay-data\">{json}</script>",
         escape(&f.name()),
         escape(&c.map),
         steps
@@ -757,6 +825,7 @@ fn attention_section(
     world: &World,
     canvas: &Canvas,
     episodes: &[Episode],
+    looks: Option<&Looks>,
 ) -> Result<String> {
     let m = AttentionMap::of(world, episodes);
     let base = png_uri(canvas.base())?;
@@ -836,12 +905,113 @@ fn attention_section(
         );
     }
     bars.push_str("</table>");
-    Ok(format!(
+    let mut out = format!(
         "<p>Over {} greedy episodes of {} ({} steps). Left: the cells the agent looked at (the number of looks in each). Right: where the agent stood when it looked, with the location it used most there. Hover a cell for the counts.</p>\n<div class=\"heatmaps\"><figure>{looked}<figcaption>cells looked at</figcaption></figure><figure>{from}<figcaption>where the agent looked from, and to which location</figcaption></figure></div>\n{bars}",
         episodes.len(),
         escape(&f.name()),
         m.steps
-    ))
+    );
+    if world.has_road_users() {
+        out.push_str(&traffic_attention(&m, looks, &|counts, what| {
+            heat(counts, &|pos, n| {
+                (
+                    format!(
+                        "cell (row {}, column {}): {n} looks found {what}",
+                        pos.0, pos.1
+                    ),
+                    n.to_string(),
+                )
+            })
+        }));
+    }
+    Ok(out)
+}
+
+/// On a map with road users: what the looks found (a light, a car or
+/// pedestrian, nothing), as three heat maps over the map and by location, and
+/// per situation of the run's whole evaluation (`looks.csv`) how the agent
+/// spent its attention between the light and the traffic.
+fn traffic_attention(
+    m: &AttentionMap,
+    looks: Option<&Looks>,
+    heat: &dyn Fn(&BTreeMap<glance_world::Pos, u64>, &str) -> String,
+) -> String {
+    let mut out = String::from(
+        "<h3>Lights or traffic</h3><p>What each look found on the attended cell after the move (what the state then held): a light facing the agent, a road user (a car or a pedestrian), or nothing (empty road, a building, a light facing away).</p><div class=\"heatmaps\">",
+    );
+    for (i, what) in FOUND.iter().enumerate() {
+        let counts: BTreeMap<glance_world::Pos, u64> = m
+            .found_at
+            .iter()
+            .filter(|(_, c)| c[i] > 0)
+            .map(|(p, c)| (*p, c[i]))
+            .collect();
+        let total: u64 = counts.values().sum();
+        let what_found = match i {
+            0 => "a light",
+            1 => "a car or pedestrian",
+            _ => "nothing",
+        };
+        let _ = write!(
+            out,
+            "<figure>{}<figcaption>looks that found {what_found} ({total})</figcaption></figure>",
+            heat(&counts, what_found)
+        );
+    }
+    out.push_str("</div><table><tr><th>location</th><th>looks</th>");
+    for what in FOUND {
+        let _ = write!(out, "<th>found {what}</th>");
+    }
+    out.push_str("</tr>");
+    for (loc, found) in Location::ALL.iter().zip(&m.found_by_location) {
+        let n: u64 = found.iter().sum();
+        let _ = write!(out, "<tr><td>{}</td><td class=\"num\">{n}</td>", loc.name());
+        for k in found {
+            let _ = write!(out, "<td class=\"num\">{k} ({:.1}%)</td>", percent(*k, n));
+        }
+        out.push_str("</tr>");
+    }
+    let all: [u64; 3] = std::array::from_fn(|i| m.found_by_location.iter().map(|f| f[i]).sum());
+    let n: u64 = all.iter().sum();
+    let _ = write!(out, "<tr><td><b>all</b></td><td class=\"num\">{n}</td>");
+    for k in all {
+        let _ = write!(out, "<td class=\"num\">{k} ({:.1}%)</td>", percent(k, n));
+    }
+    let _ = write!(
+        out,
+        "</tr></table><p>{} collision{} in these episodes.</p>",
+        m.collisions,
+        if m.collisions == 1 { "" } else { "s" }
+    );
+    let Some(l) = looks else {
+        out.push_str("<p class=\"note\">No <code>looks.csv</code> in the run folder: no table by situation.</p>");
+        return out;
+    };
+    out.push_str(
+        "<h3>By situation</h3><p>From <code>looks.csv</code> (every greedy evaluation episode): per situation (what the six cells held after the move, by ground truth), the steps, then the share of those steps whose attention found the light, found a road user, looked at a cell with nothing on it, or attended nothing. With more than one attended cell a step can count under several.</p><table><tr><th>situation</th><th>steps</th><th>looked at the light</th><th>looked at traffic</th><th>looked at an empty cell</th><th>attended nothing</th></tr>",
+    );
+    for (s, name) in SITUATIONS.iter().enumerate() {
+        let steps = l.steps[s];
+        let looks_on: u64 = l.at[s][..6].iter().sum();
+        let empty = looks_on.saturating_sub(l.on_light[s] + l.on_traffic[s]);
+        let none = l.at[s][Attention::NULL.index()];
+        let _ = write!(out, "<tr><td>{name}</td><td class=\"num\">{steps}</td>");
+        for k in [l.on_light[s], l.on_traffic[s], empty, none] {
+            let _ = write!(out, "<td class=\"num\">{:.1}%</td>", percent(k, steps));
+        }
+        out.push_str("</tr>");
+    }
+    out.push_str("</table>");
+    out
+}
+
+/// `100 k / n`, 0 when `n` is 0.
+fn percent(k: u64, n: u64) -> f64 {
+    if n == 0 {
+        0.0
+    } else {
+        100.0 * k as f64 / n as f64
+    }
 }
 
 /// From dark blue (rare) through yellow to red (most).
@@ -1003,14 +1173,38 @@ fn figures_section(dir: &Path, files: &[String]) -> Result<String> {
 }
 
 fn rules_section(f: &Featured) -> Result<String> {
+    let layout = &f.layout;
+    let intro = if f.roads() {
+        format!(
+            "<p>The greedy action of every state {} visited (lowest action index on ties), over the states of a map with road users: six occupancy digits (<code>FL FF FR L F R</code>), then the attended cell and what was on it (<code>2</code> red, <code>3</code> green, <code>4</code> a car, <code>5</code> a pedestrian, <code>9</code> nothing; <code>9</code> alone when nothing was attended). The rows the rules file names (<code>{}</code>) are marked.</p>",
+            escape(&f.name()),
+            escape(if f.config.rules.is_empty() {
+                "rules/road-users.toml"
+            } else {
+                &f.config.rules
+            })
+        )
+    } else {
+        format!(
+            "<p>The greedy action of every state {} visited (lowest action index on ties), as the paper's Table 2 prints rules; the rows Table 2 names are marked.</p>",
+            escape(&f.name())
+        )
+    };
     let mut out = format!(
-        "<p>The greedy action of every state {} visited (lowest action index on ties), as the paper's Table 2 prints rules; the rows Table 2 names are marked.</p><table class=\"rules\"><tr><th>state</th><th>motor</th><th>attention</th><th>Q-value</th><th>visits</th><th>Table 2</th></tr>",
-        escape(&f.name())
+        "{intro}<table class=\"rules\"><tr><th>state</th><th>motor</th><th>attention</th><th>Q-value</th><th>visits</th><th>{}</th></tr>",
+        crate::run::rules_column(layout)
     );
-    for line in rule_table(&f.q)? {
-        let code = state::format(line.state);
-        let (class, mark) = match f.rules.iter().find(|r| r.state == line.state) {
-            Some(rule) if check_rule(rule, &f.q)?.full() => {
+    let cells: Vec<Option<(usize, usize)>> = f.rules.iter().map(|r| layout.rule_cell(r)).collect();
+    for line in readout::rule_table_in(layout, &f.q, &[])? {
+        let code = layout.format_state(line.state);
+        let ruled = f
+            .rules
+            .iter()
+            .zip(&cells)
+            .find(|(_, c)| c.is_some_and(|(s, _)| s == line.state))
+            .map(|(r, _)| r);
+        let (class, mark) = match ruled {
+            Some(rule) if check_rule_in(layout, rule, &f.q)?.full() => {
                 ("ok", format!("rule {}: matched", rule.label))
             }
             Some(rule) => (
@@ -1021,20 +1215,21 @@ fn rules_section(f: &Featured) -> Result<String> {
         };
         let _ = write!(
             out,
-            "<tr class=\"{class}\"><td><code>{code}</code></td><td>{}</td><td>{}</td><td class=\"num\">{:.3}</td><td class=\"num\">{}</td><td>{}</td></tr>",
-            line.action.motor,
-            line.action.attention,
+            "<tr class=\"{class}\"><td><code>{}</code></td><td>{}</td><td>{}</td><td class=\"num\">{:.3}</td><td class=\"num\">{}</td><td>{}</td></tr>",
+            escape(&code),
+            line.motor,
+            escape(&line.look.name()),
             line.q,
             line.visits,
             escape(&mark)
         );
     }
     for rule in &f.rules {
-        if !check_rule(rule, &f.q)?.visited {
+        if !check_rule_in(layout, rule, &f.q)?.visited {
             let _ = write!(
                 out,
                 "<tr class=\"no\"><td><code>{}</code></td><td>–</td><td>–</td><td>–</td><td class=\"num\">0</td><td>rule {}: never visited</td></tr>",
-                state::format(rule.state),
+                escape(&crate::run::rule_state(layout, rule)),
                 escape(&rule.label)
             );
         }

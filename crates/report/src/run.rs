@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use glance_core::critic::Rule;
-use glance_core::readout::{check_rule, paper_shaped, rule_table_decided};
-use glance_core::state;
+use glance_core::layout::Layout;
+use glance_core::readout::{self, check_rule_in};
 use glance_core::trainer::RunResult;
 use glance_lab::stats::{MA_WINDOW, curve, moving_average};
 use glance_learn::{Decision, QTable};
@@ -21,6 +21,18 @@ use crate::{Result, error::draw_error};
 /// run kept decision statistics (`decisions`, by state; empty when none),
 /// whether that choice is decided or noise: a rule matched by noise is marked so.
 pub fn rule_table_of(q: &QTable, decisions: &[Option<Decision>], rules: &[Rule]) -> Result<Table> {
+    rule_table_in(&Layout::Paper, q, decisions, rules)
+}
+
+/// [`rule_table_of`] for a table of any layout: on a map with road users the
+/// states are printed as `1010002@FR` and the last column names the rules
+/// file's rules (`Rule`) instead of Table 2.
+pub fn rule_table_in(
+    layout: &Layout,
+    q: &QTable,
+    decisions: &[Option<Decision>],
+    rules: &[Rule],
+) -> Result<Table> {
     let mut t = Table::new([
         "State",
         "Action",
@@ -29,13 +41,18 @@ pub fn rule_table_of(q: &QTable, decisions: &[Option<Decision>], rules: &[Rule])
         "Margin",
         "Decided",
         "Visits",
-        "Table 2",
+        rules_column(layout),
     ]);
-    for line in rule_table_decided(q, decisions)? {
-        let code = state::format(line.state);
-        let mark = match rules.iter().find(|r| r.state == line.state) {
-            Some(rule) => {
-                if !check_rule(rule, q)?.full() {
+    let cells: Vec<Option<(usize, usize)>> = rules.iter().map(|r| layout.rule_cell(r)).collect();
+    for line in readout::rule_table_in(layout, q, decisions)? {
+        let code = layout.format_state(line.state);
+        let ruled = rules
+            .iter()
+            .zip(&cells)
+            .find(|(_, c)| c.is_some_and(|(s, _)| s == line.state));
+        let mark = match ruled {
+            Some((rule, _)) => {
+                if !check_rule_in(layout, rule, q)?.full() {
                     format!("rule {}: not matched (expects {})", rule.label, rule.action)
                 } else if line.decided == Some(false) {
                     format!("rule {}: matched by noise (undecided)", rule.label)
@@ -52,8 +69,8 @@ pub fn rule_table_of(q: &QTable, decisions: &[Option<Decision>], rules: &[Rule])
         };
         t.row([
             code,
-            line.action.motor.to_string(),
-            line.action.attention.to_string(),
+            line.motor.to_string(),
+            line.look.name(),
             format!("{:.3}", line.q),
             format!("{:.3}", line.margin),
             decided.to_string(),
@@ -61,25 +78,47 @@ pub fn rule_table_of(q: &QTable, decisions: &[Option<Decision>], rules: &[Rule])
             mark,
         ]);
     }
-    for rule in rules {
-        if !check_rule(rule, q)?.visited {
+    for (rule, cell) in rules.iter().zip(&cells) {
+        if !check_rule_in(layout, rule, q)?.visited {
+            let why = if cell.is_some() {
+                "never visited"
+            } else {
+                "not a state of this sight"
+            };
             t.row([
-                state::format(rule.state),
+                rule_state(layout, rule),
                 "–".into(),
                 "–".into(),
                 "–".into(),
                 "–".into(),
                 "–".into(),
                 "0".into(),
-                format!("rule {}: not matched (never visited)", rule.label),
+                format!("rule {}: not matched ({why})", rule.label),
             ]);
         }
     }
     Ok(t)
 }
 
+/// The header of a rule table's last column: `Table 2` on the paper's states.
+pub fn rules_column(layout: &Layout) -> &'static str {
+    if layout.is_paper() { "Table 2" } else { "Rule" }
+}
+
+/// A rule's state as the rules file writes it.
+pub fn rule_state(layout: &Layout, rule: &Rule) -> String {
+    layout.rules_format().format(rule.state)
+}
+
 /// `rules.md` of a run as a document.
 pub fn rules_document(run: &RunResult, rules: &[Rule]) -> Result<Document> {
+    rules_document_in(&Layout::Paper, run, rules)
+}
+
+/// `rules.md` of a run of any layout: the learned rule table, the rules
+/// checked (Table 2, or the rules file of a map with road users) and the
+/// evaluation (with its collisions on a map with road users).
+pub fn rules_document_in(layout: &Layout, run: &RunResult, rules: &[Rule]) -> Result<Document> {
     let c = &run.config;
     let mut doc = Document::new();
     doc.heading(
@@ -91,17 +130,23 @@ pub fn rules_document(run: &RunResult, rules: &[Rule]) -> Result<Document> {
             c.seed
         ),
     );
-    if paper_shaped(&run.q) {
+    if layout.fits(run.q.n_states(), run.q.n_actions()) {
         doc.paragraph("The greedy action of every visited state (lowest action index on ties).")
-            .table(rule_table_of(&run.q, &run.decisions, rules)?)
-            .heading(2, "Table 2");
+            .table(rule_table_in(layout, &run.q, &run.decisions, rules)?);
+        if layout.is_paper() {
+            doc.heading(2, "Table 2");
+        } else {
+            doc.heading(2, "Rules").paragraph(
+                "The rules file's rules (by default rules/road-users.toml), over the states of a map with road users: six occupancy digits, then the attended cell and what is on it (2 red, 3 green, 4 car, 5 pedestrian, 9 nothing).",
+            );
+        }
         let mut t = Table::new(["Rule", "State", "Expected", "Motor", "Attention"]);
         let yes = |b: bool| if b { "matched" } else { "not matched" };
         for rule in rules {
-            let m = check_rule(rule, &run.q)?;
+            let m = check_rule_in(layout, rule, &run.q)?;
             t.row([
                 rule.label.clone(),
-                state::format(rule.state),
+                rule_state(layout, rule),
                 rule.action.to_string(),
                 yes(m.motor).into(),
                 yes(m.attention).into(),
@@ -109,8 +154,13 @@ pub fn rules_document(run: &RunResult, rules: &[Rule]) -> Result<Document> {
         }
         doc.table(t);
     }
+    let collisions = if layout.is_paper() {
+        String::new()
+    } else {
+        format!(", collisions with road users {}", run.eval.collisions)
+    };
     doc.heading(2, "Evaluation").paragraph(format!(
-        "{} greedy episodes: average reward per step {:.4}, off-road moves {}, red lights run {} in {} entries into signalised intersections.",
+        "{} greedy episodes: average reward per step {:.4}, off-road moves {}, red lights run {} in {} entries into signalised intersections{collisions}.",
         run.eval.episodes, run.eval.avg_reward, run.eval.off_road, run.eval.red_lights, run.eval.signal_entries
     ));
     Ok(doc)
@@ -140,9 +190,9 @@ pub fn run_panels(run: &RunResult) -> Vec<Panel> {
     ]
 }
 
-/// Write `rules.md` and `curve.png`/`curve.svg` of a run into its folder.
-pub fn write_run(dir: &Path, run: &RunResult, rules: &[Rule]) -> Result<()> {
-    let md = Markdown.render(&rules_document(run, rules)?);
+/// Write `rules.md` and `curve.png`/`curve.svg` of a run of `layout` into its folder.
+pub fn write_run(dir: &Path, layout: &Layout, run: &RunResult, rules: &[Rule]) -> Result<()> {
+    let md = Markdown.render(&rules_document_in(layout, run, rules)?);
     glance_lab::folder::write_file(dir, "rules.md", md.as_bytes())?;
     let title = format!(
         "map {}, {} critic, seed {}",
@@ -181,9 +231,9 @@ pub fn render_runs(dir: &Path) -> Result<usize> {
     todo.par_iter()
         .map(|run_dir| -> Result<()> {
             let config = glance_core::config::Config::from_file(&run_dir.join("config.toml"))?;
-            let run = glance_lab::files::read_run(run_dir, &config)?;
-            let rules = glance_core::setup::load_rules(&config.rules)?;
-            write_run(run_dir, &run, &rules)
+            let (run, layout) = glance_lab::files::read_run_layout(run_dir, &config)?;
+            let rules = glance_core::setup::load_rules_for(&config.rules, layout.rules_format())?;
+            write_run(run_dir, &layout, &run, &rules)
         })
         .collect::<Result<Vec<()>>>()?;
     Ok(todo.len())
@@ -194,6 +244,7 @@ mod tests {
     use super::*;
     use glance_core::readout::decisions_of;
     use glance_core::setup::stream;
+    use glance_core::state;
     use glance_learn::{Agent, AgentParams, Learner};
     use glance_world::Action;
 

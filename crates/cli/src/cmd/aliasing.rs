@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use glance_core::config::Config;
-use glance_core::qtable_file::read_qtable;
+use glance_core::qtable_file::read_table;
 use glance_core::setup::Setup;
 use glance_lab::aliasing::{self, Aliased, names};
 use glance_lab::folder::{RunFolder, write_file};
@@ -24,8 +24,13 @@ pub struct Args {
 
 /// The table as text (one aliased state a line).
 fn table(setup: &Setup, rows: &[Aliased]) -> String {
-    let mut out = String::from(
-        "state    steps   situations (FL FF FR L F R sign digits: steps)   attend to tell apart\n",
+    let digits = if setup.world.has_road_users() {
+        "content"
+    } else {
+        "sign"
+    };
+    let mut out = format!(
+        "state    steps   situations (FL FF FR L F R {digits} digits: steps)   attend to tell apart\n",
     );
     for r in rows {
         let sits: Vec<String> = r
@@ -54,8 +59,21 @@ pub fn run(args: Args) -> Result<()> {
             dir.display()
         )
     })?;
-    let q = read_qtable(&dir.join("qtable.json"))?;
+    let path = dir.join("qtable.json");
+    let saved = read_table(&path)?;
     let setup = Setup::new(config)?;
+    if setup.layout().as_ref() != Some(&saved.layout) {
+        anyhow::bail!(
+            "{}: holds a Q-table over {}, but {} is a run over {}",
+            path.display(),
+            saved.layout.describe(),
+            dir.join("config.toml").display(),
+            setup
+                .layout()
+                .map_or("the states of a sight run".into(), |l| l.describe())
+        );
+    }
+    let q = saved.q;
     let _folder = RunFolder::add(dir, &command_line())?;
     let rows = aliasing::aliasing(&setup, &q, args.episodes)?;
     print!("{}", table(&setup, &rows));

@@ -10,11 +10,11 @@ use glance_core::config::{Config, CriticKind};
 use glance_core::critic::parse_rules;
 use glance_core::io::write_atomic;
 use glance_core::lit_rules;
-use glance_core::qtable_file::read_qtable_decisions;
-use glance_core::readout::check_rules;
-use glance_core::setup::{load_map, load_rules};
+use glance_core::qtable_file::read_table;
+use glance_core::readout::check_rules_in;
+use glance_core::setup::{load_map, load_rules_for};
 use glance_report::render::{Document, Markdown, Renderer};
-use glance_report::run::rule_table_of;
+use glance_report::run::rule_table_in;
 
 #[derive(ClapArgs)]
 pub struct Args {
@@ -50,6 +50,13 @@ pub fn check_run_folder(dir: &Path) -> Result<()> {
         bail!(
             "{}: not a folder; give a run folder written by `glance train`",
             dir.display()
+        );
+    }
+    if dir.join("policy.csv").is_file() {
+        bail!(
+            "{}: a sight run (policy.csv and sight.csv, as the bottleneck and road-users experiments keep their runs): it has no qtable.json; its greedy action per state is in {}",
+            dir.display(),
+            dir.join("policy.csv").display()
         );
     }
     match first_run_inside(dir) {
@@ -160,7 +167,8 @@ pub fn run(args: Args) -> Result<()> {
         bail!("give a run folder (glance rules DIR) or a map (glance rules --derive MAP)");
     };
     check_run_folder(dir)?;
-    let (q, decisions) = read_qtable_decisions(&dir.join("qtable.json"))?;
+    let table = read_table(&dir.join("qtable.json"))?;
+    let (layout, q, decisions) = (table.layout, table.q, table.decisions);
     let config = Config::from_file(&dir.join("config.toml")).ok();
     if let Some(c) = &config {
         println!(
@@ -170,14 +178,28 @@ pub fn run(args: Args) -> Result<()> {
             c.seed
         );
     }
-    let rules = load_rules(config.as_ref().map_or("", |c| c.rules.as_str()))?;
+    let rules = load_rules_for(
+        config.as_ref().map_or("", |c| c.rules.as_str()),
+        layout.rules_format(),
+    )?;
+    if !layout.is_paper() {
+        println!(
+            "{}: states are six occupancy digits, then the attended cell and what was on it (D@LOC: 2 red, 3 green, 4 car, 5 pedestrian, 9 nothing; 9 alone when nothing was attended)\n",
+            layout.describe()
+        );
+    }
     let mut doc = Document::new();
-    doc.table(rule_table_of(&q, &decisions, &rules)?);
+    doc.table(rule_table_in(&layout, &q, &decisions, &rules)?);
     // The paper's format: a Markdown table a person can paste into notes.
     print!("{}", Markdown.render(&doc));
-    let matches = check_rules(&rules, &q)?;
+    let matches = check_rules_in(&layout, &rules, &q)?;
     println!(
-        "\nTable 2 rows matched: {} of {} (motor {}, attention {})",
+        "\n{} matched: {} of {} (motor {}, attention {})",
+        if layout.is_paper() {
+            "Table 2 rows"
+        } else {
+            "Road-user rules"
+        },
         matches.iter().filter(|m| m.full()).count(),
         matches.len(),
         matches.iter().filter(|m| m.motor).count(),

@@ -7,7 +7,7 @@ use anyhow::{Result, bail};
 use clap::Args as ClapArgs;
 use glance_core::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance_core::config::Config;
-use glance_core::readout::{check_rules, paper_shaped};
+use glance_core::readout::check_rules_in;
 use glance_core::setup::{Preset, Setup};
 use glance_core::trainer::RunResult;
 use glance_lab::files::{RunFiles, is_finished};
@@ -122,7 +122,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     // Everything is checked before the folder is touched.
     let setup = Setup::new(config)?;
-    let files = if setup.preset().paper_shaped() {
+    let files = if setup.preset().keeps_qtable() {
         RunFiles::Table
     } else {
         RunFiles::Sight
@@ -172,8 +172,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             return Ok(ExitCode::from(INTERRUPTED));
         }
     };
-    if paper_shaped(&result.q) {
-        glance_report::run::write_run(&out, &result, &setup.rules)?;
+    if let Some(layout) = setup.layout() {
+        glance_report::run::write_run(&out, &layout, &result, &setup.rules)?;
     }
     if let Preset::Visual(_) = setup.preset() {
         vision_note(&setup, &out, &result)?;
@@ -244,10 +244,15 @@ fn summary(setup: &Setup, out: &Path, run: &RunResult) -> Result<()> {
         "evaluation: {} red lights in {} entries into signalised intersections, {} off-road moves{collisions}, in {} episodes",
         run.eval.red_lights, run.eval.signal_entries, run.eval.off_road, run.eval.episodes
     );
-    if paper_shaped(&run.q) {
-        let matches = check_rules(&setup.rules, &run.q)?;
+    if let Some(layout) = setup.layout() {
+        let matches = check_rules_in(&layout, &setup.rules, &run.q)?;
+        let what = if layout.is_paper() {
+            "Table 2 rows matched".to_string()
+        } else {
+            format!("{}: road-user rules matched", cfg.sight().name())
+        };
         println!(
-            "Table 2 rows matched: {} of {} (motor {}, attention {}); {evaluation}",
+            "{what}: {} of {} (motor {}, attention {}); {evaluation}",
             matches.iter().filter(|m| m.full()).count(),
             matches.len(),
             matches.iter().filter(|m| m.motor).count(),

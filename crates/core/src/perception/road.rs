@@ -73,6 +73,17 @@ fn parse_digit(d: u8, building: bool) -> Option<usize> {
     }
 }
 
+/// The content digit of what is on a cell (`9`, `2`, `3`, `4`, `5`).
+pub fn content_digit(content: Content) -> u8 {
+    match content {
+        Content::Nothing => DIGIT_NOTHING,
+        Content::Sign(SignValue::Red) => DIGIT_RED,
+        Content::Sign(SignValue::Green) => DIGIT_GREEN,
+        Content::Car => DIGIT_CAR,
+        Content::Pedestrian => DIGIT_PEDESTRIAN,
+    }
+}
+
 /// The content a digit stands for, wherever it is read (for tables and tests).
 pub fn content_of_digit(d: u8) -> Option<Content> {
     match d {
