@@ -939,7 +939,10 @@ fn traffic_attention(
     let mut out = String::from(
         "<h3>Lights or traffic</h3><p>What each look found on the attended cell after the move (what the state then held): a light facing the agent, a road user (a car or a pedestrian), or nothing (empty road, a building, a light facing away).</p><div class=\"heatmaps\">",
     );
-    for (i, what) in FOUND.iter().enumerate() {
+    for (i, what_found) in ["a light", "a car or pedestrian", "nothing"]
+        .into_iter()
+        .enumerate()
+    {
         let counts: BTreeMap<glance_world::Pos, u64> = m
             .found_at
             .iter()
@@ -947,11 +950,6 @@ fn traffic_attention(
             .map(|(p, c)| (*p, c[i]))
             .collect();
         let total: u64 = counts.values().sum();
-        let what_found = match i {
-            0 => "a light",
-            1 => "a car or pedestrian",
-            _ => "nothing",
-        };
         let _ = write!(
             out,
             "<figure>{}<figcaption>looks that found {what_found} ({total})</figcaption></figure>",
