@@ -193,6 +193,24 @@ fn the_report_loads_without_errors_and_its_replay_plays() {
     ok(&["report", s(&run)]);
     check_page(&chromium, &run, tmp.path(), "run");
 
+    // A run on a map with road users: the player draws the cars and
+    // pedestrians of every frame too, without an error.
+    let roads = tmp.path().join("roads");
+    ok(&[
+        "train",
+        "--map",
+        "e",
+        "--episodes",
+        "80",
+        "--steps",
+        "40",
+        "--out",
+        s(&roads),
+        "-q",
+    ]);
+    ok(&["report", s(&roads)]);
+    check_page(&chromium, &roads, tmp.path(), "road-users run");
+
     let repro = tmp.path().join("repro");
     ok(&[
         "reproduce",

@@ -220,7 +220,12 @@ pub fn run(args: Args) -> Result<()> {
         .is_some_and(|c| c.critic == CriticKind::Traffic)
     {
         println!(
-            "(the traffic critic never names Table 2: these rows are what the agent found from consequences alone)"
+            "(the traffic critic never names {}: these rows are what the agent found from consequences alone)",
+            if layout.is_paper() {
+                "Table 2"
+            } else {
+                "the rules"
+            }
         );
     }
     Ok(())
