@@ -43,7 +43,8 @@ fn metrics_csv(run: &RunResult) -> String {
 /// Every file of a run folder: the lab's data, then the report's `rules.md` and curve.
 fn write_run(dir: &Path, setup: &Setup, run: &RunResult) {
     glance_lab::files::write_run(dir, setup, run, RunFiles::Table).unwrap();
-    glance_report::run::write_run(dir, run, &setup.rules).unwrap();
+    glance_report::run::write_run(dir, &glance_core::layout::Layout::Paper, run, &setup.rules)
+        .unwrap();
 }
 
 #[test]
