@@ -155,16 +155,19 @@ fn a_map_e_run_keeps_its_qtable_and_its_page_replay_and_rules_show_the_road_user
         html.contains(&format!("{hits} collision")),
         "the attention section counts them"
     );
-    assert!(html.contains("<td><code>0001014@F</code></td>") || html.contains("@F</code></td>"));
-    let v = replay_data(&html);
-    let frames = v["frames"].as_array().unwrap();
-    assert_eq!(frames.len(), steps + 1);
     assert!(
-        frames
+        html.contains("@F</code></td>"),
+        "no road-user state in the rule table"
+    );
+    let v = replay_data(&html);
+    let shown = v["frames"].as_array().unwrap();
+    assert_eq!(shown.len(), steps + 1);
+    assert!(
+        shown
             .iter()
             .all(|f| f["cars"].as_array().unwrap().len() == 8)
     );
-    let marked = frames.iter().filter(|f| f["collision"] == true).count();
+    let marked = shown.iter().filter(|f| f["collision"] == true).count();
     let first_hits = first
         .steps
         .iter()
@@ -186,6 +189,27 @@ fn a_map_e_run_keeps_its_qtable_and_its_page_replay_and_rules_show_the_road_user
     assert!(said.contains(&format!("{} frames", steps + 1)), "{said}");
     ok(&["replay", s(&run), "--out", s(&b)]);
     assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap());
+    // Its caption strip is red exactly after a step that collided or ran a red light.
+    use image::AnimationDecoder;
+    let gif = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
+        std::fs::File::open(&a).unwrap(),
+    ))
+    .unwrap();
+    let pictures: Vec<image::RgbaImage> = gif
+        .into_frames()
+        .map(|f| f.unwrap().into_buffer())
+        .collect();
+    assert_eq!(pictures.len(), frames.len());
+    let mut alerts = 0;
+    for (t, (pic, f)) in pictures.iter().zip(&frames).enumerate() {
+        let px = pic.get_pixel(2, pic.height() - 2).0;
+        let red = px[0] > 100 && px[1] < 80;
+        let dark = px[0] < 60 && px[1] < 60;
+        assert!(red || dark, "step {t}: strip colour {px:?}");
+        assert_eq!(red, glance_report::replay::alert(f), "step {t}");
+        alerts += red as usize;
+    }
+    assert!(alerts >= first_hits);
 
     // glance rules and glance aliasing read it.
     let rules = ok(&["rules", s(&run)]);

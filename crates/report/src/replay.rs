@@ -87,8 +87,13 @@ const PALETTE_FRAMES: usize = 8;
 pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) -> Result<()> {
     let canvas = Canvas::new(world.map());
     let steps = frames.len().saturating_sub(1);
-    let draw =
-        |f: &Frame| with_caption(&canvas.frame(world, &f.ws, f.attended), &caption(f, steps));
+    let draw = |f: &Frame| {
+        with_caption(
+            &canvas.frame(world, &f.ws, f.attended),
+            &caption(f, steps),
+            alert(f),
+        )
+    };
     if frames.is_empty() {
         bail!("{}: an episode without frames", path.display());
     }
@@ -106,6 +111,13 @@ pub fn write_gif(path: &Path, world: &World, frames: &[Frame], delay_ms: u16) ->
         }
     }
     let (w, h) = size;
+    // The red strip of a step that collided or ran a red light keeps its colour
+    // even when no sampled frame has one: one strip of it joins the sample.
+    if frames.iter().any(alert) {
+        for _ in 0..(w * CAPTION_PX / 3) {
+            sample.extend_from_slice(&[STRIP_ALERT[0], STRIP_ALERT[1], STRIP_ALERT[2], 255]);
+        }
+    }
     let (w16, h16) = (u16::try_from(w), u16::try_from(h));
     let (Ok(w16), Ok(h16)) = (w16, h16) else {
         bail!(
@@ -196,18 +208,30 @@ fn changed_box(a: &[u8], b: &[u8], w: u32, h: u32) -> Option<(u32, u32, u32, u32
     bbox
 }
 
-/// The frame with a dark strip under it holding `text`.
-fn with_caption(frame: &Picture, text: &str) -> Result<image::RgbImage> {
+/// Whether the step that led to a frame ran a red light or collided: its
+/// caption strip is then red (as the report's player shows it).
+pub fn alert(f: &Frame) -> bool {
+    f.last
+        .is_some_and(|t| t.outcome.red_light || t.outcome.collision)
+}
+
+/// The caption strip's colour: dark, or red on an alert.
+const STRIP: [u8; 3] = [24, 26, 32];
+const STRIP_ALERT: [u8; 3] = [140, 29, 24];
+
+/// The frame with a strip under it holding `text`: dark, red when `alert`.
+fn with_caption(frame: &Picture, text: &str, alert: bool) -> Result<image::RgbImage> {
     use plotters::prelude::*;
     let frame = rgb_image(frame);
     let (w, h) = frame.dimensions();
-    let mut out = image::RgbImage::from_pixel(w, h + CAPTION_PX, image::Rgb([24, 26, 32]));
+    let bg = if alert { STRIP_ALERT } else { STRIP };
+    let mut out = image::RgbImage::from_pixel(w, h + CAPTION_PX, image::Rgb(bg));
     image::imageops::replace(&mut out, &frame, 0, 0);
     crate::plot::register_font();
     {
         let mut strip = vec![0u8; (w * CAPTION_PX * 3) as usize];
         for px in strip.chunks_exact_mut(3) {
-            px.copy_from_slice(&[24, 26, 32]);
+            px.copy_from_slice(&bg);
         }
         {
             let root = BitMapBackend::with_buffer(&mut strip, (w, CAPTION_PX)).into_drawing_area();
