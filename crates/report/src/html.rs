@@ -1190,7 +1190,7 @@ fn rules_section(f: &Featured) -> Result<String> {
     };
     let mut out = format!(
         "{intro}<table class=\"rules\"><tr><th>state</th><th>motor</th><th>attention</th><th>Q-value</th><th>visits</th><th>{}</th></tr>",
-        crate::run::rules_column(layout)
+        if layout.is_paper() { "Table 2" } else { "Rule" }
     );
     let cells: Vec<Option<(usize, usize)>> = f.rules.iter().map(|r| layout.rule_cell(r)).collect();
     for line in readout::rule_table_in(layout, &f.q, &[])? {
@@ -1227,7 +1227,7 @@ fn rules_section(f: &Featured) -> Result<String> {
             let _ = write!(
                 out,
                 "<tr class=\"no\"><td><code>{}</code></td><td>–</td><td>–</td><td>–</td><td class=\"num\">0</td><td>rule {}: never visited</td></tr>",
-                escape(&crate::run::rule_state(layout, rule)),
+                escape(&layout.rules_format().format(rule.state)),
                 escape(&rule.label)
             );
         }
