@@ -159,6 +159,13 @@ pub fn greedy_episodes(
             q,
             episodes,
         ),
+        Preset::VisualRoads(_) => episodes_of(
+            setup,
+            setup.visual(STREAM_EVAL)?,
+            setup.set_actions(),
+            q,
+            episodes,
+        ),
     }
 }
 

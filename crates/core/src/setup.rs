@@ -133,6 +133,10 @@ pub enum Preset {
     /// ([`RoadView`]), with the sets of at most k cells (k = 1: the paper's 28
     /// actions), or the oracle.
     Roads(Sight),
+    /// Pixels on a map with other road users: the [`RoadView`] states of
+    /// k = 1 read from rendered frames, the paper's 28 actions (as the sets
+    /// of one cell).
+    VisualRoads(AttentionMode),
 }
 
 impl Preset {
@@ -152,7 +156,15 @@ impl Preset {
     /// States are the paper's seven digits and actions its 28: Table 2 and the
     /// rule critic apply, and the Q-table is written as `qtable.json`.
     pub fn paper_shaped(self) -> bool {
-        !matches!(self, Preset::Sets(_) | Preset::Roads(_))
+        !matches!(
+            self,
+            Preset::Sets(_) | Preset::Roads(_) | Preset::VisualRoads(_)
+        )
+    }
+
+    /// The perception reads pixels.
+    pub fn visual(self) -> bool {
+        matches!(self, Preset::Visual(_) | Preset::VisualRoads(_))
     }
 }
 
@@ -202,13 +214,7 @@ impl Setup {
         let preset = match Preset::of(&config) {
             Preset::Paper if world.has_road_users() => Preset::Roads(Sight::Cells(1)),
             Preset::Sets(sight) if world.has_road_users() => Preset::Roads(sight),
-            Preset::Visual(_) if world.has_road_users() => {
-                return Err(SetupError::Config(ConfigError(format!(
-                    "perception = \"{}\" on map {}: the visual world does not render cars and pedestrians yet; use perception = \"symbolic\" on a map with road users",
-                    config.perception.name(),
-                    config.map
-                ))));
-            }
+            Preset::Visual(mode) if world.has_road_users() => Preset::VisualRoads(mode),
             preset => preset,
         };
         let format = if world.has_road_users() {
@@ -226,10 +232,10 @@ impl Setup {
             CriticKind::Traffic => Critic::traffic(&config, chooses),
         };
         let classifiers = match preset {
-            Preset::Visual(mode) => Some(match shared {
+            Preset::Visual(mode) | Preset::VisualRoads(mode) => Some(match shared {
                 Some(c) => c,
                 None => {
-                    let vp = visual_params(&config, mode);
+                    let vp = visual_params(&config, mode, world.has_road_users());
                     let seed = config.classifier_seed.unwrap_or(config.seed);
                     Arc::new(Classifiers::train(&vp, seed)?)
                 }
@@ -252,13 +258,14 @@ impl Setup {
         self.preset
     }
 
-    /// The visual pipeline's parameters (for symbolic runs, the top-down defaults).
+    /// The visual pipeline's parameters (for symbolic runs, the top-down
+    /// defaults; on a map with road users, with them).
     pub fn visual_params(&self) -> VisualParams {
         let mode = match self.preset {
-            Preset::Visual(mode) => mode,
+            Preset::Visual(mode) | Preset::VisualRoads(mode) => mode,
             _ => AttentionMode::TopDown,
         };
-        visual_params(&self.config, mode)
+        visual_params(&self.config, mode, self.world.has_road_users())
     }
 
     /// The trained classifiers of a visual run.
@@ -319,6 +326,7 @@ impl Setup {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).n_states(),
             Preset::Roads(sight) => RoadView::new(sight).n_states(),
+            Preset::VisualRoads(_) => RoadView::new(Sight::Cells(1)).n_states(),
             _ => crate::state::N_STATES,
         }
     }
@@ -326,7 +334,9 @@ impl Setup {
     /// Number of actions of this run's action space.
     pub fn n_actions(&self) -> usize {
         match self.preset {
-            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().n_actions(),
+            Preset::Sets(_) | Preset::Roads(_) | Preset::VisualRoads(_) => {
+                self.set_actions().n_actions()
+            }
             _ => PaperActions.n_actions(),
         }
     }
@@ -336,6 +346,7 @@ impl Setup {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).format(s),
             Preset::Roads(sight) => RoadView::new(sight).format(s),
+            Preset::VisualRoads(_) => RoadView::new(Sight::Cells(1)).format(s),
             _ => crate::state::format(s),
         }
     }
@@ -345,6 +356,7 @@ impl Setup {
         match self.preset {
             Preset::Sets(_) => Signs::new(self.config.sight().digits()).parse(code),
             Preset::Roads(sight) => RoadView::new(sight).parse(code),
+            Preset::VisualRoads(_) => RoadView::new(Sight::Cells(1)).parse(code),
             _ => crate::state::parse(code),
         }
     }
@@ -352,7 +364,9 @@ impl Setup {
     /// An action as a person reads it (`F+FR`).
     pub fn format_action(&self, a: usize) -> String {
         match self.preset {
-            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().name(a),
+            Preset::Sets(_) | Preset::Roads(_) | Preset::VisualRoads(_) => {
+                self.set_actions().name(a)
+            }
             _ => PaperActions.name(a),
         }
     }
@@ -360,7 +374,9 @@ impl Setup {
     /// Parse [`Setup::format_action`].
     pub fn parse_action(&self, name: &str) -> Option<usize> {
         match self.preset {
-            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().parse(name),
+            Preset::Sets(_) | Preset::Roads(_) | Preset::VisualRoads(_) => {
+                self.set_actions().parse(name)
+            }
             _ => PaperActions.parse(name),
         }
     }
@@ -368,7 +384,9 @@ impl Setup {
     /// The motor action and look of an action index (`None` out of range).
     pub fn decode(&self, a: usize) -> Option<(Motor, Look)> {
         (a < self.n_actions()).then(|| match self.preset {
-            Preset::Sets(_) | Preset::Roads(_) => self.set_actions().decode(a),
+            Preset::Sets(_) | Preset::Roads(_) | Preset::VisualRoads(_) => {
+                self.set_actions().decode(a)
+            }
             _ => PaperActions.decode(a),
         })
     }
@@ -405,11 +423,12 @@ impl Setup {
     }
 }
 
-fn visual_params(config: &Config, mode: AttentionMode) -> VisualParams {
+fn visual_params(config: &Config, mode: AttentionMode, road_users: bool) -> VisualParams {
     VisualParams {
         distractor_p: config.distractor_p as f32,
         mode,
         train_images: config.train_images,
+        road_users,
         ..VisualParams::default()
     }
 }

@@ -315,6 +315,8 @@ pub enum Trainer<'a> {
     Visual(Box<Run<'a, Visual, PaperActions>>),
     /// A map with road users: attended cells and their contents, any sight.
     Roads(Run<'a, RoadView, SetActions>),
+    /// Pixels on a map with road users: the road-user states of one cell.
+    VisualRoads(Box<Run<'a, Visual, SetActions>>),
 }
 
 /// Forward a call to the run inside, whatever its preset.
@@ -325,6 +327,7 @@ macro_rules! each {
             Trainer::Sets($run) => $body,
             Trainer::Visual($run) => $body,
             Trainer::Roads($run) => $body,
+            Trainer::VisualRoads($run) => $body,
         }
     };
 }
@@ -341,6 +344,11 @@ impl<'a> Trainer<'a> {
             Preset::Roads(_) => {
                 Trainer::Roads(Run::new(setup, setup.set_actions(), Setup::road_view)?)
             }
+            Preset::VisualRoads(_) => Trainer::VisualRoads(Box::new(Run::new(
+                setup,
+                setup.set_actions(),
+                Setup::visual,
+            )?)),
         })
     }
 
@@ -365,6 +373,12 @@ impl<'a> Trainer<'a> {
                 Setup::road_view,
                 ckpt,
             )?),
+            Preset::VisualRoads(_) => Trainer::VisualRoads(Box::new(Run::resume(
+                setup,
+                setup.set_actions(),
+                Setup::visual,
+                ckpt,
+            )?)),
         })
     }
 
@@ -430,6 +444,7 @@ impl<'a> Trainer<'a> {
             Trainer::Sets(r) => r.finish(),
             Trainer::Visual(r) => r.finish(),
             Trainer::Roads(r) => r.finish(),
+            Trainer::VisualRoads(r) => r.finish(),
         }
     }
 }

@@ -1,22 +1,33 @@
 //! Higher vision: what the area of interest holds (no sign, red light, green
-//! light), and the layout of the scene (the six occupancy digits) from GIST.
+//! light; on maps with road users also a car or a pedestrian), and the layout
+//! of the scene (the six occupancy digits) from GIST.
 //!
-//! Both are small hand-written classifiers trained on rendered images with
+//! All are small hand-written classifiers trained on rendered images with
 //! their ground truth: a k-nearest-neighbour recogniser on eight colour and
-//! darkness statistics of the AOI, and one logistic regression per occupancy
-//! digit on the standardised GIST vector.
+//! darkness statistics of the AOI, one logistic regression per occupancy
+//! digit on the standardised GIST vector, and on maps with road users a
+//! second k-nearest-neighbour vote ([`Ground`]) on twelve statistics that
+//! tells a car on the road from one parked in front of a building.
 
 use crate::Rect;
 use crate::image::{Image, sum_of};
-use crate::render::{Content, SignClass, tile_rect};
+use crate::render::{SignClass, tile_rect};
 use crate::saliency::{Analysis, Bias, Prior, aoi};
 
-/// Statistics the recogniser reads from an AOI.
-pub const FEATURES: usize = 8;
+/// Statistics [`aoi_features`] reads from an AOI.
+pub const FEATURES: usize = 12;
+/// The statistics the paper's recogniser (none, red, green) uses: the first eight.
+pub const SIGN_FEATURES: usize = 8;
 
 /// The AOI statistics: fractions of dark, saturated-red and saturated-green
 /// pixels, mean chromaticities, and brightness and contrast relative to the
-/// whole image (so that a frame's lighting cancels).
+/// whole image (so that a frame's lighting cancels); then, for telling what
+/// stands on a road from what stands on a façade, statistics of the AOI's
+/// rim (its outer two pixels, where the tile's ground shows around what
+/// stands on it): the saturation of its mean colour, its brightness relative
+/// to the image's, the mean brightness step between neighbours along it (a
+/// façade's window grid has many, asphalt none), and the same step over the
+/// whole AOI.
 pub fn aoi_features(img: &Image, r: Rect) -> [f32; FEATURES] {
     #[cfg(target_arch = "x86_64")]
     if crate::simd::avx2() {
@@ -43,14 +54,33 @@ fn features_of(img: &Image, r: Rect) -> [f32; FEATURES] {
     let (mut cr, mut cg, mut cb) = (0.0f32, 0.0f32, 0.0f32);
     let (mut si, mut sii) = (0.0f32, 0.0f32);
     let mut n = 0.0f32;
-    for y in r.y0..r.y1.min(img.height) {
-        for x in r.x0..r.x1.min(img.width) {
+    let (x1, y1) = (r.x1.min(img.width), r.y1.min(img.height));
+    let rim = |x: usize, y: usize| x < r.x0 + 2 || y < r.y0 + 2 || x + 2 >= x1 || y + 2 >= y1;
+    let (mut rim_rgb, mut rim_n, mut rim_steps) = ([0.0f32; 3], 0.0f32, 0.0f32);
+    let mut steps = 0.0f32;
+    for y in r.y0..y1 {
+        let mut left = f32::NAN;
+        for x in r.x0..x1 {
             let [pr, pg, pb] = img.get(x, y);
             let s = pr + pg + pb;
             let i = s / 3.0 / g;
             si += i;
             sii += i * i;
             n += 1.0;
+            let step = if left.is_finite() {
+                (i - left).abs()
+            } else {
+                0.0
+            };
+            steps += step;
+            left = i;
+            if rim(x, y) {
+                rim_rgb[0] += pr;
+                rim_rgb[1] += pg;
+                rim_rgb[2] += pb;
+                rim_n += 1.0;
+                rim_steps += step;
+            }
             if i < 0.35 {
                 dark += 1.0;
             }
@@ -77,6 +107,14 @@ fn features_of(img: &Image, r: Rect) -> [f32; FEATURES] {
         cb / n,
         mean,
         (sii / n - mean * mean).max(0.0).sqrt(),
+        {
+            let m = rim_rgb.map(|c| c / rim_n.max(1.0));
+            let (hi, lo) = (m[0].max(m[1]).max(m[2]), m[0].min(m[1]).min(m[2]));
+            (hi - lo) / hi.max(1e-3)
+        },
+        (rim_rgb[0] + rim_rgb[1] + rim_rgb[2]) / (3.0 * rim_n.max(1.0)) / g,
+        rim_steps / rim_n.max(1.0),
+        steps / n,
     ]
 }
 
@@ -130,9 +168,13 @@ pub fn attend_bottom_up(a: &Analysis, p: &AttendParams) -> (usize, Rect) {
 }
 
 /// A k-nearest-neighbour recogniser of AOI contents (k = 7, standardised
-/// statistics, majority vote over the neighbours' signs).
+/// statistics, majority vote over the neighbours' signs), on the first
+/// [`SIGN_FEATURES`] statistics (the paper's three classes) or all of them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Recogniser {
+    /// The statistics it compares: `from..dims` of [`aoi_features`].
+    from: usize,
+    dims: usize,
     mean: [f32; FEATURES],
     inv_sd: [f32; FEATURES],
     /// The standardised training samples, one column per statistic (so that
@@ -147,33 +189,46 @@ const K: usize = 7;
 const BLOCK: usize = 256;
 
 impl Recogniser {
-    /// Train on (features, content) samples.
-    pub fn train(samples: &[([f32; FEATURES], Content)]) -> Recogniser {
+    /// Train on (features, class) samples, comparing the first `dims`
+    /// statistics (at most [`FEATURES`]).
+    pub fn train(samples: &[([f32; FEATURES], SignClass)], dims: usize) -> Recogniser {
+        Recogniser::train_on(samples, 0, dims)
+    }
+
+    /// Train on (features, class) samples, comparing statistics `from..dims`.
+    fn train_on(samples: &[([f32; FEATURES], SignClass)], from: usize, dims: usize) -> Recogniser {
+        let dims = dims.clamp(1, FEATURES);
+        let from = from.min(dims - 1);
         let n = samples.len().max(1) as f32;
         let mut mean = [0.0; FEATURES];
         for (f, _) in samples {
-            for j in 0..FEATURES {
+            for j in 0..dims {
                 mean[j] += f[j] / n;
             }
         }
         let mut var = [0.0; FEATURES];
         for (f, _) in samples {
-            for j in 0..FEATURES {
+            for j in 0..dims {
                 var[j] += (f[j] - mean[j]) * (f[j] - mean[j]) / n;
             }
         }
         let inv_sd = var.map(|v| 1.0 / v.sqrt().max(1e-4));
         let columns = std::array::from_fn(|j| {
+            if j >= dims || j < from {
+                return Vec::new();
+            }
             samples
                 .iter()
                 .map(|(f, _)| (f[j] - mean[j]) * inv_sd[j])
                 .collect()
         });
         Recogniser {
+            from,
+            dims,
             mean,
             inv_sd,
             columns,
-            signs: samples.iter().map(|(_, c)| c.sign()).collect(),
+            signs: samples.iter().map(|(_, c)| *c).collect(),
         }
     }
 
@@ -207,10 +262,11 @@ impl Recogniser {
             let d = &mut d[..end - start];
             // The first statistic sets the distances, the others add to
             // them (the same numbers as adding all to zeros).
-            for (di, x) in d.iter_mut().zip(&self.columns[0][start..end]) {
-                *di = (z[0] - x) * (z[0] - x);
+            let f = self.from;
+            for (di, x) in d.iter_mut().zip(&self.columns[f][start..end]) {
+                *di = (z[f] - x) * (z[f] - x);
             }
-            for (col, zj) in self.columns.iter().zip(z).skip(1) {
+            for (col, zj) in self.columns[..self.dims].iter().zip(z).skip(f + 1) {
                 for (di, x) in d.iter_mut().zip(&col[start..end]) {
                     *di += (zj - x) * (zj - x);
                 }
@@ -232,7 +288,7 @@ impl Recogniser {
                 }
             }
         }
-        let mut votes = [0u32; 3];
+        let mut votes = [0u32; SignClass::COUNT];
         for (d, c) in best {
             if d.is_finite() {
                 votes[c as usize] += 1;
@@ -243,6 +299,29 @@ impl Recogniser {
             return best[0].1;
         }
         SignClass::ALL[votes.iter().position(|&v| v == top).unwrap_or(0)]
+    }
+}
+
+/// Where a car in the AOI stands: on the road (a road user) or in front of a
+/// building (a parked distractor). A k-nearest-neighbour vote as
+/// [`Recogniser`]'s, on all the statistics of [`aoi_features`] (the rim's
+/// among them), trained on AOIs that hold a car.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ground(Recogniser);
+
+impl Ground {
+    /// Train on (features, the car stands in front of a building) samples of AOIs holding a car.
+    pub fn train(samples: &[([f32; FEATURES], bool)]) -> Ground {
+        let labelled: Vec<([f32; FEATURES], SignClass)> = samples
+            .iter()
+            .map(|(f, b)| (*f, if *b { SignClass::None } else { SignClass::Car }))
+            .collect();
+        Ground(Recogniser::train_on(&labelled, 0, FEATURES))
+    }
+
+    /// Whether the car in an AOI stands on the road (else in front of a building).
+    pub fn on_road(&self, f: &[f32; FEATURES]) -> bool {
+        self.0.classify(f) == SignClass::Car
     }
 }
 

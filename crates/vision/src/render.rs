@@ -8,6 +8,14 @@
 //! shows the dark back of its housing; distractors on buildings are red or
 //! green billboards and bright cars. Each frame has its own brightness factor
 //! and pixel noise. The same scene and seed give the same image, bit for bit.
+//!
+//! On maps with other road users, road tiles can also hold what is on them
+//! (a world without road users never makes these): cars seen from above, each
+//! in the right-hand half of its tile for its direction of travel (so
+//! oncoming cars pass in the other half), crossings marked with zebra stripes
+//! along the road, and a pedestrian on a crossing. A car parked in front of a
+//! building ([`Content::Car`], a distractor) is not a road user: it stands on
+//! a façade, a road user on asphalt.
 
 use crate::rng::{SplitMix, hash32, mix};
 use crate::{Image, Rect, VisionError};
@@ -32,29 +40,89 @@ pub enum Content {
     LightBack,
     /// A building carrying a billboard of this colour (a distractor).
     Billboard(Lamp),
-    /// A building with a bright car parked in front (a distractor).
+    /// A building with a bright car parked in front (a distractor, not a road user).
     Car,
+    /// A road tile with one or two cars on it (maps with road users), on a
+    /// crossing's stripes when `crossing` says which way the road runs.
+    Cars {
+        /// One per lane; a junction cell holds one car at most.
+        cars: [Option<CarSprite>; 2],
+        /// The road's direction in the image, when the tile is a crossing.
+        crossing: Option<Axis>,
+    },
+    /// A crossing (zebra stripes along a road running as given), with or
+    /// without a pedestrian on it (maps with road users).
+    Crossing { road: Axis, pedestrian: bool },
 }
 
-/// The three things higher vision tells apart.
+/// Which way a road runs across a tile, in the image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Axis {
+    /// Up and down the image (along the agent's heading).
+    Vertical,
+    /// Across the image.
+    Horizontal,
+}
+
+/// Which way a car drives, in the image: up is the agent's heading.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Travel {
+    /// Away from the agent (up the image), in the right half of its tile.
+    Up = 0,
+    /// To the agent's right, in the lower half.
+    Right = 1,
+    /// Toward the agent (oncoming), in the left half.
+    Down = 2,
+    /// To the agent's left, in the upper half.
+    Left = 3,
+}
+
+impl Travel {
+    /// The four directions, clockwise from up.
+    pub const ALL: [Travel; 4] = [Travel::Up, Travel::Right, Travel::Down, Travel::Left];
+}
+
+/// A car on a road tile: which way it drives and its paint (an index into the
+/// renderer's palette, taken modulo its length).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct CarSprite {
+    pub travel: Travel,
+    pub paint: u8,
+}
+
+/// What higher vision tells apart: no sign, a red or a green light (the
+/// paper's three), and on maps with road users a car or a pedestrian.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum SignClass {
     None = 0,
     Red = 1,
     Green = 2,
+    /// A car on a road tile (a road user).
+    Car = 3,
+    /// A pedestrian on a crossing.
+    Pedestrian = 4,
 }
 
 impl SignClass {
-    pub const ALL: [SignClass; 3] = [SignClass::None, SignClass::Red, SignClass::Green];
+    /// Every class, in index order.
+    pub const ALL: [SignClass; 5] = [
+        SignClass::None,
+        SignClass::Red,
+        SignClass::Green,
+        SignClass::Car,
+        SignClass::Pedestrian,
+    ];
+    /// How many classes there are.
+    pub const COUNT: usize = 5;
 
     pub fn name(self) -> &'static str {
-        ["none", "red", "green"][self as usize]
+        ["none", "red", "green", "car", "pedestrian"][self as usize]
     }
 }
 
 impl Content {
-    /// Every kind, in a fixed order (the recogniser's sub-classes).
-    pub const KINDS: [Content; 8] = [
+    /// One of each kind, in a fixed order (the index of [`Content::kind`]).
+    pub const KINDS: [Content; 10] = [
         Content::Road,
         Content::Building,
         Content::LightFront(Lamp::Red),
@@ -63,24 +131,52 @@ impl Content {
         Content::Billboard(Lamp::Red),
         Content::Billboard(Lamp::Green),
         Content::Car,
+        Content::Cars {
+            cars: [
+                Some(CarSprite {
+                    travel: Travel::Up,
+                    paint: 0,
+                }),
+                None,
+            ],
+            crossing: None,
+        },
+        Content::Crossing {
+            road: Axis::Vertical,
+            pedestrian: false,
+        },
     ];
 
-    /// Index in [`Content::KINDS`].
+    /// Index of this content's kind in [`Content::KINDS`] (cars of any
+    /// number, direction and paint are one kind; so are crossings).
     pub fn kind(self) -> usize {
-        // KINDS lists every variant, so the search always finds it.
-        Content::KINDS.iter().position(|k| *k == self).unwrap_or(0)
+        match self {
+            Content::Cars { .. } => 8,
+            Content::Crossing { .. } => 9,
+            // The other kinds are listed as they are.
+            other => Content::KINDS.iter().position(|k| *k == other).unwrap_or(0),
+        }
     }
 
-    /// Whether the tile is occupied (a building of any sort).
+    /// Whether the tile is occupied (a building of any sort); road users are on roads.
     pub fn occupied(self) -> bool {
-        self != Content::Road
+        !matches!(
+            self,
+            Content::Road | Content::Cars { .. } | Content::Crossing { .. }
+        )
     }
 
-    /// The readable sign on this tile.
-    pub fn sign(self) -> SignClass {
+    /// What higher vision should read on this tile: a light facing the agent
+    /// by its colour, a car on the road, a pedestrian, else none (a parked car
+    /// or a billboard on a building is none).
+    pub fn class(self) -> SignClass {
         match self {
             Content::LightFront(Lamp::Red) => SignClass::Red,
             Content::LightFront(Lamp::Green) => SignClass::Green,
+            Content::Cars { .. } => SignClass::Car,
+            Content::Crossing {
+                pedestrian: true, ..
+            } => SignClass::Pedestrian,
             _ => SignClass::None,
         }
     }
@@ -214,9 +310,12 @@ fn render_frame(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Image
         let r = tile_rect(i, params.tile);
         let (ox, oy) = (r.x0 as i64, r.y0 as i64);
         let mut s = SplitMix(mix(&[tile.style, 0x7173]));
-        if tile.content == Content::Road {
+        if !tile.content.occupied() {
             let g = 0.30 + 0.05 * s.unit();
             img.fill_rect(ox, oy, ox + t, oy + t, [g, g, g * 1.03]);
+            if tile.content != Content::Road {
+                street(img, tile.content, (ox, oy), params.tile, &mut s);
+            }
             continue;
         }
         // Facade and windows.
@@ -332,6 +431,120 @@ fn render_frame(scene: &Scene, params: &RenderParams, seed: u64, img: &mut Image
     }
 }
 
+/// Paints of the cars on roads: the parked distractor's three and two more.
+const ROAD_CARS: [[f32; 3]; 5] = [
+    [1.0, 0.92, 0.15],
+    [0.97, 0.97, 0.97],
+    [0.15, 0.92, 0.98],
+    [0.22, 0.36, 0.92],
+    [0.70, 0.72, 0.76],
+];
+/// Pedestrians' clothes.
+const CLOTHES: [[f32; 3]; 3] = [[0.88, 0.18, 0.78], [0.50, 0.28, 0.90], [0.98, 0.66, 0.12]];
+/// Car windows.
+const GLASS: [f32; 3] = [0.10, 0.12, 0.16];
+/// Zebra stripes.
+const STRIPES: [f32; 3] = [0.82, 0.82, 0.78];
+
+/// What stands on a road tile whose asphalt is painted: the stripes of a
+/// crossing, its pedestrian, the cars. `origin` is the tile's top-left pixel;
+/// `s` the tile's style stream (so that a crossing keeps its stripes and a
+/// car its place in its lane while the agent drives by).
+fn street(img: &mut Image, content: Content, origin: (i64, i64), tile: usize, s: &mut SplitMix) {
+    let tf = tile as f32;
+    let (ox, oy) = origin;
+    let fill = |img: &mut Image, r: [f32; 4], rgb: [f32; 3]| {
+        img.fill_rect(
+            ox + r[0].round() as i64,
+            oy + r[1].round() as i64,
+            ox + r[2].round() as i64,
+            oy + r[3].round() as i64,
+            rgb,
+        );
+    };
+    let stripes = |img: &mut Image, road: Axis| {
+        // Bars along the road, one eighth of the tile wide, across a band of
+        // half the tile.
+        let w = tf / 8.0;
+        for k in 0..4 {
+            let a = w * (0.5 + 2.0 * k as f32);
+            let r = [a, 0.25 * tf, a + w, 0.75 * tf];
+            let r = match road {
+                Axis::Vertical => r,
+                Axis::Horizontal => [r[1], r[0], r[3], r[2]],
+            };
+            fill(img, r, STRIPES);
+        }
+    };
+    match content {
+        Content::Crossing { road, pedestrian } => {
+            stripes(img, road);
+            if pedestrian {
+                let clothes = CLOTHES[s.below(CLOTHES.len() as u64) as usize];
+                let x = tf * (0.25 + 0.5 * s.unit());
+                let y = tf * (0.26 + 0.16 * s.unit());
+                let (bw, bh, head) = (0.18 * tf, 0.28 * tf, 0.08 * tf);
+                // Legs, body, head.
+                let leg = (0.06 * tf).max(1.0);
+                fill(
+                    img,
+                    [x - bw / 2.0, y + bh, x - bw / 2.0 + leg, y + bh + 0.14 * tf],
+                    [0.12, 0.10, 0.10],
+                );
+                fill(
+                    img,
+                    [x + bw / 2.0 - leg, y + bh, x + bw / 2.0, y + bh + 0.14 * tf],
+                    [0.12, 0.10, 0.10],
+                );
+                fill(img, [x - bw / 2.0, y, x + bw / 2.0, y + bh], clothes);
+                disc(
+                    img,
+                    ox as f32 + x,
+                    oy as f32 + y - head,
+                    head,
+                    [0.93, 0.76, 0.62],
+                );
+            }
+        }
+        Content::Cars { cars, crossing } => {
+            if let Some(road) = crossing {
+                stripes(img, road);
+            }
+            for car in cars.into_iter().flatten() {
+                let paint = ROAD_CARS[car.paint as usize % ROAD_CARS.len()];
+                // Drawn driving up the right half of the tile, then turned.
+                // Clear of the tile's edge by a tenth of it, like the
+                // pedestrian: the ground shows all round a road user.
+                let (w, l) = (0.28 * tf, 0.60 * tf);
+                let xc = tf * (0.72 + 0.04 * (s.unit() - 0.5));
+                let y0 = tf * 0.1 + (tf * 0.8 - l) * s.unit();
+                let turn = |r: [f32; 4]| -> [f32; 4] {
+                    let [x0, y0, x1, y1] = r;
+                    match car.travel {
+                        Travel::Up => r,
+                        Travel::Down => [tf - x1, tf - y1, tf - x0, tf - y0],
+                        Travel::Right => [tf - y1, x0, tf - y0, x1],
+                        Travel::Left => [y0, tf - x1, y1, tf - x0],
+                    }
+                };
+                let (xa, xb) = (xc - w / 2.0, xc + w / 2.0);
+                fill(img, turn([xa, y0, xb, y0 + l]), paint);
+                fill(
+                    img,
+                    turn([xa + 1.0, y0 + 0.16 * l, xb - 1.0, y0 + 0.32 * l]),
+                    GLASS,
+                );
+                fill(
+                    img,
+                    turn([xa + 1.0, y0 + 0.76 * l, xb - 1.0, y0 + 0.88 * l]),
+                    GLASS,
+                );
+            }
+        }
+        _ => {}
+    }
+}
+
 /// Render a scene as a new image with its ground truth.
 pub fn render(
     scene: &Scene,
@@ -380,6 +593,57 @@ pub fn random_scene(seed: u64, light_p: f32, distractor_p: f32) -> Scene {
         Tile { content, style }
     });
     Scene { tiles }
+}
+
+/// A random scene of a map with road users: as [`random_scene`], but a road
+/// tile holds nothing (1/8), a crossing (1/8; a pedestrian on a quarter of
+/// them), a crossing with a pedestrian (2/8), or one or two cars (4/8,
+/// driving any way, on a crossing now and then): the rarer a class in the
+/// AOIs, the more the recogniser confuses it, so cars come often. For
+/// training and tests of higher vision on such maps.
+pub fn random_street_scene(seed: u64, light_p: f32, distractor_p: f32) -> Scene {
+    let mut scene = random_scene(seed, light_p, distractor_p);
+    let mut s = SplitMix(mix(&[seed, 0x57ee7]));
+    for tile in &mut scene.tiles {
+        if tile.content != Content::Road {
+            continue;
+        }
+        let road = if s.below(2) == 0 {
+            Axis::Vertical
+        } else {
+            Axis::Horizontal
+        };
+        let car = |s: &mut SplitMix| CarSprite {
+            travel: Travel::ALL[s.below(4) as usize],
+            paint: s.below(256) as u8,
+        };
+        tile.content = match s.below(8) {
+            0 => Content::Road,
+            1 => Content::Crossing {
+                road,
+                pedestrian: s.below(4) == 0,
+            },
+            2 | 3 => Content::Crossing {
+                road,
+                pedestrian: true,
+            },
+            _ => {
+                let first = car(&mut s);
+                let second = (s.below(3) == 0).then(|| {
+                    // The other lane: the opposite direction.
+                    CarSprite {
+                        travel: Travel::ALL[(first.travel as usize + 2) % 4],
+                        ..car(&mut s)
+                    }
+                });
+                Content::Cars {
+                    cars: [Some(first), second],
+                    crossing: (s.below(4) == 0).then_some(road),
+                }
+            }
+        };
+    }
+    scene
 }
 
 /// A plain building, or with probability `distractor_p` a red or green

@@ -152,6 +152,33 @@ impl RoadView {
     fn oracle(&self) -> bool {
         self.sight == Sight::Oracle
     }
+
+    /// The state of occupancy `occupancy` (six bits, `FL` most significant)
+    /// with `contents` read on the cells of `look`, in field-of-view order (a
+    /// perception that reads them from pixels; [`Perception::perceive`] reads
+    /// them from the world). A look outside this sight's sets reads as nothing
+    /// attended; a content that cannot be on its cell (a car on a building, a
+    /// light on a road) and missing contents read as nothing.
+    pub fn encode(&self, occupancy: u8, look: Look, contents: &[Content]) -> usize {
+        let occ = occupancy as usize & 63;
+        let (ci, look) = match self.choice_of[look.0 as usize & 63] {
+            NOT_A_CHOICE => (self.choice_of[0] as usize, Look::NONE),
+            ci => (ci as usize, look),
+        };
+        let mut c = 0usize;
+        let mut place = 1usize;
+        for (i, loc) in look.locations().enumerate() {
+            let content = contents.get(i).copied().unwrap_or(Content::Nothing);
+            let fits = match content {
+                Content::Sign(_) => building(occ, loc),
+                Content::Car | Content::Pedestrian => !building(occ, loc),
+                Content::Nothing => true,
+            };
+            c += place * if fits { value(content) } else { 0 };
+            place *= 3;
+        }
+        occ + 64 * (self.offset.get(ci).copied().unwrap_or(0) + c)
+    }
 }
 
 impl Perception for RoadView {
@@ -280,5 +307,29 @@ mod tests {
         let two = RoadView::new(Sight::Cells(2));
         let s = two.parse("0010004@F,2@FR").unwrap();
         assert_eq!(two.format(s), "0010002@FR,4@F");
+    }
+
+    #[test]
+    fn encode_gives_the_state_that_prints_what_was_read() {
+        let one = RoadView::new(Sight::Cells(1));
+        let red = Content::Sign(SignValue::Red);
+        let s = one.encode(0b101000, Look::of(Location::FR), &[red]);
+        assert_eq!(one.format(s), "1010002@FR");
+        let s = one.encode(0b000101, Look::of(Location::F), &[Content::Car]);
+        assert_eq!(one.format(s), "0001014@F");
+        let s = one.encode(0b000101, Look::of(Location::F), &[Content::Pedestrian]);
+        assert_eq!(one.format(s), "0001015@F");
+        // What cannot be there reads as nothing: a car on a building, a light on a road.
+        let s = one.encode(0b101000, Look::of(Location::FR), &[Content::Car]);
+        assert_eq!(one.format(s), "1010009@FR");
+        let s = one.encode(0b000101, Look::of(Location::F), &[red]);
+        assert_eq!(one.format(s), "0001019@F");
+        // Nothing attended; two cells at k = 1 are no choice of this sight.
+        assert_eq!(one.format(one.encode(0b000101, Look::NONE, &[])), "0001019");
+        let two_cells = Look(Look::of(Location::F).0 | Look::of(Location::L).0);
+        assert_eq!(
+            one.format(one.encode(0b000101, two_cells, &[Content::Car, Content::Car])),
+            "0001019"
+        );
     }
 }

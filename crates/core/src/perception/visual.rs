@@ -2,6 +2,13 @@
 //! vision (saliency biased by the attention b, GIST) → AOI = f(I, b) → higher
 //! vision (recognise the AOI; layout from GIST) → the same seven-digit state.
 //!
+//! On a map with other road users ([`VisualParams::road_users`]) the sensor
+//! also renders the cars, crossings and pedestrians on the road tiles, the
+//! recogniser also tells a car and a pedestrian, and the state is the
+//! symbolic world's [`RoadView`] (k = 1): the occupancy read from GIST, the
+//! tile the AOI fell on as the attended cell, and the recognised content
+//! there as its digit.
+//!
 //! [`Visual`] implements [`Perception`], so the learner, the critics, the rule
 //! read-out and the reports work unchanged; the one training loop
 //! ([`crate::trainer`]) runs it like any other preset.
@@ -9,20 +16,21 @@
 use std::sync::Arc;
 
 use glance_vision::recognise::{
-    AttendParams, Layout, Recogniser, aoi_features, attend_bottom_up, attend_top_down,
+    AttendParams, FEATURES, Ground, Layout, Recogniser, SIGN_FEATURES, aoi_features,
+    attend_bottom_up, attend_top_down,
 };
 use glance_vision::render::{
-    Content, Lamp, RenderParams, Scene, SignClass, Tile, building_or_distractor, random_scene,
-    render_into,
+    Axis, CarSprite, Content, Lamp, RenderParams, Scene, SignClass, Tile, Travel,
+    building_or_distractor, random_scene, random_street_scene, render_into,
 };
 use glance_vision::rng::{SplitMix, mix};
 use glance_vision::saliency::{Analysis, Params, analyse};
 use glance_vision::{Image, VisionError, gist};
-use glance_world::{Location, SignValue, World, WorldState};
+use glance_world::{Heading, Location, Pos, SignValue, World, WorldState};
 use serde::{Deserialize, Serialize};
 
-use super::{Perception, PerceptionState};
-use crate::action::Look;
+use super::{Perception, PerceptionState, RoadView};
+use crate::action::{Look, Sight};
 use crate::state::{self, SignDigit};
 
 /// Where the AOI comes from.
@@ -57,6 +65,9 @@ pub struct VisualParams {
     pub mode: AttentionMode,
     /// Rendered images the classifiers are trained on.
     pub train_images: usize,
+    /// The map has other road users: render them, train higher vision on
+    /// scenes with them ([`random_street_scene`]) and perceive [`RoadView`] states.
+    pub road_users: bool,
 }
 
 impl Default for VisualParams {
@@ -67,6 +78,7 @@ impl Default for VisualParams {
             outside: 0.1,
             mode: AttentionMode::TopDown,
             train_images: 1500,
+            road_users: false,
         }
     }
 }
@@ -86,9 +98,13 @@ impl VisualParams {
 pub struct Accuracy {
     /// Images in the test set.
     pub images: usize,
-    /// Recogniser confusion matrix `[truth][predicted]` over none, red, green.
-    pub confusion: [[u32; 3]; 3],
-    /// Fraction of AOIs whose sign was recognised right.
+    /// The classes the recogniser tells apart: 3 (none, red, green), or 5
+    /// with car and pedestrian on maps with road users.
+    pub classes: usize,
+    /// Recogniser confusion matrix `[truth][predicted]` over none, red,
+    /// green, car, pedestrian ([`SignClass`] order).
+    pub confusion: [[u32; SignClass::COUNT]; SignClass::COUNT],
+    /// Fraction of AOIs whose class was recognised right.
     pub sign: f64,
     /// Fraction of occupancy digits read right.
     pub digits: f64,
@@ -96,16 +112,32 @@ pub struct Accuracy {
     pub layouts: f64,
 }
 
+impl Accuracy {
+    /// Per class: the test AOIs of that class, and the fraction recognised as it.
+    pub fn per_class(&self) -> Vec<(SignClass, u32, f64)> {
+        SignClass::ALL[..self.classes]
+            .iter()
+            .map(|&c| {
+                let row = &self.confusion[c as usize];
+                let n: u32 = row.iter().sum();
+                (c, n, row[c as usize] as f64 / n.max(1) as f64)
+            })
+            .collect()
+    }
+}
+
 /// The trained higher vision: the AOI recogniser and the layout reader.
 #[derive(Clone, Debug)]
 pub struct Classifiers {
     pub recogniser: Recogniser,
     pub layout: Layout,
+    /// On maps with road users: road or façade under the AOI.
+    pub ground: Option<Ground>,
 }
 
 /// One training or test scene: the scene, its GIST, and per attended tile the
 /// AOI statistics, the content of the tile the AOI fell on, and that tile.
-type Sample = (Scene, Vec<f32>, Vec<([f32; 8], Content, usize)>);
+type Sample = (Scene, Vec<f32>, Vec<([f32; FEATURES], Content, usize)>);
 
 /// Render, analyse (into `a`, reusing its buffers) and attend one scene on
 /// every tile: the samples higher vision learns from.
@@ -116,7 +148,11 @@ fn samples(
     img: &mut Image,
     a: &mut Analysis,
 ) -> Result<Sample, VisionError> {
-    let scene = random_scene(seed, 0.5, vp.distractor_p);
+    let scene = if vp.road_users {
+        random_street_scene(seed, 0.5, vp.distractor_p)
+    } else {
+        random_scene(seed, 0.5, vp.distractor_p)
+    };
     render_into(&scene, render, mix(&[seed, 1]), img);
     a.reanalyse(img)?;
     let a = &*a;
@@ -130,6 +166,18 @@ fn samples(
     Ok((scene, g, aois))
 }
 
+/// The class higher vision learns for a tile's content: its
+/// [`Content::class`], except that on maps with road users a car parked in
+/// front of a building is a car too: the recogniser tells objects, and
+/// whether a car is a road user is the ground's to say ([`Ground`]: a car on
+/// a road tile is one, a car on a building a distractor).
+fn label(vp: &VisualParams, content: Content) -> SignClass {
+    match content {
+        Content::Car if vp.road_users => SignClass::Car,
+        other => other.class(),
+    }
+}
+
 impl Classifiers {
     /// Train on `vp.train_images` rendered scenes (half noise-free, half with the
     /// sensor's noise), drawn from `seed`.
@@ -141,17 +189,34 @@ impl Classifiers {
         let clean = RenderParams::clean(vp.render.tile);
         let mut rec = Vec::new();
         let mut lay = Vec::new();
+        let mut ground = Vec::new();
         for i in 0..vp.train_images {
             let render = if i % 2 == 0 { &clean } else { &vp.render };
             let seed = mix(&[seed, i as u64, 0x7a]);
             let (scene, g, aois) = samples(vp, render, seed, &mut img, &mut a)?;
             lay.push((g, scene.occupancy()));
-            rec.extend(aois.into_iter().map(|(f, c, _)| (f, c)));
+            ground.extend(
+                aois.iter()
+                    .filter(|(_, c, _)| label(vp, *c) == SignClass::Car)
+                    .map(|(f, c, _)| (*f, c.occupied())),
+            );
+            rec.extend(aois.into_iter().map(|(f, c, _)| (f, label(vp, c))));
         }
         Ok(Classifiers {
-            recogniser: Recogniser::train(&rec),
+            recogniser: Recogniser::train(&rec, SIGN_FEATURES),
             layout: Layout::train(&lay, 150),
+            ground: vp.road_users.then(|| Ground::train(&ground)),
         })
+    }
+
+    /// What higher vision reads in an AOI with statistics `f`: the
+    /// recogniser's class, and on maps with road users a car that
+    /// [`Ground`] places in front of a building is none (a distractor).
+    pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
+        match (self.recogniser.classify(f), &self.ground) {
+            (SignClass::Car, Some(ground)) if !ground.on_road(f) => SignClass::None,
+            (class, _) => class,
+        }
     }
 
     /// Accuracy on `n` fresh scenes rendered with `render`.
@@ -167,6 +232,7 @@ impl Classifiers {
         let mut a = analyse(&img, &Params::default())?;
         let mut acc = Accuracy {
             images: n,
+            classes: if vp.road_users { SignClass::COUNT } else { 3 },
             ..Accuracy::default()
         };
         let (mut digits, mut layouts, mut signs, mut aois) = (0u64, 0u64, 0u64, 0u64);
@@ -178,7 +244,7 @@ impl Classifiers {
             digits += 6 - diff as u64;
             layouts += (diff == 0) as u64;
             for (f, c, _) in samples {
-                let (truth, got) = (c.sign(), self.recogniser.classify(&f));
+                let (truth, got) = (c.class(), self.classify(&f));
                 acc.confusion[truth as usize][got as usize] += 1;
                 signs += (truth == got) as u64;
                 aois += 1;
@@ -191,19 +257,41 @@ impl Classifiers {
     }
 }
 
-/// How often attention found the light.
+/// How often attention found the light (and on maps with road users, the
+/// road users) and higher vision read them right.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AttentionStats {
     /// Percepts with a readable light in view and a non-Null attention.
     pub looks_with_light: u64,
     /// Of those, percepts whose AOI lay on the light.
     pub aoi_on_light: u64,
-    /// Percepts whose recognised sign digit differs from the symbolic one.
+    /// Percepts whose recognised sign digit differs from the symbolic one
+    /// (maps with road users: looks whose content digit differs from what is
+    /// on the tile the AOI lay on).
     pub sign_errors: u64,
     /// Percepts whose occupancy digits differ from the world's.
     pub layout_errors: u64,
     /// All percepts.
     pub percepts: u64,
+    /// Maps with road users: percepts with a non-Null attention.
+    #[serde(default)]
+    pub looks: u64,
+    /// Maps with road users: looks with a car or a pedestrian in view.
+    #[serde(default)]
+    pub looks_with_road_user: u64,
+    /// Of those, looks whose AOI lay on a car or a pedestrian.
+    #[serde(default)]
+    pub aoi_on_road_user: u64,
+    /// Maps with road users: looks whose AOI lay on another tile than the
+    /// attended one (top-down: a tile outside the prior won; bottom-up: most).
+    #[serde(default)]
+    pub aoi_elsewhere: u64,
+    /// Maps with road users: looks whose content was a car or a pedestrian
+    /// (by the ground truth of the AOI's tile), and of those, the ones read right.
+    #[serde(default)]
+    pub road_user_reads: u64,
+    #[serde(default)]
+    pub road_user_reads_right: u64,
 }
 
 /// The visual perception pipeline.
@@ -216,6 +304,8 @@ pub struct Visual {
     analysis: Analysis,
     frames: SplitMix,
     style_seed: u64,
+    /// On maps with road users: the state (k = 1).
+    road: Option<RoadView>,
     /// What attention did so far.
     pub stats: AttentionStats,
 }
@@ -237,17 +327,21 @@ impl Visual {
             img,
             frames: SplitMix(mix(&[seed, 0xf4a3e])),
             style_seed: 0x5eed,
+            road: params.road_users.then(|| RoadView::new(Sight::Cells(1))),
             stats: AttentionStats::default(),
         })
     }
 
     /// The scene the agent's sensor sees: the six FOV cells of the world, with
-    /// each building's looks and distractor fixed by its cell.
+    /// each building's looks and distractor fixed by its cell; with
+    /// [`VisualParams::road_users`], the road users on the road cells too.
     pub fn scene(&self, world: &World, ws: &WorldState) -> Scene {
+        let roads = self.params.road_users && world.has_road_users();
         let tiles = Location::ALL.map(|loc| {
             let cell = world.cell_at(ws.pose, loc);
             let style = mix(&[self.style_seed, cell.0 as u64, cell.1 as u64]);
             let content = match world.map().tile(cell) {
+                glance_world::Tile::Road if roads => street(world, ws, cell),
                 glance_world::Tile::Road => Content::Road,
                 glance_world::Tile::Light => match world.sign(ws, loc) {
                     Some(SignValue::Red) => Content::LightFront(Lamp::Red),
@@ -277,7 +371,10 @@ impl Visual {
 
 impl Perception for Visual {
     fn n_states(&self) -> usize {
-        state::N_STATES
+        match &self.road {
+            Some(road) => road.n_states(),
+            None => state::N_STATES,
+        }
     }
 
     fn perceive(&mut self, world: &World, ws: &WorldState, look: Look) -> usize {
@@ -288,6 +385,18 @@ impl Perception for Visual {
         // The image size was checked when the pipeline was built.
         if let Err(e) = self.analysis.reanalyse(&self.img) {
             unreachable!("validated FOV image refused: {e}");
+        }
+        if let Some(road) = &self.road {
+            return perceive_road(
+                road,
+                &self.params,
+                &self.classifiers,
+                &self.img,
+                &self.analysis,
+                &mut self.stats,
+                (world, ws, &scene),
+                attended,
+            );
         }
         let a = &self.analysis;
         let occ = self.classifiers.layout.occupancy(&gist::gist(a));
@@ -303,9 +412,11 @@ impl Perception for Visual {
                 .recogniser
                 .classify(&aoi_features(&self.img, r))
             {
-                SignClass::None => SignDigit::None,
                 SignClass::Red => SignDigit::Red,
                 SignClass::Green => SignDigit::Green,
+                // A recogniser trained on the paper's scenes knows no road
+                // users; one trained on others' reads them as no sign here.
+                SignClass::None | SignClass::Car | SignClass::Pedestrian => SignDigit::None,
             },
         };
         // Bookkeeping against the ground truth (the learner never sees it).
@@ -331,11 +442,17 @@ impl Perception for Visual {
     }
 
     fn format(&self, s: usize) -> String {
-        state::format(s)
+        match &self.road {
+            Some(road) => road.format(s),
+            None => state::format(s),
+        }
     }
 
     fn parse(&self, code: &str) -> Option<usize> {
-        state::parse(code)
+        match &self.road {
+            Some(road) => road.parse(code),
+            None => state::parse(code),
+        }
     }
 
     fn save(&self) -> PerceptionState {
@@ -357,4 +474,127 @@ impl Perception for Visual {
             )),
         }
     }
+}
+
+/// What is on a road cell of a world with road users, as the sensor draws it:
+/// the cars in it (each with its direction of travel relative to the agent
+/// and a paint fixed by the car), or the pedestrian, on the stripes of a
+/// crossing when the cell is one.
+fn street(world: &World, ws: &WorldState, cell: Pos) -> Content {
+    let (_, heading) = world.pose(ws.pose);
+    let crossing = world
+        .map()
+        .is_crossing(cell)
+        .then(|| road_axis(world, cell, heading));
+    match world.road_user_at(ws, cell) {
+        glance_world::Content::Pedestrian => Content::Crossing {
+            road: crossing.unwrap_or(Axis::Vertical),
+            pedestrian: true,
+        },
+        glance_world::Content::Car => {
+            let mut cars = [None; 2];
+            let here = world
+                .car_poses(ws)
+                .enumerate()
+                .filter(|(_, (pos, _))| *pos == cell);
+            for (slot, (i, (_, h))) in cars.iter_mut().zip(here) {
+                *slot = Some(CarSprite {
+                    travel: Travel::ALL[(h as usize + 4 - heading as usize) % 4],
+                    paint: (mix(&[i as u64, 0xca7]) % 251) as u8,
+                });
+            }
+            Content::Cars { cars, crossing }
+        }
+        _ => match crossing {
+            Some(road) => Content::Crossing {
+                road,
+                pedestrian: false,
+            },
+            None => Content::Road,
+        },
+    }
+}
+
+/// Which way the road through `cell` runs in the image of an agent heading
+/// `heading`: north–south when a cell north or south of it is road (a
+/// crossing is next to a junction, on a straight arm), else east–west.
+fn road_axis(world: &World, cell: Pos, heading: Heading) -> Axis {
+    let road = |p: Pos| world.map().tile(p) == glance_world::Tile::Road;
+    let north_south = road((cell.0 - 1, cell.1)) || road((cell.0 + 1, cell.1));
+    let agent_north_south = matches!(heading, Heading::N | Heading::S);
+    if north_south == agent_north_south {
+        Axis::Vertical
+    } else {
+        Axis::Horizontal
+    }
+}
+
+/// The road-user state of a rendered and analysed frame (see the module doc):
+/// the occupancy from GIST; with a look, the AOI's tile as the attended cell
+/// and higher vision's class there as its content ([`Classifiers::classify`]),
+/// which also sets that tile's occupancy digit (a light is on a building, a
+/// road user on the road). The statistics compare with the ground truth.
+#[allow(clippy::too_many_arguments)]
+fn perceive_road(
+    road: &RoadView,
+    params: &VisualParams,
+    classifiers: &Classifiers,
+    img: &Image,
+    a: &Analysis,
+    st: &mut AttentionStats,
+    (world, ws, scene): (&World, &WorldState, &Scene),
+    attended: Option<Location>,
+) -> usize {
+    let occ = classifiers.layout.occupancy(&gist::gist(a));
+    let ap = params.attend();
+    let looked = attended.map(|loc| match params.mode {
+        AttentionMode::TopDown => attend_top_down(a, loc as usize, &ap),
+        AttentionMode::BottomUp => attend_bottom_up(a, &ap),
+    });
+    st.percepts += 1;
+    let Some((t, r)) = looked else {
+        st.layout_errors += (occ != world.occupancy(ws.pose)) as u64;
+        return road.encode(occ, Look::NONE, &[]);
+    };
+    // The AOI sees its tile closer than GIST: a light stands on a building,
+    // a road user on the road, and the occupancy digit of that tile says so.
+    let bit = 1u8 << (5 - t);
+    let (seen, occ) = match classifiers.classify(&aoi_features(img, r)) {
+        SignClass::None => (glance_world::Content::Nothing, occ),
+        SignClass::Red => (glance_world::Content::Sign(SignValue::Red), occ | bit),
+        SignClass::Green => (glance_world::Content::Sign(SignValue::Green), occ | bit),
+        SignClass::Car => (glance_world::Content::Car, occ & !bit),
+        SignClass::Pedestrian => (glance_world::Content::Pedestrian, occ & !bit),
+    };
+    st.layout_errors += (occ != world.occupancy(ws.pose)) as u64;
+    let loc = Location::ALL[t];
+    let s = road.encode(occ, Look::of(loc), &[seen]);
+    // Bookkeeping against the ground truth (the learner never sees it): the
+    // digit printed against what is on the AOI's tile.
+    let truth = world.content(ws, loc);
+    let printed = road.decode(s).map(|(_, _, c)| c[0]);
+    st.looks += 1;
+    st.sign_errors += (printed != Some(truth)) as u64;
+    st.aoi_elsewhere += (Some(loc) != attended) as u64;
+    let user = |c: &Content| matches!(c.class(), SignClass::Car | SignClass::Pedestrian);
+    if scene.tiles.iter().any(|t| user(&t.content)) {
+        st.looks_with_road_user += 1;
+        st.aoi_on_road_user += user(&scene.tiles[t].content) as u64;
+    }
+    if let Some(l) = scene
+        .tiles
+        .iter()
+        .position(|t| matches!(t.content, Content::LightFront(_)))
+    {
+        st.looks_with_light += 1;
+        st.aoi_on_light += (l == t) as u64;
+    }
+    if matches!(
+        truth,
+        glance_world::Content::Car | glance_world::Content::Pedestrian
+    ) {
+        st.road_user_reads += 1;
+        st.road_user_reads_right += (printed == Some(truth)) as u64;
+    }
+    s
 }
