@@ -163,15 +163,32 @@ fn maps_without_road_users_keep_the_papers_seven_digits() {
 }
 
 #[test]
-fn the_visual_world_is_refused_on_a_map_with_road_users() {
+fn the_visual_world_perceives_road_view_states_on_a_map_with_road_users() {
     use glance_core::config::PerceptionKind;
-    let e = Setup::new(Config {
-        map: "e".into(),
-        perception: PerceptionKind::Visual,
-        train_images: 10,
-        ..Config::default()
-    })
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("does not render cars and pedestrians"), "{e}");
+    use glance_core::perception::visual::AttentionMode;
+    for (perception, mode) in [
+        (PerceptionKind::Visual, AttentionMode::TopDown),
+        (PerceptionKind::VisualBottomUp, AttentionMode::BottomUp),
+    ] {
+        let config = |map: &str| Config {
+            map: map.into(),
+            perception,
+            train_images: 10,
+            ..Config::default()
+        };
+        let e = Setup::new(config("e")).unwrap();
+        assert_eq!(e.preset(), Preset::VisualRoads(mode));
+        assert!(e.visual_params().road_users);
+        let view = RoadView::new(Sight::Cells(1));
+        assert_eq!(e.n_states(), view.n_states());
+        assert_eq!(e.n_actions(), 28);
+        let s = view.parse("0001014@F").unwrap();
+        assert_eq!(e.format_state(s), "0001014@F");
+        assert_eq!(e.visual(1).unwrap().n_states(), view.n_states());
+        // The paper's maps keep the paper's visual world.
+        let c = Setup::new(config("c")).unwrap();
+        assert_eq!(c.preset(), Preset::Visual(mode));
+        assert!(!c.visual_params().road_users);
+        assert_eq!(c.n_states(), 192);
+    }
 }

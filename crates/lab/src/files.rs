@@ -186,16 +186,41 @@ pub fn is_finished(dir: &Path, kind: RunFiles) -> bool {
 /// The file of a visual run that keeps what its attention did.
 pub const VISION_FILE: &str = "attention.csv";
 
-/// `attention.csv` of a visual run: what attention did while learning and in evaluation.
-pub fn vision_csv(v: &VisionStats) -> String {
+/// The columns `attention.csv` gains on a map with road users.
+const ROAD_VISION_COLUMNS: &str = "looks,looks_with_road_user,aoi_on_road_user,aoi_elsewhere,road_user_reads,road_user_reads_right";
+
+/// `attention.csv` of a visual run: what attention did while learning and in
+/// evaluation; on a map with road users (`roads`) six more columns
+/// ([`AttentionStats`]: looks, looks with a road user in view and on one,
+/// AOIs off the attended tile, road users read and read right), absent
+/// otherwise so that the paper's visual runs write what they did.
+pub fn vision_csv(v: &VisionStats, roads: bool) -> String {
     let mut out =
-        String::from("phase,percepts,looks_with_light,aoi_on_light,sign_errors,layout_errors\n");
+        String::from("phase,percepts,looks_with_light,aoi_on_light,sign_errors,layout_errors");
+    if roads {
+        out.push(',');
+        out.push_str(ROAD_VISION_COLUMNS);
+    }
+    out.push('\n');
     for (phase, s) in [("learning", v.learning), ("evaluation", v.evaluation)] {
-        let _ = writeln!(
+        let _ = write!(
             out,
             "{phase},{},{},{},{},{}",
             s.percepts, s.looks_with_light, s.aoi_on_light, s.sign_errors, s.layout_errors
         );
+        if roads {
+            let _ = write!(
+                out,
+                ",{},{},{},{},{},{}",
+                s.looks,
+                s.looks_with_road_user,
+                s.aoi_on_road_user,
+                s.aoi_elsewhere,
+                s.road_user_reads,
+                s.road_user_reads_right
+            );
+        }
+        out.push('\n');
     }
     out
 }
@@ -211,12 +236,26 @@ pub fn read_vision(dir: &Path) -> Result<Option<VisionStats>> {
         let row = rows
             .get(i)
             .with_context(|| format!("{}: line {} is missing", path.display(), i + 2))?;
+        // The road-user columns, when the file has them (a longer row).
+        let road = |j: usize| -> Result<u64> {
+            if row.len() > 6 {
+                field(&path, row, 6 + j, i + 2)
+            } else {
+                Ok(0)
+            }
+        };
         Ok(AttentionStats {
             percepts: field(&path, row, 1, i + 2)?,
             looks_with_light: field(&path, row, 2, i + 2)?,
             aoi_on_light: field(&path, row, 3, i + 2)?,
             sign_errors: field(&path, row, 4, i + 2)?,
             layout_errors: field(&path, row, 5, i + 2)?,
+            looks: road(0)?,
+            looks_with_road_user: road(1)?,
+            aoi_on_road_user: road(2)?,
+            aoi_elsewhere: road(3)?,
+            road_user_reads: road(4)?,
+            road_user_reads_right: road(5)?,
         })
     };
     Ok(Some(VisionStats {
@@ -235,7 +274,7 @@ pub fn write_run(dir: &Path, setup: &Setup, run: &RunResult, kind: RunFiles) -> 
         metrics_csv(&run.episodes, roads).as_bytes(),
     )?;
     if let Some(v) = &run.vision {
-        write_file(dir, VISION_FILE, vision_csv(v).as_bytes())?;
+        write_file(dir, VISION_FILE, vision_csv(v, roads).as_bytes())?;
     }
     if let Some(l) = &run.looks {
         write_file(dir, LOOKS_FILE, looks_csv(l).as_bytes())?;

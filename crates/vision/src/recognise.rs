@@ -302,26 +302,28 @@ impl Recogniser {
     }
 }
 
-/// Where a car in the AOI stands: on the road (a road user) or in front of a
-/// building (a parked distractor). A k-nearest-neighbour vote as
-/// [`Recogniser`]'s, on all the statistics of [`aoi_features`] (the rim's
-/// among them), trained on AOIs that hold a car.
+/// Whether an area stands on a building's façade or on the road: a
+/// k-nearest-neighbour vote as [`Recogniser`]'s, on all the statistics of
+/// [`aoi_features`] (the rim's among them). On maps with road users one,
+/// trained on AOIs that hold a car, tells a car on the road (a road user)
+/// from one parked in front of a building (a distractor); another, trained
+/// on whole tiles, reads each tile's occupancy digit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ground(Recogniser);
 
 impl Ground {
-    /// Train on (features, the car stands in front of a building) samples of AOIs holding a car.
+    /// Train on (features, the area is on a building) samples.
     pub fn train(samples: &[([f32; FEATURES], bool)]) -> Ground {
         let labelled: Vec<([f32; FEATURES], SignClass)> = samples
             .iter()
-            .map(|(f, b)| (*f, if *b { SignClass::None } else { SignClass::Car }))
+            .map(|(f, b)| (*f, if *b { SignClass::Red } else { SignClass::None }))
             .collect();
         Ground(Recogniser::train_on(&labelled, 0, FEATURES))
     }
 
-    /// Whether the car in an AOI stands on the road (else in front of a building).
-    pub fn on_road(&self, f: &[f32; FEATURES]) -> bool {
-        self.0.classify(f) == SignClass::Car
+    /// Whether the area with statistics `f` is on a building (else on the road).
+    pub fn building(&self, f: &[f32; FEATURES]) -> bool {
+        self.0.classify(f) != SignClass::None
     }
 }
 

@@ -8,7 +8,7 @@ use clap::Args as ClapArgs;
 use glance_core::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use glance_core::config::Config;
 use glance_core::readout::{check_rules, paper_shaped};
-use glance_core::setup::{Preset, Setup};
+use glance_core::setup::Setup;
 use glance_core::trainer::RunResult;
 use glance_lab::files::{RunFiles, is_finished};
 use glance_lab::folder::{Claim, RunFolder, config_inputs, write_file};
@@ -175,7 +175,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if paper_shaped(&result.q) {
         glance_report::run::write_run(&out, &result, &setup.rules)?;
     }
-    if let Preset::Visual(_) = setup.preset() {
+    if setup.preset().visual() {
         vision_note(&setup, &out, &result)?;
     }
     summary(&setup, &out, &result)?;
@@ -219,6 +219,22 @@ fn vision_note(setup: &Setup, out: &Path, run: &RunResult) -> Result<()> {
         stats.learning.aoi_on_light,
         stats.learning.looks_with_light
     );
+    if vp.road_users {
+        let classes: Vec<String> = noisy
+            .per_class()
+            .iter()
+            .map(|(c, n, f)| format!("{} {:.1}% of {n}", c.name(), 100.0 * f))
+            .collect();
+        let e = &stats.evaluation;
+        println!(
+            "road users: per class with noise {}; in evaluation {} of {} content digits read right, {} of {} cars and pedestrians",
+            classes.join(", "),
+            e.looks - e.sign_errors,
+            e.looks,
+            e.road_user_reads_right,
+            e.road_user_reads
+        );
+    }
     Ok(())
 }
 

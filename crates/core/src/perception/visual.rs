@@ -21,7 +21,7 @@ use glance_vision::recognise::{
 };
 use glance_vision::render::{
     Axis, CarSprite, Content, Lamp, RenderParams, Scene, SignClass, Tile, Travel,
-    building_or_distractor, random_scene, random_street_scene, render_into,
+    building_or_distractor, random_scene, random_street_scene, render_into, tile_rect,
 };
 use glance_vision::rng::{SplitMix, mix};
 use glance_vision::saliency::{Analysis, Params, analyse};
@@ -131,13 +131,24 @@ impl Accuracy {
 pub struct Classifiers {
     pub recogniser: Recogniser,
     pub layout: Layout,
-    /// On maps with road users: road or façade under the AOI.
+    /// On maps with road users: whether a car in the AOI is parked in front
+    /// of a building (else on the road).
     pub ground: Option<Ground>,
+    /// On maps with road users: whether a tile is a building, from its own
+    /// statistics (the occupancy digits; GIST reads them on the paper's scenes).
+    pub tiles: Option<Ground>,
 }
 
 /// One training or test scene: the scene, its GIST, and per attended tile the
 /// AOI statistics, the content of the tile the AOI fell on, and that tile.
-type Sample = (Scene, Vec<f32>, Vec<([f32; FEATURES], Content, usize)>);
+///
+/// On maps with road users, also the statistics of each whole tile.
+type Sample = (
+    Scene,
+    Vec<f32>,
+    Vec<([f32; FEATURES], Content, usize)>,
+    Option<[[f32; FEATURES]; 6]>,
+);
 
 /// Render, analyse (into `a`, reusing its buffers) and attend one scene on
 /// every tile: the samples higher vision learns from.
@@ -163,7 +174,10 @@ fn samples(
         let (t, r) = attend_top_down(a, loc, &ap);
         aois.push((aoi_features(img, r), scene.tiles[t].content, t));
     }
-    Ok((scene, g, aois))
+    let tiles = vp
+        .road_users
+        .then(|| std::array::from_fn(|i| aoi_features(img, tile_rect(i, render.tile))));
+    Ok((scene, g, aois, tiles))
 }
 
 /// The class higher vision learns for a tile's content: its
@@ -189,12 +203,20 @@ impl Classifiers {
         let clean = RenderParams::clean(vp.render.tile);
         let mut rec = Vec::new();
         let mut lay = Vec::new();
-        let mut ground = Vec::new();
+        let (mut ground, mut tiles) = (Vec::new(), Vec::new());
         for i in 0..vp.train_images {
             let render = if i % 2 == 0 { &clean } else { &vp.render };
             let seed = mix(&[seed, i as u64, 0x7a]);
-            let (scene, g, aois) = samples(vp, render, seed, &mut img, &mut a)?;
+            let (scene, g, aois, tile_stats) = samples(vp, render, seed, &mut img, &mut a)?;
             lay.push((g, scene.occupancy()));
+            if let Some(stats) = tile_stats {
+                tiles.extend(
+                    stats
+                        .into_iter()
+                        .zip(scene.tiles)
+                        .map(|(f, t)| (f, t.content.occupied())),
+                );
+            }
             ground.extend(
                 aois.iter()
                     .filter(|(_, c, _)| label(vp, *c) == SignClass::Car)
@@ -206,7 +228,20 @@ impl Classifiers {
             recogniser: Recogniser::train(&rec, SIGN_FEATURES),
             layout: Layout::train(&lay, 150),
             ground: vp.road_users.then(|| Ground::train(&ground)),
+            tiles: vp.road_users.then(|| Ground::train(&tiles)),
         })
+    }
+
+    /// The six occupancy digits of an image (`FL` most significant): on maps
+    /// with road users from each tile's statistics ([`Classifiers::tiles`]),
+    /// else from its GIST vector.
+    pub fn occupancy(&self, img: &Image, gist: &[f32], tile: usize) -> u8 {
+        match &self.tiles {
+            Some(tiles) => (0..6).fold(0u8, |acc, i| {
+                acc << 1 | tiles.building(&aoi_features(img, tile_rect(i, tile))) as u8
+            }),
+            None => self.layout.occupancy(gist),
+        }
     }
 
     /// What higher vision reads in an AOI with statistics `f`: the
@@ -214,7 +249,7 @@ impl Classifiers {
     /// [`Ground`] places in front of a building is none (a distractor).
     pub fn classify(&self, f: &[f32; FEATURES]) -> SignClass {
         match (self.recogniser.classify(f), &self.ground) {
-            (SignClass::Car, Some(ground)) if !ground.on_road(f) => SignClass::None,
+            (SignClass::Car, Some(ground)) if ground.building(f) => SignClass::None,
             (class, _) => class,
         }
     }
@@ -238,8 +273,8 @@ impl Classifiers {
         let (mut digits, mut layouts, mut signs, mut aois) = (0u64, 0u64, 0u64, 0u64);
         for i in 0..n {
             let seed = mix(&[seed, i as u64, 0x7e57]);
-            let (scene, g, samples) = samples(vp, render, seed, &mut img, &mut a)?;
-            let occ = self.layout.occupancy(&g);
+            let (scene, g, samples, _) = samples(vp, render, seed, &mut img, &mut a)?;
+            let occ = self.occupancy(&img, &g, render.tile);
             let diff = (occ ^ scene.occupancy()).count_ones();
             digits += 6 - diff as u64;
             layouts += (diff == 0) as u64;
@@ -545,7 +580,7 @@ fn perceive_road(
     (world, ws, scene): (&World, &WorldState, &Scene),
     attended: Option<Location>,
 ) -> usize {
-    let occ = classifiers.layout.occupancy(&gist::gist(a));
+    let occ = classifiers.occupancy(img, &gist::gist(a), params.render.tile);
     let ap = params.attend();
     let looked = attended.map(|loc| match params.mode {
         AttentionMode::TopDown => attend_top_down(a, loc as usize, &ap),

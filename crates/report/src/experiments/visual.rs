@@ -9,6 +9,7 @@ use glance_core::trainer::VisionStats;
 use glance_lab::folder::write_file;
 use glance_lab::stats::MA_WINDOW;
 use glance_lab::visual::VisualSection;
+use glance_vision::render::SignClass;
 
 use super::reproduce::band_series;
 use super::search::{self, SLOPES_IMAGE};
@@ -16,11 +17,31 @@ use crate::plot::{self, Panel};
 use crate::{Result, error::draw_error};
 
 fn confusion_md(a: &Accuracy) -> String {
-    let mut s = String::from("| truth \\ recognised | none | red | green |\n|---|---|---|---|\n");
-    for (i, name) in ["none", "red", "green"].iter().enumerate() {
+    let classes = &SignClass::ALL[..a.classes.clamp(3, SignClass::COUNT)];
+    let mut s = String::from("| truth \\ recognised |");
+    for c in classes {
+        s.push_str(&format!(" {} |", c.name()));
+    }
+    s.push_str(&format!("\n|---|{}\n", "---|".repeat(classes.len())));
+    for (i, c) in classes.iter().enumerate() {
+        s.push_str(&format!("| {} |", c.name()));
+        for j in 0..classes.len() {
+            s.push_str(&format!(" {} |", a.confusion[i][j]));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Per class, the share of its test AOIs recognised as it (maps with road users).
+fn per_class_md(clean: &Accuracy, noisy: &Accuracy) -> String {
+    let mut s = String::from("| class | noise-free | default noise |\n|---|---|---|\n");
+    for ((c, n, f), (_, m, g)) in clean.per_class().into_iter().zip(noisy.per_class()) {
         s.push_str(&format!(
-            "| {name} | {} | {} | {} |\n",
-            a.confusion[i][0], a.confusion[i][1], a.confusion[i][2]
+            "| {} | {:.2}% of {n} | {:.2}% of {m} |\n",
+            c.name(),
+            100.0 * f,
+            100.0 * g
         ));
     }
     s
@@ -53,7 +74,7 @@ pub fn run_note(
     noisy: &Accuracy,
     run: &VisionStats,
 ) -> String {
-    format!(
+    let mut note = format!(
         "# Visual world: {world}\n\nTile {} px ({}×{} image), noise s.d. {}, brightness ×{}–{}, distractor probability {}, prior weight outside the attended tile {}.\n\n{}\n\
          Learning: {} percepts, {} sign digits and {} layouts read differently from the world; the AOI held the light in {} of {} looks with a readable light in view.\n\
          Evaluation: the AOI held the light in {} of {} such looks.\n",
@@ -73,7 +94,27 @@ pub fn run_note(
         run.learning.looks_with_light,
         run.evaluation.aoi_on_light,
         run.evaluation.looks_with_light,
-    )
+    );
+    if vp.road_users {
+        let (l, e) = (&run.learning, &run.evaluation);
+        note.push_str(&format!(
+            "\n## Road users\n\nThe sensor draws cars (each in the right-hand half of its tile for its direction of travel), crossings and pedestrians;              higher vision tells car and pedestrian besides none, red and green, and a car parked in front of a building is none.              Per class, the share of the test AOIs recognised as it:\n\n{}\n             Content digits read right (against what is on the tile the AOI lay on): learning {} of {} looks, evaluation {} of {};              cars and pedestrians read right: learning {} of {}, evaluation {} of {};              the AOI lay on a car or pedestrian in {} of {} looks with one in view (learning), and on another tile than the attended one in {} of {} looks.\n",
+            per_class_md(clean, noisy),
+            l.looks - l.sign_errors,
+            l.looks,
+            e.looks - e.sign_errors,
+            e.looks,
+            l.road_user_reads_right,
+            l.road_user_reads,
+            e.road_user_reads_right,
+            e.road_user_reads,
+            l.aoi_on_road_user,
+            l.looks_with_road_user,
+            l.aoi_elsewhere,
+            l.looks,
+        ));
+    }
+    note
 }
 
 /// `visual.md`: the section in Markdown.
