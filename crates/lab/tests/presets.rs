@@ -138,6 +138,28 @@ fn visual_presets_resume_byte_identically() {
     }
 }
 
+/// The visual world on map `e` (cars, pedestrians rendered; road-user
+/// states from pixels), top-down and bottom-up, stops and resumes to the same
+/// bytes, as the paper's visual world does: the checkpoint keeps the frame
+/// generator and the attention statistics.
+#[test]
+fn visual_road_user_presets_resume_byte_identically() {
+    for perception in [PerceptionKind::Visual, PerceptionKind::VisualBottomUp] {
+        let config = Config {
+            perception,
+            map: "e".into(),
+            episodes: 6,
+            episode_steps: 20,
+            eval_episodes: 1,
+            train_images: 60,
+            ..small(CriticKind::Traffic)
+        };
+        let setup = Setup::new(config.clone()).unwrap();
+        assert!(matches!(setup.preset(), Preset::VisualRoads(_)));
+        resumes_byte_identically(config, 2);
+    }
+}
+
 /// Map `e` (cars, pedestrians): the road-user presets stop and resume to the
 /// same bytes. Checkpoints fall between episodes and every road user is drawn
 /// anew from the world's generator at each reset, so the generator the
