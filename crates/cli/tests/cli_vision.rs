@@ -243,3 +243,84 @@ fn reproduce_visual_writes_the_visual_section() {
     let csv = std::fs::read_to_string(out_dir.join("visual-runs.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
 }
+
+/// `train --world visual` on map `e` (cars, pedestrians): the run folder of
+/// a road-user run (`policy.csv`, the `collisions` column), `attention.csv`
+/// with the road-user columns, and `vision.md` with the per-class table
+/// (resuming is `crates/lab/tests/presets.rs`'s). On map `a` `attention.csv`
+/// keeps the paper's columns.
+#[test]
+fn train_world_visual_on_map_e_writes_a_road_user_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("e-visual");
+    let args = [
+        "train",
+        "--map",
+        "e",
+        "--world",
+        "visual",
+        "--critic",
+        "traffic",
+        "--episodes",
+        "6",
+        "--steps",
+        "30",
+        "--set",
+        "train_images=200",
+        "--set",
+        "eval_episodes=2",
+        "--out",
+        s(&out),
+        "-q",
+    ];
+    let said = ok(&args);
+    assert!(said.contains("road users: per class"), "{said}");
+    assert!(said.contains("collisions with road users"), "{said}");
+    let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
+    assert!(out.join("policy.csv").exists() && !out.join("qtable.json").exists());
+    assert!(
+        read("metrics.csv")
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",collisions")
+    );
+    let attention = read("attention.csv");
+    assert!(
+        attention.starts_with(
+            "phase,percepts,looks_with_light,aoi_on_light,sign_errors,layout_errors,looks,looks_with_road_user,aoi_on_road_user,aoi_elsewhere,road_user_reads,road_user_reads_right\n"
+        ),
+        "{attention}"
+    );
+    let note = read("vision.md");
+    assert!(
+        note.contains("## Road users") && note.contains("| pedestrian |"),
+        "{note}"
+    );
+    // The paper's map keeps its columns.
+    let a = dir.path().join("a-visual");
+    ok(&[
+        "train",
+        "--map",
+        "a",
+        "--world",
+        "visual",
+        "--episodes",
+        "2",
+        "--steps",
+        "20",
+        "--set",
+        "train_images=60",
+        "--set",
+        "eval_episodes=1",
+        "--out",
+        s(&a),
+        "-q",
+    ]);
+    let paper = std::fs::read_to_string(a.join("attention.csv")).unwrap();
+    assert!(
+        paper.starts_with(
+            "phase,percepts,looks_with_light,aoi_on_light,sign_errors,layout_errors\n"
+        )
+    );
+}
