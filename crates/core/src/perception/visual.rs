@@ -3,11 +3,11 @@
 //! vision (recognise the AOI; layout from GIST) → the same seven-digit state.
 //!
 //! On a map with other road users ([`VisualParams::road_users`]) the sensor
-//! also renders the cars, crossings and pedestrians on the road tiles, the
-//! recogniser also tells a car and a pedestrian, and the state is the
-//! symbolic world's [`RoadView`] (k = 1): the occupancy read from GIST, the
-//! tile the AOI fell on as the attended cell, and the recognised content
-//! there as its digit.
+//! also renders the cars, crossings and pedestrians on the road tiles, higher
+//! vision also tells a car on the road and a pedestrian, and the state is the
+//! symbolic world's [`RoadView`] (k = 1): the occupancy read per tile (GIST
+//! cannot read it on these scenes; docs/road-users.md), the tile the AOI fell
+//! on as the attended cell, and the recognised content there as its digit.
 //!
 //! [`Visual`] implements [`Perception`], so the learner, the critics, the rule
 //! read-out and the reports work unchanged; the one training loop
@@ -565,7 +565,7 @@ fn road_axis(world: &World, cell: Pos, heading: Heading) -> Axis {
 }
 
 /// The road-user state of a rendered and analysed frame (see the module doc):
-/// the occupancy from GIST; with a look, the AOI's tile as the attended cell
+/// the occupancy per tile ([`Classifiers::occupancy`]); with a look, the AOI's tile as the attended cell
 /// and higher vision's class there as its content ([`Classifiers::classify`]),
 /// which also sets that tile's occupancy digit (a light is on a building, a
 /// road user on the road). The statistics compare with the ground truth.
@@ -591,7 +591,7 @@ fn perceive_road(
         st.layout_errors += (occ != world.occupancy(ws.pose)) as u64;
         return road.encode(occ, Look::NONE, &[]);
     };
-    // The AOI sees its tile closer than GIST: a light stands on a building,
+    // What the AOI holds says what its tile is: a light stands on a building,
     // a road user on the road, and the occupancy digit of that tile says so.
     let bit = 1u8 << (5 - t);
     let (seen, occ) = match classifiers.classify(&aoi_features(img, r)) {
