@@ -7,6 +7,7 @@ environments."""
 
 import copy
 import csv
+import json
 import os
 import pickle
 import subprocess
@@ -77,7 +78,7 @@ def test_map_e_observes_the_road_user_state_of_its_sight():
 def test_the_observation_is_the_state_the_command_line_prints(keys):
     # Decoded in Python from the documented space, every observation is the
     # printed state (the command line's form, as in rules files and
-    # policy.csv), its index that of glance train's Q-table, the attended
+    # qtable.json), its index that of glance train's Q-table, the attended
     # locations those the previous action chose, and a content is a light
     # only on a building and a car or pedestrian only on a road.
     env = glance_rl.DriveEnv(map="e", critic="traffic", episode_steps=150, **keys)
@@ -114,7 +115,7 @@ def test_the_observation_is_the_state_the_command_line_prints(keys):
 
 @pytest.mark.parametrize("critic", ["traffic", "rules"])
 def test_the_command_lines_evaluation_on_map_e_replays_in_the_environment(critic, tmp_path):
-    # glance train on map e writes policy.csv (the greedy action of every
+    # glance train on map e writes qtable.json (the greedy action of every
     # state it visited, by its printed state) and evaluation.csv (the greedy
     # evaluation on the evaluation stream). The same greedy policy played in
     # DriveEnv on that stream, looked up by info["state"] (action 0, the
@@ -128,8 +129,9 @@ def test_the_command_lines_evaluation_on_map_e_replays_in_the_environment(critic
                     "--episodes", "60", "--steps", str(steps), "--seed", str(seed),
                     "--set", f"eval_episodes={episodes}", "--out", str(run), "-q"],
                    check=True, capture_output=True, text=True)
-    with open(run / "policy.csv", newline="") as f:
-        policy = {row["state"]: row["greedy_action"] for row in csv.DictReader(f)}
+    table = json.loads((run / "qtable.json").read_text())
+    assert table["state_format"] == "road-users" and table["sight"] == "k=1"
+    policy = {state: row["greedy"] for state, row in table["states"].items()}
     with open(run / "evaluation.csv", newline="") as f:
         (cli,) = list(csv.DictReader(f))
     env = glance_rl.DriveEnv(map="e", critic=critic, episode_steps=steps)
