@@ -1,6 +1,8 @@
 //! Environment steps per second on map `c`: perception, ε-greedy selection,
 //! world step (lights included), critic and Q update, over a whole paper run
-//! (2000 episodes of 100 steps, ε decaying from 1.0 to 0.02).
+//! (2000 episodes of 100 steps, ε decaying from 1.0 to 0.02). The same run on
+//! map `e` with 8 cars (issue #15: cars, pedestrians, the `RoadView` state)
+//! is `rule_critic_map_e` and `traffic_critic_map_e`.
 //!
 //! Run: `cargo bench -p glance-core --bench steps`. Divan reports items (steps) per
 //! second. `naive_scanning_learner` is the comparison in the same run: the same
@@ -27,8 +29,21 @@ fn config(critic: CriticKind) -> Config {
     }
 }
 
+/// Map `e` with its road users, the car count set to 8 through the
+/// configuration key (map `e`'s own value is 8 too).
+fn config_map_e(critic: CriticKind) -> Config {
+    Config {
+        map: "e".into(),
+        cars: Some(8),
+        ..config(critic)
+    }
+}
+
 fn paper_run(bencher: divan::Bencher, critic: CriticKind) {
-    let config = config(critic);
+    run(bencher, config(critic));
+}
+
+fn run(bencher: divan::Bencher, config: Config) {
     let steps = (config.episodes * config.episode_steps) as u64;
     let setup = Setup::new(config).expect("the default configuration is valid");
     bencher
@@ -44,6 +59,16 @@ fn rule_critic_map_c(bencher: divan::Bencher) {
 #[divan::bench(sample_count = 20)]
 fn traffic_critic_map_c(bencher: divan::Bencher) {
     paper_run(bencher, CriticKind::Traffic);
+}
+
+#[divan::bench(sample_count = 20)]
+fn rule_critic_map_e(bencher: divan::Bencher) {
+    run(bencher, config_map_e(CriticKind::Rules));
+}
+
+#[divan::bench(sample_count = 20)]
+fn traffic_critic_map_e(bencher: divan::Bencher) {
+    run(bencher, config_map_e(CriticKind::Traffic));
 }
 
 /// Q-learning that scans a row for the greedy action and for max Q(s′).
