@@ -677,6 +677,19 @@ impl Roads {
         user_in(u, s)
     }
 
+    /// [`Roads::seen`] packed as the road-user state packs it: 0 nothing, 1 a
+    /// car, 2 a pedestrian (the slot marks themselves), without an enum to match.
+    #[inline(always)]
+    pub(crate) fn seen_value(&self, u: Option<&RoadUsers>, pose: PoseId, loc: Location) -> u8 {
+        let (Some(u), Some(&d)) = (u, self.dense.get(pose as usize)) else {
+            return 0;
+        };
+        let s = self.view.get(d as usize).map_or(NONE, |v| v[loc as usize]) as usize;
+        let lanes = u.slots.get(s..s.saturating_add(2)).unwrap_or(&[FREE, FREE]);
+        let held = lanes[0].max(lanes[1]);
+        if held <= PEDESTRIAN { held } else { 0 }
+    }
+
     /// The road user on a cell: a pedestrian, a car in either lane, or nothing.
     pub(crate) fn user_at(&self, u: Option<&RoadUsers>, cell: Pos) -> Content {
         let (h, w) = (self.height, self.width);
@@ -1100,7 +1113,7 @@ impl Roads {
     }
 
     /// A pedestrian steps onto crossing `i` at step `t` if nobody is on it.
-    #[inline]
+    #[inline(always)]
     fn arrive(&self, u: &mut RoadUsers, i: usize, t: u64, agent: u32) {
         let s = self.crossings[i];
         if u.pedestrians[i] == 0

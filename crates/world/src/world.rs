@@ -483,6 +483,24 @@ impl World {
         roads.seen(state.road_users.as_deref(), state.pose, loc)
     }
 
+    /// [`World::content`] as one number, the way the state of a map with road
+    /// users packs it: 0 nothing, 1 a red light or a car, 2 a green light or a
+    /// pedestrian (a light is on a building and a road user on a road, so the
+    /// occupancy digits tell which). The same answer as matching on
+    /// [`World::content`], at a few loads and no branch on the kind of content.
+    #[inline(always)]
+    pub fn content_value(&self, state: &WorldState, loc: Location) -> u8 {
+        let li = self.signs[state.pose as usize][loc as usize];
+        if li != NO_LIGHT {
+            let light = self.lights[li as usize];
+            return 1 + (state.phase[light.signal as usize] == light.axis) as u8;
+        }
+        match &self.roads {
+            Some(roads) => roads.seen_value(state.road_users.as_deref(), state.pose, loc),
+            None => 0,
+        }
+    }
+
     /// The road user on a cell (for renderers): a pedestrian, a car in either
     /// lane, or nothing. Lights are not road users; see [`World::content`].
     pub fn road_user_at(&self, state: &WorldState, cell: Pos) -> Content {

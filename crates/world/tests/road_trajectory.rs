@@ -142,3 +142,44 @@ reckless 0.1 4 6d5b98cb6b213526
 lawful 0 5 7a8b658d52080a24
 no-pedestrians 1 6 0cfdec3a3cb26ae9
 ";
+
+/// [`World::content_value`] is [`World::content`] packed (0 nothing, 1 a red
+/// light or a car, 2 a green light or a pedestrian) at every field-of-view cell
+/// of every step of crowded random runs, on map `e` and on a paper map.
+#[test]
+fn content_value_is_the_packed_content() {
+    use glance_world::{Content, SignValue};
+    let packed = |c: Content| match c {
+        Content::Nothing => 0,
+        Content::Sign(SignValue::Red) | Content::Car => 1,
+        Content::Sign(SignValue::Green) | Content::Pedestrian => 2,
+    };
+    let e = builtin("e").unwrap().unwrap();
+    let crowded = Traffic {
+        cars: 40,
+        car_red_run_p: 0.5,
+        pedestrian_p: 0.3,
+    };
+    let worlds = [
+        World::with_traffic(e, 0.2, crowded).unwrap(),
+        World::new(builtin("c").unwrap().unwrap(), 0.2),
+    ];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let mut seen = [0usize; 3];
+    for world in &worlds {
+        for _ in 0..10 {
+            let mut ws = world.reset(&mut rng);
+            for _ in 0..200 {
+                let motor = Motor::from_index(rng.random_range(0..4)).unwrap();
+                world.step(&mut ws, motor, &mut rng);
+                for loc in Location::ALL {
+                    let v = world.content_value(&ws, loc);
+                    assert_eq!(v, packed(world.content(&ws, loc)), "{loc:?}");
+                    seen[v as usize] += 1;
+                }
+            }
+        }
+    }
+    // Every value occurred, so the comparison covered each kind.
+    assert!(seen.iter().all(|&n| n > 0), "{seen:?}");
+}

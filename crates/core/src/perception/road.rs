@@ -172,7 +172,7 @@ impl Perception for RoadView {
         let mut c = 0usize;
         let mut place = 1usize;
         for loc in look.locations() {
-            c += place * value(world.content(ws, loc));
+            c += place * world.content_value(ws, loc) as usize;
             place *= 3;
         }
         occ + 64 * (self.offset.get(ci).copied().unwrap_or(0) + c)
