@@ -60,9 +60,16 @@ impl Look {
         Location::from_index(self.0.trailing_zeros() as usize)
     }
 
-    /// The attended locations, in field-of-view order.
+    /// The attended locations, in field-of-view order: the set bits from the
+    /// lowest (one step per attended cell, not one test per location).
+    #[inline]
     pub fn locations(self) -> impl Iterator<Item = Location> {
-        Location::ALL.into_iter().filter(move |l| self.contains(*l))
+        let mut bits = self.0 & 0b11_1111;
+        std::iter::from_fn(move || {
+            let i = bits.trailing_zeros() as usize;
+            bits &= bits.wrapping_sub(1);
+            Location::ALL.get(i).copied()
+        })
     }
 
     /// `FR+F`, or `N` for the empty set: the paper's names for one cell.

@@ -1048,10 +1048,14 @@ impl Roads {
         rng: &mut R,
     ) {
         let t = *step;
-        for (next, phase) in next_flip.iter_mut().zip(phase.iter_mut()) {
-            if *next == t {
-                *phase ^= 1;
-                *next = t.saturating_add(self.light_gaps.sample(rng));
+        // By index over slices cut to one length: no bounds checks, and fewer
+        // instructions per phase than a zip of two iterators compiles to.
+        let n = next_flip.len().min(phase.len());
+        let (next_flip, phase) = (&mut next_flip[..n], &mut phase[..n]);
+        for i in 0..n {
+            if next_flip[i] == t {
+                phase[i] ^= 1;
+                next_flip[i] = t.saturating_add(self.light_gaps.sample(rng));
             }
         }
         *step = t + 1;
