@@ -972,7 +972,10 @@ impl Roads {
             }
         };
         car.plan = k + 1;
-        let hop = &rec.hops[k as usize % 3];
+        // A plan is a motor index below 3; the remainder (a division by a
+        // constant) is taken only for a plan that is not, as before.
+        let k = k as usize;
+        let hop = &rec.hops[if k < 3 { k } else { k % 3 }];
         let red = road.red(hop);
         if red {
             if car.red == UNDECIDED {
