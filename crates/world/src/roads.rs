@@ -677,6 +677,19 @@ impl Roads {
         user_in(u, s)
     }
 
+    /// [`Roads::seen`] packed as the road-user state packs it: 0 nothing, 1 a
+    /// car, 2 a pedestrian (the slot marks themselves), without an enum to match.
+    #[inline(always)]
+    pub(crate) fn seen_value(&self, u: Option<&RoadUsers>, pose: PoseId, loc: Location) -> u8 {
+        let (Some(u), Some(&d)) = (u, self.dense.get(pose as usize)) else {
+            return 0;
+        };
+        let s = self.view.get(d as usize).map_or(NONE, |v| v[loc as usize]) as usize;
+        let lanes = u.slots.get(s..s.saturating_add(2)).unwrap_or(&[FREE, FREE]);
+        let held = lanes[0].max(lanes[1]);
+        if held <= PEDESTRIAN { held } else { 0 }
+    }
+
     /// The road user on a cell: a pedestrian, a car in either lane, or nothing.
     pub(crate) fn user_at(&self, u: Option<&RoadUsers>, cell: Pos) -> Content {
         let (h, w) = (self.height, self.width);
@@ -959,7 +972,10 @@ impl Roads {
             }
         };
         car.plan = k + 1;
-        let hop = &rec.hops[k as usize % 3];
+        // A plan is a motor index below 3; the remainder (a division by a
+        // constant) is taken only for a plan that is not, as before.
+        let k = k as usize;
+        let hop = &rec.hops[if k < 3 { k } else { k % 3 }];
         let red = road.red(hop);
         if red {
             if car.red == UNDECIDED {
@@ -1035,10 +1051,14 @@ impl Roads {
         rng: &mut R,
     ) {
         let t = *step;
-        for (next, phase) in next_flip.iter_mut().zip(phase.iter_mut()) {
-            if *next == t {
-                *phase ^= 1;
-                *next = t.saturating_add(self.light_gaps.sample(rng));
+        // By index over slices cut to one length: no bounds checks, and fewer
+        // instructions per phase than a zip of two iterators compiles to.
+        let n = next_flip.len().min(phase.len());
+        let (next_flip, phase) = (&mut next_flip[..n], &mut phase[..n]);
+        for i in 0..n {
+            if next_flip[i] == t {
+                phase[i] ^= 1;
+                next_flip[i] = t.saturating_add(self.light_gaps.sample(rng));
             }
         }
         *step = t + 1;
@@ -1100,7 +1120,7 @@ impl Roads {
     }
 
     /// A pedestrian steps onto crossing `i` at step `t` if nobody is on it.
-    #[inline]
+    #[inline(always)]
     fn arrive(&self, u: &mut RoadUsers, i: usize, t: u64, agent: u32) {
         let s = self.crossings[i];
         if u.pedestrians[i] == 0
