@@ -245,7 +245,8 @@ fn reproduce_visual_writes_the_visual_section() {
 }
 
 /// `train --world visual` on map `e` (cars, pedestrians): the run folder of
-/// a road-user run (`policy.csv`, the `collisions` column), `attention.csv`
+/// a road-user run (`qtable.json` over the road-user states, the
+/// `collisions` column), `attention.csv`
 /// with the road-user columns, and `vision.md` with the per-class table
 /// (resuming is `crates/lab/tests/presets.rs`'s). On map `a` `attention.csv`
 /// keeps the paper's columns.
@@ -277,7 +278,13 @@ fn train_world_visual_on_map_e_writes_a_road_user_run() {
     assert!(said.contains("road users: per class"), "{said}");
     assert!(said.contains("collisions with road users"), "{said}");
     let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
-    assert!(out.join("policy.csv").exists() && !out.join("qtable.json").exists());
+    assert!(out.join("qtable.json").exists() && !out.join("policy.csv").exists());
+    let table = read("qtable.json");
+    assert!(
+        table.contains("\"state_format\": \"road-users\"") && table.contains("\"sight\": \"k=1\""),
+        "{}",
+        &table[..table.len().min(400)]
+    );
     assert!(
         read("metrics.csv")
             .lines()
