@@ -26,6 +26,21 @@
 //! Singh, Jaakkola and Jordan (1994) showed that over aliased states this
 //! fixed point need not be the best memoryless policy; this module measures
 //! whether it is on a given map.
+//!
+//! Two other learners ([`Learner`]) have other fixed points under the same
+//! behaviour, and the same loop finds theirs:
+//!
+//! - **SARSA(0)** bootstraps on the behaviour's own next action: the max
+//!   above becomes Σ_a′ μ(a′ | o′) Q(o′, a′), a linear γ-contraction, so
+//!   the fixed point now depends on μ beyond d;
+//! - **on-policy Monte Carlo (λ = 1)** averages the returns that follow:
+//!   Q(o, a) = Σ_{x of code o} d(x) [r(x, a) + γ Σ_x′ P(x′ | x, a) V^μ(x′)] / Σ d(x),
+//!   with V^μ the behaviour's exact value on the full chain (policy
+//!   evaluation to 10⁻¹³), so no code's aliasing enters a successor's
+//!   value; only the average over the chain states of o itself remains.
+//!   The time limit is bootstrapped as above (V^μ is the stationary,
+//!   infinite-horizon value): this is the limit of TD(λ → 1) under the same
+//!   convention, not of a learner that truncates each return at step 100.
 
 use glance_world::Action;
 
@@ -53,6 +68,46 @@ const CONVERGED: f64 = 1e-13;
 
 /// The most value-iteration sweeps of one [`Model::td_q`] (γ = 0.9 needs about 300 from 0).
 const MAX_SWEEPS: usize = 100_000;
+
+/// Whose fixed point: what the update bootstraps on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Learner {
+    /// Q-learning: r + γ max_a′ Q(o′, a′).
+    Q,
+    /// SARSA(0): r + γ Σ_a′ μ(a′ | o′) Q(o′, a′).
+    Sarsa,
+    /// On-policy Monte Carlo (λ = 1): r + γ V^μ(x′), the behaviour's exact
+    /// value of the true successor chain state.
+    MonteCarlo,
+}
+
+impl Learner {
+    /// Every learner, in the order of their names.
+    pub const ALL: [Learner; 3] = [Learner::Q, Learner::Sarsa, Learner::MonteCarlo];
+
+    /// The short name (`q`, `sarsa`, `mc`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Learner::Q => "q",
+            Learner::Sarsa => "sarsa",
+            Learner::MonteCarlo => "mc",
+        }
+    }
+
+    /// The learner of a short name.
+    pub fn parse(name: &str) -> Option<Learner> {
+        Learner::ALL.into_iter().find(|l| l.name() == name)
+    }
+
+    /// The name in prose (`Q-learning`, `SARSA(0)`, `Monte-Carlo control (λ = 1)`).
+    pub fn title(self) -> &'static str {
+        match self {
+            Learner::Q => "Q-learning",
+            Learner::Sarsa => "SARSA(0)",
+            Learner::MonteCarlo => "Monte-Carlo control (λ = 1)",
+        }
+    }
+}
 
 /// The Q-learning fixed point under one behaviour, with its greedy policy.
 #[derive(Clone, Debug)]
@@ -111,6 +166,8 @@ pub enum TdEnd {
 /// The iteration of [`Model::td_fixed_point`].
 #[derive(Clone, Debug)]
 pub struct TdRun {
+    /// Whose fixed point.
+    pub learner: Learner,
     /// The exploration ε of the behaviour.
     pub epsilon: f64,
     pub end: TdEnd,
@@ -206,6 +263,20 @@ impl Model {
     /// map from `warm` (any start gives the same fixed point). Returns Q, the
     /// per-code weights Σ_{x of code o} d(x), and the sweeps taken.
     pub fn td_q(&self, d: &[f64], warm: &[f64]) -> (Vec<f64>, Vec<f64>, usize) {
+        self.fixed_q(Learner::Q, &[], d, warm)
+    }
+
+    /// [`Model::td_q`] for `learner` under the behaviour μ(a | o) =
+    /// `mus[o][a]` (not read by Q-learning) whose visitation is `d`. For
+    /// Monte Carlo the sweeps are those of the policy evaluation, and `warm`
+    /// is not needed (there is nothing to iterate on Q).
+    fn fixed_q(
+        &self,
+        learner: Learner,
+        mus: &[[f64; A]],
+        d: &[f64],
+        warm: &[f64],
+    ) -> (Vec<f64>, Vec<f64>, usize) {
         let n = self.n_states();
         let mut weight = vec![0.0; state::N_STATES];
         for (x, &w) in d.iter().enumerate() {
@@ -235,12 +306,42 @@ impl Model {
         let mut g = self.buffers();
         let mut acc = vec![0.0; state::N_STATES * A];
         let mut sweeps = 0;
+        if learner == Learner::MonteCarlo {
+            sweeps = self.behaviour_value(mus, &mut v, &mut g);
+            // One pass of the map below with V^μ in place of the codes' values.
+            self.backup(&v, &mut g);
+            acc.iter_mut().for_each(|s| *s = 0.0);
+            for (x, &w) in d.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
+                }
+                let o = self.code(x);
+                for a in 0..A {
+                    let (_, to, b, _) = self.outcome(x, a);
+                    acc[o * A + a] += w * g[b][to];
+                }
+            }
+            for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
+                for a in 0..A {
+                    let i = o * A + a;
+                    q[i] = rbar[i] + self.gamma * acc[i] / weight[o];
+                }
+            }
+            return (q, weight, sweeps);
+        }
         while sweeps < MAX_SWEEPS {
             sweeps += 1;
-            let best: Vec<f64> = q
-                .chunks_exact(A)
-                .map(|row| row.iter().copied().fold(f64::NEG_INFINITY, f64::max))
-                .collect();
+            let best: Vec<f64> = match learner {
+                Learner::Sarsa => q
+                    .chunks_exact(A)
+                    .zip(mus)
+                    .map(|(row, mu)| row.iter().zip(mu).map(|(q, p)| q * p).sum())
+                    .collect(),
+                _ => q
+                    .chunks_exact(A)
+                    .map(|row| row.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+                    .collect(),
+            };
             for (x, vx) in v.iter_mut().enumerate() {
                 *vx = best[self.code(x)];
             }
@@ -273,18 +374,58 @@ impl Model {
         (q, weight, sweeps)
     }
 
+    /// V^μ(x) = Σ_a μ(a | o(x)) [r(x, a) + γ Σ_x′ P(x′ | x, a) V^μ(x′)] on
+    /// the full chain, by iteration from `v` (overwritten) to 10⁻¹³
+    /// (relative); `g` is scratch. Returns the sweeps taken.
+    fn behaviour_value(&self, mus: &[[f64; A]], v: &mut [f64], g: &mut [Vec<f64>]) -> usize {
+        let mut sweeps = 0;
+        while sweeps < MAX_SWEEPS {
+            sweeps += 1;
+            self.backup(v, g);
+            let (mut delta, mut scale) = (0.0f64, 1.0f64);
+            for (x, vx) in v.iter_mut().enumerate() {
+                let mu = &mus[self.code(x)];
+                let mut new = 0.0;
+                for (a, &p) in mu.iter().enumerate() {
+                    if p > 0.0 {
+                        let (r, to, b, _) = self.outcome(x, a);
+                        new += p * (r + self.gamma * g[b][to]);
+                    }
+                }
+                delta = delta.max((new - *vx).abs());
+                scale = scale.max(new.abs());
+                *vx = new;
+            }
+            if delta <= CONVERGED * scale {
+                break;
+            }
+        }
+        sweeps
+    }
+
     /// The fixed point of Q-learning whose behaviour is ε-greedy about
     /// `greedy` (held fixed), with its greedy policy evaluated exactly.
     pub fn td_under(&self, greedy: &[u32], epsilon: f64, warm: Option<&[f64]>) -> TdQ {
-        let mus: Vec<[f64; A]> = greedy.iter().map(|&g| Model::mu(g, epsilon)).collect();
-        self.td_under_mu(&mus, warm)
+        self.td_under_with(Learner::Q, greedy, epsilon, warm)
     }
 
-    /// [`Model::td_under`] for any behaviour μ(a | o) = `mus[o][a]` that tries every action.
-    fn td_under_mu(&self, mus: &[[f64; A]], warm: Option<&[f64]>) -> TdQ {
+    /// [`Model::td_under`] for `learner`.
+    pub fn td_under_with(
+        &self,
+        learner: Learner,
+        greedy: &[u32],
+        epsilon: f64,
+        warm: Option<&[f64]>,
+    ) -> TdQ {
+        let mus: Vec<[f64; A]> = greedy.iter().map(|&g| Model::mu(g, epsilon)).collect();
+        self.td_under_mu(learner, &mus, warm)
+    }
+
+    /// [`Model::td_under_with`] for any behaviour μ(a | o) = `mus[o][a]` that tries every action.
+    fn td_under_mu(&self, learner: Learner, mus: &[[f64; A]], warm: Option<&[f64]>) -> TdQ {
         let d = self.visitation(mus);
         let zero = vec![0.0; state::N_STATES * A];
-        let (q, weight, sweeps) = self.td_q(&d, warm.unwrap_or(&zero));
+        let (q, weight, sweeps) = self.fixed_q(learner, mus, &d, warm.unwrap_or(&zero));
         let mut ties = vec![ALL; state::N_STATES];
         let mut policy: Policy = vec![0; state::N_STATES];
         for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
@@ -317,13 +458,24 @@ impl Model {
     /// rounds: a fixed point when the greedy action sets that made a round's
     /// behaviour come back from its Q; chattering when an earlier round's come back.
     pub fn td_fixed_point(&self, start: &[u32], epsilon: f64, max_rounds: usize) -> TdRun {
+        self.td_fixed_point_with(Learner::Q, start, epsilon, max_rounds)
+    }
+
+    /// [`Model::td_fixed_point`] for `learner`.
+    pub fn td_fixed_point_with(
+        &self,
+        learner: Learner,
+        start: &[u32],
+        epsilon: f64,
+        max_rounds: usize,
+    ) -> TdRun {
         let mut behaviours: Vec<Greedy> = vec![start.to_vec()];
         let mut results: Vec<TdQ> = Vec::new();
         let mut end = TdEnd::Unsettled;
         let mut from = 0;
         for k in 0..max_rounds.max(1) {
             let warm = results.last().map(|r| r.q.as_slice());
-            let r = self.td_under(&behaviours[k], epsilon, warm);
+            let r = self.td_under_with(learner, &behaviours[k], epsilon, warm);
             let next = r.ties.clone();
             if k == 0 {
                 // The actions of codes no behaviour reaches change nothing:
@@ -349,6 +501,7 @@ impl Model {
         }
         let rounds = results.len();
         TdRun {
+            learner,
             epsilon,
             end,
             rounds,
@@ -388,7 +541,7 @@ impl Model {
             mu[a1] += (1.0 - eps) * lambda;
             mu[a2] += (1.0 - eps) * (1.0 - lambda);
             mus[code] = mu;
-            self.td_under_mu(&mus, warm)
+            self.td_under_mu(run.learner, &mus, warm)
         };
         let gap = |q: &TdQ| q.get(code, a1) - q.get(code, a2);
         // λ = 1 is b1's behaviour, under which a₂ is greedy (gap < 0); λ = 0 is b2's.

@@ -1,6 +1,6 @@
 //! The solver against hand-computed values, brute force, and the simulator.
 
-use super::td::TdEnd;
+use super::td::{Learner, TdEnd};
 use super::*;
 use crate::action::PaperActions;
 use crate::config::Config;
@@ -434,5 +434,144 @@ fn a_chattering_on_map_a_rests_where_its_two_actions_tie() {
     for member in &run.cycle {
         let (_, margin) = member.runner_up(rest.code);
         assert!(margin > 0.01, "{margin}");
+    }
+}
+
+/// c = 10 ε k with k = 22.2/28: under a behaviour ε-greedy about `F+N`, the
+/// expected reward per step is −ε k in every code whose motors all land on the
+/// same pose (F earns 0, the other motors −1, each of the 24 looks −0.05: the
+/// uniform average is −22.2/28) and 1 − ε k at G (F earns 1 there, the others
+/// 0: 5.8/28 = 1 − 22.2/28). So V^μ(Z) = −c and V^μ(G) = 10 − c.
+fn aliased_c(eps: f64) -> f64 {
+    10.0 * eps * 22.2 / 28.0
+}
+
+/// Monte Carlo (λ = 1) on the aliased chain, by hand. Its Q backs up the
+/// behaviour's value of the *true* successor, so the alias between X and Y
+/// reaches no other code: with the behaviour ε-greedy about `F+N`
+/// everywhere, V^μ(X) = V^μ(X′) = −0.1 c + 0.9 (10 − c) = 9 − c (X and X′
+/// both go to G), hence Q(A, F+N) = 0.9 V^μ(X) = 8.1 − 0.9 c and
+/// Q(A, TR+N) = −0.05 + 0.9 V^μ(X′) = 8.05 − 0.9 c: `F+N` leads by exactly
+/// 0.05 (tied with `TR+N` and F with a look). Code B still averages X and Y:
+/// Q(B, F+N) = 0.9 (w_X (10 − c) − w_Y c) = 0.9 (10 w_X − c), with
+/// w_X = (1 − ε/4)/(2 − ε/4) (X is reached unless A's behaviour turns
+/// right, ε/4), but every motor of B lands on the same pose, so its greedy
+/// action is `F+N` anyway. "F+N everywhere" reproduces itself: MC's fixed
+/// point is the best memoryless policy, where Q-learning's picks `TR+N` at A
+/// (the test above).
+#[test]
+fn monte_carlo_picks_the_best_memoryless_action_on_the_aliased_chain_where_q_learning_does_not() {
+    let m = aliased_chain(true);
+    let (a, b) = (code9(1), code9(2));
+    let sol = solve(&m);
+    let f_n = Action::parse("F+N").unwrap().index();
+    let tr_n = Action::parse("TR+N").unwrap().index();
+    for eps in [0.02, 0.1] {
+        let c = aliased_c(eps);
+        for start in [Model::greedy_of(&sol.memoryless.policy), Model::uniform()] {
+            let run = m.td_fixed_point_with(Learner::MonteCarlo, &start, eps, 50);
+            assert_eq!(run.end, TdEnd::Converged, "{:?}", run.end);
+            let fp = run.last();
+            assert_eq!(fp.greedy[a] as usize, f_n);
+            assert!(close(fp.get(a, f_n), 8.1 - 0.9 * c), "{}", fp.get(a, f_n));
+            assert!(
+                close(fp.get(a, tr_n), 8.05 - 0.9 * c),
+                "{}",
+                fp.get(a, tr_n)
+            );
+            assert!(close(fp.runner_up(a).1, 0.05), "{:?}", fp.runner_up(a));
+            let w_x = (1.0 - eps / 4.0) / (2.0 - eps / 4.0);
+            assert!(
+                close(fp.get(b, f_n), 0.9 * (10.0 * w_x - c)),
+                "{}",
+                fp.get(b, f_n)
+            );
+            assert!(close(fp.value.discounted, sol.memoryless.value.discounted));
+            let q = m.td_fixed_point(&start, eps, 50);
+            assert_eq!(q.last().greedy[a] as usize, tr_n);
+        }
+    }
+}
+
+/// SARSA(0) on the aliased chain, by hand: it bootstraps on the code's
+/// behaviour-weighted Q, so B's alias reaches A as in Q-learning. With the
+/// behaviour ε-greedy about `F+N` but for `TR+N` at A: V(G) = 10 − c,
+/// V(Z) = −c (as for MC), Q(B, a) = r(B, a) + 0.9 (10 w_X − c) so
+/// V(B) = −0.1 c + 0.9 (10 w_X − c) = 9 w_X − c, and V(C) = 9 − c (X′ has a
+/// code of its own); Q(A, F+N) = 0.9 V(B) = 8.1 w_X − 0.9 c and
+/// Q(A, TR+N) = −0.05 + 0.9 V(C) = 8.05 − 0.9 c. With w_X = 3ε/(3ε + 4)
+/// (A turns right but for ε 3/4) `TR+N` leads by 8.05 − 8.1 w_X, the same
+/// gap as Q-learning's: SARSA's fixed point is not the best memoryless policy.
+#[test]
+fn sarsa_keeps_q_learnings_wrong_action_on_the_aliased_chain() {
+    let m = aliased_chain(true);
+    let a = code9(1);
+    let f_n = Action::parse("F+N").unwrap().index();
+    let tr_n = Action::parse("TR+N").unwrap().index();
+    let eps = 0.02;
+    let c = aliased_c(eps);
+    let run = m.td_fixed_point_with(Learner::Sarsa, &Model::uniform(), eps, 50);
+    assert_eq!(run.end, TdEnd::Converged, "{:?}", run.end);
+    let fp = run.last();
+    assert_eq!(fp.greedy[a] as usize, tr_n);
+    let w_x = 3.0 * eps / (3.0 * eps + 4.0);
+    assert!(
+        close(fp.get(a, tr_n), 8.05 - 0.9 * c),
+        "{}",
+        fp.get(a, tr_n)
+    );
+    assert!(
+        close(fp.get(a, f_n), 8.1 * w_x - 0.9 * c),
+        "{}",
+        fp.get(a, f_n)
+    );
+    let gap = fp.get(a, tr_n) - fp.get(a, f_n);
+    assert!(close(gap, 8.05 - 8.1 * 0.06 / 4.06), "{gap}");
+}
+
+/// Without the alias every code stands for one chain state, so SARSA's and
+/// MC's fixed points are both the behaviour's exact Q^μ: equal, at any ε.
+/// As ε → 0, Q^μ of the greedy policy tends to the optimal Q, Q-learning's
+/// fixed point: at ε = 10⁻⁶ SARSA's Q is within 10⁻⁴ of Q-learning's (the
+/// gap is O(ε/(1 − γ)²)) in every visited code, with the same greedy policy.
+#[test]
+fn sarsa_and_mc_agree_without_the_alias_and_sarsa_tends_to_q_learning_as_epsilon_vanishes() {
+    let m = aliased_chain(false);
+    for eps in [0.02, 0.3] {
+        let s = m.td_fixed_point_with(Learner::Sarsa, &Model::uniform(), eps, 50);
+        let mc = m.td_fixed_point_with(Learner::MonteCarlo, &Model::uniform(), eps, 50);
+        assert_eq!((s.end, mc.end), (TdEnd::Converged, TdEnd::Converged));
+        let (s, mc) = (s.last(), mc.last());
+        for o in (0..state::N_STATES).filter(|&o| s.weight[o] > 0.0) {
+            for a in 0..Action::COUNT {
+                assert!((s.get(o, a) - mc.get(o, a)).abs() < 1e-9, "{o} {a}");
+            }
+        }
+    }
+    let eps = 1e-6;
+    let s = m.td_fixed_point_with(Learner::Sarsa, &Model::uniform(), eps, 50);
+    let q = m.td_fixed_point(&Model::uniform(), eps, 50);
+    let (s, q) = (s.last(), q.last());
+    assert_eq!(s.greedy, q.greedy);
+    let mut visited = 0;
+    for o in (0..state::N_STATES).filter(|&o| q.weight[o] > 0.0) {
+        visited += 1;
+        for a in 0..Action::COUNT {
+            let d = (s.get(o, a) - q.get(o, a)).abs();
+            assert!(d < 1e-4 && d > 0.0 || q.get(o, a) == 0.0, "{o} {a}: {d}");
+        }
+    }
+    assert_eq!(visited, 7);
+}
+
+/// On the ring (no lights, no alias that matters) every learner's fixed
+/// point earns the optimum, +1 every step.
+#[test]
+fn every_learners_fixed_point_on_the_ring_earns_the_optimum() {
+    let m = model(&world(RING, 0.1), &traffic(), 100);
+    for learner in Learner::ALL {
+        let run = m.td_fixed_point_with(learner, &Model::uniform(), 0.1, 50);
+        assert_eq!(run.end, TdEnd::Converged, "{}", learner.name());
+        assert!(close(run.last().value.discounted, geometric(100)));
     }
 }
