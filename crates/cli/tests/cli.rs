@@ -622,6 +622,79 @@ fn solve_prints_the_three_values_as_json_evaluates_a_run_and_refuses_map_e() {
 }
 
 #[test]
+fn solve_td_learner_reports_sarsa_and_monte_carlo_beside_q_learning() {
+    let args = [
+        "solve",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--td-fixed-point",
+        "--td-epsilon",
+        "0.02",
+        "--td-learner",
+        "sarsa,mc",
+    ];
+    let text = ok(&args);
+    assert!(
+        text.contains("SARSA(0)'s fixed point over the seven-digit state, ε = 0.02"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "Monte-Carlo control's (λ = 1) fixed point over the seven-digit state, ε = 0.02"
+        ),
+        "{text}"
+    );
+    assert!(!text.contains("Q-learning's fixed point"), "{text}");
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let doc: serde_json::Value = serde_json::from_str(&ok(&json_args)).unwrap();
+    assert!(doc.get("td_fixed_point").is_none());
+    let mem = &doc["memoryless"];
+    // On map a Monte Carlo's fixed point is the best memoryless policy
+    // (docs/findings.md, 2026-12-24): it converges, to 100% of its value,
+    // with the solver's action in every Table 2 state.
+    let mc = &doc["mc_fixed_point"][0]["from_uniform"];
+    assert_eq!(mc["end"], "converged", "{mc}");
+    let fp = &mc["members"][0];
+    assert!(
+        (fp["fraction_of_memoryless"].as_f64().unwrap() - 1.0).abs() < 1e-9,
+        "{fp}"
+    );
+    for k in ["0001019", "1010002", "1010003", "1011019"] {
+        assert_eq!(fp["table2_states"][k]["greedy"], mem["policy"][k], "{k}");
+    }
+    let sarsa = doc["sarsa_fixed_point"].as_array().unwrap();
+    assert_eq!(sarsa.len(), 1);
+    assert!(sarsa[0]["under_memoryless"]["table2_states"]["1010003"]["margin"].is_number());
+    let err = fails(&[
+        "solve",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--td-fixed-point",
+        "--td-learner",
+        "dq",
+    ]);
+    assert!(
+        err.contains("--td-learner") && err.contains("sarsa"),
+        "{err}"
+    );
+    let err = fails(&[
+        "solve",
+        "--map",
+        "a",
+        "--critic",
+        "traffic",
+        "--td-learner",
+        "mc",
+    ]);
+    assert!(err.contains("--td-fixed-point"), "{err}");
+}
+
+#[test]
 fn solve_td_fixed_point_reports_the_q_learning_fixed_point_and_checks_its_epsilon() {
     let args = [
         "solve",

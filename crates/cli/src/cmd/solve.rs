@@ -12,7 +12,7 @@ use glance_core::config::{Config, PolicyKind};
 use glance_core::critic::table2;
 use glance_core::qtable_file::read_qtable;
 use glance_core::setup::Setup;
-use glance_core::solve::td::{TdEnd, TdMixed, TdQ, TdRun};
+use glance_core::solve::td::{Learner, TdEnd, TdMixed, TdQ, TdRun};
 use glance_core::solve::{Attentions, Found, Model, Solution, Value, greedy_policy, solve};
 use glance_core::state;
 use glance_report::render::{Document, Markdown, Renderer, Table};
@@ -55,6 +55,20 @@ pub struct Args {
         requires = "td_fixed_point"
     )]
     td_epsilon: Vec<f64>,
+    /// Whose fixed point --td-fixed-point computes: q (Q-learning), sarsa
+    /// (SARSA(0): bootstraps on the behaviour's own next action) or mc
+    /// (on-policy Monte Carlo, λ = 1: the behaviour's exact return on the
+    /// full chain); a comma-separated list gives each. JSON keys
+    /// td_fixed_point, sarsa_fixed_point, mc_fixed_point.
+    #[arg(
+        long,
+        value_name = "L",
+        value_delimiter = ',',
+        value_parser = ["q", "sarsa", "mc"],
+        default_value = "q",
+        requires = "td_fixed_point"
+    )]
+    td_learner: Vec<String>,
 }
 
 /// The most rounds of Q → behaviour → visitation → Q before giving up.
@@ -100,12 +114,19 @@ pub fn run(args: Args) -> Result<()> {
         let polished = model.improve(&p, Attentions::Free);
         (p, value, polished)
     });
-    let td: Vec<TdReport> = epsilons
+    let learners = td_learners(&args);
+    let td: Vec<TdReport> = learners
         .iter()
-        .map(|&eps| {
-            let from_memoryless =
-                model.td_fixed_point(&Model::greedy_of(&sol.memoryless.policy), eps, TD_ROUNDS);
-            let from_uniform = model.td_fixed_point(&Model::uniform(), eps, TD_ROUNDS);
+        .flat_map(|&l| epsilons.iter().map(move |&eps| (l, eps)))
+        .map(|(learner, eps)| {
+            let from_memoryless = model.td_fixed_point_with(
+                learner,
+                &Model::greedy_of(&sol.memoryless.policy),
+                eps,
+                TD_ROUNDS,
+            );
+            let from_uniform =
+                model.td_fixed_point_with(learner, &Model::uniform(), eps, TD_ROUNDS);
             let rest_memoryless = model.td_mixed(&from_memoryless);
             // The same cycle from both starts rests at the same point.
             let same = |a: &TdRun, b: &TdRun| {
@@ -120,8 +141,14 @@ pub fn run(args: Args) -> Result<()> {
                 model.td_mixed(&from_uniform)
             };
             TdReport {
+                learner,
                 epsilon: eps,
-                under: model.td_under(&Model::greedy_of(&sol.memoryless.policy), eps, None),
+                under: model.td_under_with(
+                    learner,
+                    &Model::greedy_of(&sol.memoryless.policy),
+                    eps,
+                    None,
+                ),
                 from_memoryless,
                 from_uniform,
                 rest_memoryless,
@@ -163,10 +190,15 @@ pub fn run(args: Args) -> Result<()> {
             }
             doc.insert("run".into(), o);
         }
-        if args.td_fixed_point {
+        for &learner in &learners {
             doc.insert(
-                "td_fixed_point".into(),
-                Json::Array(td.iter().map(|t| t.json(&sol)).collect()),
+                td_key(learner).into(),
+                Json::Array(
+                    td.iter()
+                        .filter(|t| t.learner == learner)
+                        .map(|t| t.json(&sol))
+                        .collect(),
+                ),
             );
         }
         doc.insert("seconds".into(), json!(seconds));
@@ -369,8 +401,34 @@ fn td_epsilons(args: &Args, config: &Config) -> Result<Vec<f64>> {
     Ok(eps)
 }
 
-/// The Q-learning fixed points of one ε.
+/// The learners of `--td-learner`, each once, in the flag's order (none
+/// without `--td-fixed-point`).
+fn td_learners(args: &Args) -> Vec<Learner> {
+    if !args.td_fixed_point {
+        return Vec::new();
+    }
+    let mut out: Vec<Learner> = Vec::new();
+    // The value parser admits only the learners' names.
+    for l in args.td_learner.iter().filter_map(|n| Learner::parse(n)) {
+        if !out.contains(&l) {
+            out.push(l);
+        }
+    }
+    out
+}
+
+/// The JSON key of a learner's fixed points.
+fn td_key(learner: Learner) -> &'static str {
+    match learner {
+        Learner::Q => "td_fixed_point",
+        Learner::Sarsa => "sarsa_fixed_point",
+        Learner::MonteCarlo => "mc_fixed_point",
+    }
+}
+
+/// One learner's fixed points of one ε.
 struct TdReport {
+    learner: Learner,
     epsilon: f64,
     /// Behaviour fixed at the best memoryless policy, made ε-greedy.
     under: TdQ,
@@ -427,6 +485,19 @@ fn td_q_json(q: &TdQ, sol: &Solution) -> Json {
                     "updates_per_episode": q.weight[s],
                 }),
             );
+            if let (Some(sp), Some(Json::Object(row))) =
+                (&q.spread, rows.get_mut(&state::format(s)))
+            {
+                let i = |a: usize| s * Action::COUNT + a;
+                row.insert("return_sd".into(), json!(sp.sd[i(g)]));
+                row.insert("tries_per_episode".into(), json!(sp.tries[i(g)]));
+                row.insert("runner_up_return_sd".into(), json!(sp.sd[i(runner)]));
+                row.insert(
+                    "runner_up_tries_per_episode".into(),
+                    json!(sp.tries[i(runner)]),
+                );
+                row.insert("episodes_to_decide".into(), json!(q.episodes_to_decide(s)));
+            }
         }
         obj.insert("table2_states".into(), Json::Object(rows));
         obj.insert(
@@ -509,7 +580,11 @@ impl TdReport {
         doc.heading(
             2,
             format!(
-                "Q-learning's fixed point over the seven-digit state, ε = {} (exact)",
+                "{} fixed point over the seven-digit state, ε = {} (exact)",
+                match self.learner {
+                    Learner::MonteCarlo => "Monte-Carlo control's (λ = 1)".to_string(),
+                    l => format!("{}'s", l.title()),
+                },
                 self.epsilon
             ),
         );
@@ -542,9 +617,10 @@ impl TdReport {
                 }
             )
         };
-        doc.paragraph(
-            "Behaviour fixed at the best memoryless policy found, made ε-greedy: the values Q-learning converges to under it.",
-        )
+        doc.paragraph(format!(
+            "Behaviour fixed at the best memoryless policy found, made ε-greedy: the values {} converges to under it.",
+            self.learner.title()
+        ))
         .table(self.table(&self.under, sol))
         .paragraph(describe(&self.under));
         for (name, run, rest) in [
@@ -603,26 +679,44 @@ impl TdReport {
 
     /// Table 2's states under a fixed point.
     fn table(&self, q: &TdQ, sol: &Solution) -> Table {
-        let mut t = Table::new([
+        let mut head = vec![
             "State",
             "Best memoryless",
             "Greedy",
             "Margin over runner-up",
             "Q(greedy) − Q(best memoryless action)",
             "Updates / episode",
-        ]);
+        ];
+        if q.spread.is_some() {
+            head.extend([
+                "Return sd: greedy / runner-up",
+                "Runner-up tries / episode",
+                "Episodes to decide (independent returns)",
+            ]);
+        }
+        let mut t = Table::new(head);
         for s in table2_codes() {
             let (runner, margin) = q.runner_up(s);
             let g = q.greedy[s] as usize;
             let mem = sol.memoryless.policy[s] as usize;
-            t.row([
+            let mut row = vec![
                 state::format(s),
                 action_name(mem),
                 action_name(g),
                 format!("{margin:.4} ({})", action_name(runner)),
                 format!("{:.4}", q.get(s, g) - q.get(s, mem)),
                 format!("{:.3}", q.weight[s]),
-            ]);
+            ];
+            if let Some(sp) = &q.spread {
+                let i = |a: usize| s * Action::COUNT + a;
+                row.extend([
+                    format!("{:.3} / {:.3}", sp.sd[i(g)], sp.sd[i(runner)]),
+                    format!("{:.4}", sp.tries[i(runner)]),
+                    q.episodes_to_decide(s)
+                        .map_or("never (a tie)".into(), |e| format!("{e:.0}")),
+                ]);
+            }
+            t.row(row);
         }
         t
     }

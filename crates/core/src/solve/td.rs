@@ -128,6 +128,21 @@ pub struct TdQ {
     pub visits: Vec<f64>,
     /// Value-iteration sweeps the fixed point took.
     pub sweeps: usize,
+    /// For Monte Carlo only: the spread of the returns it averages.
+    pub spread: Option<Spread>,
+}
+
+/// The returns a Monte-Carlo learner averages, per state code × action,
+/// under the behaviour that made the fixed point: how many it collects per
+/// episode and how far they scatter (exact, from the chain).
+#[derive(Clone, Debug)]
+pub struct Spread {
+    /// The standard deviation of one return G = r + γ G′ after taking a in
+    /// code o (over the chain states behind o, weighted by d, the lights'
+    /// flips and the behaviour's own choices).
+    pub sd: Vec<f64>,
+    /// The behaviour's expected tries of a in o per episode, W(o) μ(a | o).
+    pub tries: Vec<f64>,
 }
 
 impl TdQ {
@@ -148,6 +163,20 @@ impl TdQ {
             }
         }
         (at, self.get(code, g) - best)
+    }
+
+    /// Monte Carlo only: the episodes after which the greedy action's lead
+    /// over the runner-up at `code` exceeds twice the standard error of the
+    /// difference of their two means (issue 12's "decided"), if each return
+    /// were an independent sample: 4 (sd_g²/n_g + sd_r²/n_r) / margin², with
+    /// n the tries per episode. Returns within an episode are correlated,
+    /// so this is an optimistic estimate. `None` at a tie or for other learners.
+    pub fn episodes_to_decide(&self, code: usize) -> Option<f64> {
+        let s = self.spread.as_ref()?;
+        let (r, margin) = self.runner_up(code);
+        let g = self.greedy[code] as usize;
+        let var = |a: usize| s.sd[code * A + a].powi(2) / s.tries[code * A + a];
+        (margin > TIE).then(|| 4.0 * (var(g) + var(r)) / (margin * margin))
     }
 }
 
@@ -441,6 +470,7 @@ impl Model {
             ties[o] = set;
             policy[o] = set.trailing_zeros() as u8;
         }
+        let spread = (learner == Learner::MonteCarlo).then(|| self.spread(mus, &d, &q, &weight));
         let Forward { value, visits, .. } = self.forward(&policy);
         TdQ {
             q,
@@ -450,7 +480,65 @@ impl Model {
             value,
             visits,
             sweeps,
+            spread,
         }
+    }
+
+    /// The spread of the Monte-Carlo returns behind `q` (the Monte-Carlo
+    /// fixed point under μ = `mus` with visitation `d`): the second moment
+    /// M(x) = E[G² | x] = Σ_a μ(a | o) [r² + 2γ r E V^μ(x′) + γ² E M(x′)] by
+    /// iteration to 10⁻¹³ on the full chain, then per code and action
+    /// Var G = Σ_x d(x) [r² + 2γ r E V^μ(x′) + γ² E M(x′)] / W(o) − Q(o, a)².
+    fn spread(&self, mus: &[[f64; A]], d: &[f64], q: &[f64], weight: &[f64]) -> Spread {
+        let n = self.n_states();
+        let (mut v, mut m) = (vec![0.0; n], vec![0.0; n]);
+        let (mut gv, mut gm) = (self.buffers(), self.buffers());
+        self.behaviour_value(mus, &mut v, &mut gv);
+        self.backup(&v, &mut gv);
+        let g2 = self.gamma * self.gamma;
+        for _ in 0..MAX_SWEEPS {
+            self.backup(&m, &mut gm);
+            let (mut delta, mut scale) = (0.0f64, 1.0f64);
+            for (x, mx) in m.iter_mut().enumerate() {
+                let mu = &mus[self.code(x)];
+                let mut new = 0.0;
+                for (a, &p) in mu.iter().enumerate() {
+                    if p > 0.0 {
+                        let (r, to, b, _) = self.outcome(x, a);
+                        new += p * (r * r + 2.0 * self.gamma * r * gv[b][to] + g2 * gm[b][to]);
+                    }
+                }
+                delta = delta.max((new - *mx).abs());
+                scale = scale.max(new.abs());
+                *mx = new;
+            }
+            if delta <= CONVERGED * scale {
+                break;
+            }
+        }
+        self.backup(&m, &mut gm);
+        let mut second = vec![0.0; state::N_STATES * A];
+        for (x, &w) in d.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let o = self.code(x);
+            for a in 0..A {
+                let (r, to, b, _) = self.outcome(x, a);
+                second[o * A + a] +=
+                    w * (r * r + 2.0 * self.gamma * r * gv[b][to] + g2 * gm[b][to]);
+            }
+        }
+        let mut sd = vec![0.0; state::N_STATES * A];
+        let mut tries = vec![0.0; state::N_STATES * A];
+        for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
+            for a in 0..A {
+                let i = o * A + a;
+                sd[i] = (second[i] / weight[o] - q[i] * q[i]).max(0.0).sqrt();
+                tries[i] = weight[o] * mus[o][a];
+            }
+        }
+        Spread { sd, tries }
     }
 
     /// Iterate Q → ε-greedy behaviour → visitation → Q from the behaviour

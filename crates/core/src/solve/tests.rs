@@ -575,3 +575,33 @@ fn every_learners_fixed_point_on_the_ring_earns_the_optimum() {
         assert!(close(run.last().value.discounted, geometric(100)));
     }
 }
+
+/// The spread of Monte Carlo's returns on the aliased chain, as ε → 0: after
+/// `F+N` in A the return is 0.9 × 0.9 × 10 = 8.1 for sure (sd → 0); in code B
+/// it is 0.9 × 10 from X and 0 from Y, half the visits each (w_X → ½), so its
+/// sd → 9 √(w_X (1 − w_X)) = 4.5; B's `F+N` is tried ½ + ½ times per episode.
+#[test]
+fn monte_carlos_return_spread_on_the_aliased_chain_is_the_aliass_by_hand() {
+    let m = aliased_chain(true);
+    let (a, b) = (code9(1), code9(2));
+    let f_n = Action::parse("F+N").unwrap().index();
+    let fp = m.td_under_with(
+        Learner::MonteCarlo,
+        &Model::greedy_of(&vec![f_n as u8; state::N_STATES]),
+        1e-9,
+        None,
+    );
+    let sp = fp.spread.as_ref().expect("Monte Carlo reports its spread");
+    let i = |o: usize| o * Action::COUNT + f_n;
+    assert!(sp.sd[i(a)] < 1e-3, "{}", sp.sd[i(a)]);
+    assert!((sp.sd[i(b)] - 4.5).abs() < 1e-3, "{}", sp.sd[i(b)]);
+    assert!((sp.tries[i(b)] - 1.0).abs() < 1e-6, "{}", sp.tries[i(b)]);
+    // A's lead of 0.05: 4 (sd_g²/n_g + sd_r²/n_r) / 0.05² episodes.
+    let (r, margin) = fp.runner_up(a);
+    assert!(close(margin, 0.05), "{margin}");
+    let var = |x: usize| sp.sd[a * Action::COUNT + x].powi(2) / sp.tries[a * Action::COUNT + x];
+    let e = fp.episodes_to_decide(a).unwrap();
+    assert!(e.is_finite() && e > 0.0, "{e}");
+    assert!(close(e, 4.0 * (var(f_n) + var(r)) / 0.0025), "{e}");
+    assert!(m.td_under(&Model::uniform(), 0.1, None).spread.is_none());
+}
