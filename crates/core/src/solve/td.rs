@@ -532,10 +532,10 @@ impl Model {
         let mut sd = vec![0.0; state::N_STATES * A];
         let mut tries = vec![0.0; state::N_STATES * A];
         for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
-            for a in 0..A {
+            for (a, &p) in mus[o].iter().enumerate() {
                 let i = o * A + a;
                 sd[i] = (second[i] / weight[o] - q[i] * q[i]).max(0.0).sqrt();
-                tries[i] = weight[o] * mus[o][a];
+                tries[i] = weight[o] * p;
             }
         }
         Spread { sd, tries }

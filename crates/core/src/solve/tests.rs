@@ -587,7 +587,7 @@ fn monte_carlos_return_spread_on_the_aliased_chain_is_the_aliass_by_hand() {
     let f_n = Action::parse("F+N").unwrap().index();
     let fp = m.td_under_with(
         Learner::MonteCarlo,
-        &Model::greedy_of(&vec![f_n as u8; state::N_STATES]),
+        &Model::greedy_of(&[f_n as u8; state::N_STATES]),
         1e-9,
         None,
     );
