@@ -58,6 +58,26 @@ fn cases() -> Vec<Case> {
             ),
         ));
     }
+    // Map e: cars, pedestrians and the road-user state (symbolic k = 1 under
+    // both critics, a set of two cells, and the visual world from pixels).
+    for critic in ["rules", "traffic"] {
+        out.push(case(
+            &format!("train-e-{critic}"),
+            &format!("train --map e --critic {critic} --episodes 300 --seed 3 --out OUT -q"),
+        ));
+    }
+    out.push(case(
+        "train-e-traffic-k2",
+        "train --map e --critic traffic --set attention_cells=2 --episodes 300 --seed 3 --out OUT -q",
+    ));
+    out.push(case(
+        "train-e-visual",
+        "train --world visual --map e --critic traffic --episodes 20 --steps 30 --set train_images=200 --out OUT -q",
+    ));
+    out.push(case(
+        "road-users",
+        "experiment road-users --seeds 2 --episodes 200 --ks 1,2 --out OUT -q",
+    ));
     for world in ["visual", "visual-bottom-up"] {
         out.push(case(
             &format!("train-{world}"),
