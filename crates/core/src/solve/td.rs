@@ -338,18 +338,7 @@ impl Model {
         if learner == Learner::MonteCarlo {
             sweeps = self.behaviour_value(mus, &mut v, &mut g);
             // One pass of the map below with V^μ in place of the codes' values.
-            self.backup(&v, &mut g);
-            acc.iter_mut().for_each(|s| *s = 0.0);
-            for (x, &w) in d.iter().enumerate() {
-                if w == 0.0 {
-                    continue;
-                }
-                let o = self.code(x);
-                for a in 0..A {
-                    let (_, to, b, _) = self.outcome(x, a);
-                    acc[o * A + a] += w * g[b][to];
-                }
-            }
+            self.next_values(d, &v, &mut g, &mut acc);
             for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
                 for a in 0..A {
                     let i = o * A + a;
@@ -374,18 +363,7 @@ impl Model {
             for (x, vx) in v.iter_mut().enumerate() {
                 *vx = best[self.code(x)];
             }
-            self.backup(&v, &mut g);
-            acc.iter_mut().for_each(|s| *s = 0.0);
-            for (x, &w) in d.iter().enumerate() {
-                if w == 0.0 {
-                    continue;
-                }
-                let o = self.code(x);
-                for a in 0..A {
-                    let (_, to, b, _) = self.outcome(x, a);
-                    acc[o * A + a] += w * g[b][to];
-                }
-            }
+            self.next_values(d, &v, &mut g, &mut acc);
             let (mut delta, mut scale) = (0.0f64, 1.0f64);
             for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
                 for a in 0..A {
@@ -401,6 +379,24 @@ impl Model {
             }
         }
         (q, weight, sweeps)
+    }
+
+    /// `acc[o·A + a]` = Σ_{x of code o} d(x) E[v(x′) | x, a]: the visit-weighted
+    /// expected value after each action, from the chain values `v` (`g` is
+    /// the backup's scratch).
+    fn next_values(&self, d: &[f64], v: &[f64], g: &mut [Vec<f64>], acc: &mut [f64]) {
+        self.backup(v, g);
+        acc.iter_mut().for_each(|s| *s = 0.0);
+        for (x, &w) in d.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let o = self.code(x);
+            for a in 0..A {
+                let (_, to, b, _) = self.outcome(x, a);
+                acc[o * A + a] += w * g[b][to];
+            }
+        }
     }
 
     /// V^μ(x) = Σ_a μ(a | o(x)) [r(x, a) + γ Σ_x′ P(x′ | x, a) V^μ(x′)] on
