@@ -142,6 +142,7 @@ COPIES = {
     ("glance/Drive-v0", {"episode_steps": 15}),
     ("glance/Drive-e-traffic-v0", {"episode_steps": 15}),  # cars and pedestrians
     ("glance/DriveVisual-v0", {**VISUAL, "episode_steps": 8}),
+    ("glance/DriveVisual-e-traffic-v0", {**VISUAL, "episode_steps": 8}),  # rendered road users
 ])
 def test_a_copy_mid_episode_continues_identically(how, env_id, kwargs):
     rng = np.random.default_rng(4)

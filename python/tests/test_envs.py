@@ -24,14 +24,12 @@ def test_the_presets_are_the_papers_four_maps_and_the_city():
 def test_one_id_per_map_and_critic_is_registered_with_its_preset():
     ids = glance_rl.registry_ids()
     assert ids[:2] == ["glance/Drive-v0", "glance/DriveVisual-v0"]
-    # Map e has road users, which the visual world does not draw: its
-    # DriveEnv ids (both critics, over the road-user state) are registered,
-    # no DriveVisual one.
+    # Map e has road users: its ids of both kinds and both critics observe
+    # the road-user state (the visual world renders the cars and pedestrians).
     expected = [f"glance/{kind}-{m}-{c}-v0" for kind in ["Drive", "DriveVisual"]
-                for m in PRESETS for c in ["rules", "traffic"]
-                if m != "e" or kind == "Drive"]
-    assert ids[2:] == expected and len(ids) == 20
-    assert "glance/Drive-e-rules-v0" in ids and "glance/DriveVisual-e-rules-v0" not in ids
+                for m in PRESETS for c in ["rules", "traffic"]]
+    assert ids[2:] == expected and len(ids) == 22
+    assert "glance/Drive-e-rules-v0" in ids and "glance/DriveVisual-e-rules-v0" in ids
     for env_id in ids:
         spec = gym.spec(env_id)
         assert spec.max_episode_steps is None  # no registered TimeLimit
@@ -251,10 +249,11 @@ def test_the_docs_page_holds_each_environments_docstring():
         assert f"`{env_id}`" in page, env_id
 
 
-def test_map_e_refuses_what_the_environments_cannot_perceive():
-    with pytest.raises(ValueError, match="does not render them"):
-        glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20)
-    env = glance_rl.DriveEnv(map="e", critic="traffic")
+def test_the_visual_environment_on_map_e_attends_one_cell_only():
+    for keys in [{"attention_cells": 2}, {"attention": "oracle"}, {"attention_cells": 0}]:
+        with pytest.raises(ValueError, match="the visual environment attends one cell"):
+            glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20, **keys)
+    env = glance_rl.DriveEnv(map="e", critic="traffic", attention_cells=2)
     env.reset(seed=1)
 
 

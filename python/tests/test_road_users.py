@@ -338,3 +338,106 @@ def test_the_text_rendering_draws_the_cars_and_every_attended_cell():
     paper = glance_rl.DriveEnv(map="c", render_mode="ansi")
     paper.reset(seed=1)
     assert not any("c" in line for line in paper.render().splitlines()[:-1])
+
+
+# --- the visual environment on a world with road users ---------------------------------------
+
+#: Scenes the visual environment's classifiers train on in these tests (the
+#: default is 1500; fewer keep the tests quick, and the agreement below is
+#: measured with these).
+VISUAL_TRAIN = 300
+
+
+def visual_and_symbolic_traces(seed, steps, keys=None):
+    """DriveVisualEnv and DriveEnv on map e, the same seed and the same
+    actions (motor forward most of the time, the attention random): per
+    step the two printed states, the two poses, and both collision flags."""
+    keys = {"map": "e", "critic": "traffic", "episode_steps": 100, **(keys or {})}
+    visual = glance_rl.DriveVisualEnv(train_images=VISUAL_TRAIN, **keys)
+    symbolic = glance_rl.DriveEnv(**keys)
+    rng = np.random.default_rng(seed)
+    _, vi = visual.reset(seed=seed)
+    _, si = symbolic.reset(seed=seed)
+    out = [(vi["state"], si["state"], visual.pose(), symbolic.pose(), False, False)]
+    for _ in range(steps):
+        motor = "F" if rng.random() < 0.6 else ["N", "TL", "TR"][int(rng.integers(3))]
+        action = glance_rl.encode_action(motor, LOCATIONS[int(rng.integers(6))]
+                                         if rng.random() < 0.9 else "N")
+        _, vr, _, vt, vi = visual.step(action)
+        _, sr, _, st, si = symbolic.step(action)
+        assert vt == st
+        out.append((vi["state"], si["state"], visual.pose(), symbolic.pose(),
+                    vi["collision"], si["collision"]))
+        if vt:
+            _, vi = visual.reset()
+            _, si = symbolic.reset()
+    return visual, out
+
+
+def test_the_visual_environment_on_map_e_perceives_the_symbolic_road_user_state():
+    # The same world (the same seed, the same actions: the world's stream
+    # does not depend on the perception), seen through pixels: the poses and
+    # collisions are the symbolic environment's on every step, and the
+    # road-user state read from the frame (occupancy per tile, the attended
+    # tile, car / pedestrian / light recognised there) is DriveEnv's on at
+    # least 95% of the steps. The cars and pedestrians are seen, not only
+    # the empty road.
+    visual, trace = visual_and_symbolic_traces(seed=5, steps=800)
+    assert visual.road_users and visual.action_space == gym.spaces.Discrete(28)
+    assert all(vp == sp for _, _, vp, sp, _, _ in trace)
+    assert all(vc == sc for *_, vc, sc in trace)
+    agree = sum(v == s for v, s, *_ in trace) / len(trace)
+    print(f"visual = symbolic road-user state on {agree:.2%} of {len(trace)} steps")
+    assert agree >= 0.95, agree
+    seen = [s for v, s, *_ in trace if v == s]
+    assert sum("4@" in s for s in seen) >= 10, "no car recognised"
+    assert any("5@" in s for s in seen), "no pedestrian recognised"
+    assert any("2@" in s or "3@" in s for s in seen), "no light recognised"
+    for v, _, *_ in trace:
+        assert visual.state_code(visual.state_index(v)) == v
+
+
+def test_the_visual_environment_reports_collisions_and_pays_collision_reward():
+    env = glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=VISUAL_TRAIN,
+                                   collision_reward=-7.0, episode_steps=400)
+    env.reset(seed=3)
+    forward = glance_rl.encode_action("F", "N")
+    rng = np.random.default_rng(0)
+    collisions = 0
+    for _ in range(1000):
+        action = forward if rng.random() < 0.7 else int(rng.integers(28))
+        _, reward, _, truncated, info = env.step(action)
+        if info["collision"]:
+            collisions += 1
+            assert reward == -7.0
+        if truncated:
+            env.reset()
+    assert collisions > 0
+    # The paper's maps report no collision key.
+    paper = glance_rl.DriveVisualEnv(map="c", train_images=20)
+    paper.reset(seed=1)
+    assert "collision" not in paper.step(forward)[4]
+
+
+def test_the_visual_environment_renders_the_cars_as_drive_env_does():
+    keys = {"map": "e", "critic": "traffic"}
+    visual = glance_rl.DriveVisualEnv(render_mode="rgb_array", train_images=VISUAL_TRAIN, **keys)
+    symbolic = glance_rl.DriveEnv(render_mode="rgb_array", **keys)
+    visual.reset(seed=2)
+    symbolic.reset(seed=2)
+    first = visual.render()
+    for a in np.random.default_rng(1).integers(0, 28, size=12):
+        visual.step(int(a))
+        symbolic.step(int(a))
+    frame = visual.render()
+    assert frame.shape == first.shape and not np.array_equal(frame, first)  # the cars moved
+    assert np.array_equal(frame, symbolic.render())
+    text = glance_rl.DriveVisualEnv(render_mode="ansi", train_images=VISUAL_TRAIN, **keys)
+    text.reset(seed=2)
+    assert "c" in "".join(ch for ch in text.render() if ch.isalpha())
+    # The sensor's frame holds the road users too: frames with a car in the
+    # field of view differ from the empty road's colours somewhere.
+    for name in ["glance/DriveVisual-e-traffic-v0", "glance/DriveVisual-e-rules-v0"]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(gym.make(name, render_mode="rgb_array", train_images=60).unwrapped)

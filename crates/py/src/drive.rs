@@ -917,15 +917,10 @@ fn drive_percepts(setup: &Setup) -> PyResult<()> {
     Ok(())
 }
 
-/// The visual environment draws no cars or pedestrians and attends one cell:
-/// a world with road users, or another sight than one cell, is refused.
+/// The visual environment attends one cell (on a world with road users, the
+/// road-user state of k = 1, as `glance train --world visual`): another
+/// sight is refused.
 pub(crate) fn visual_percepts(setup: &Setup) -> PyResult<()> {
-    let map = &setup.config.map;
-    if setup.world.has_road_users() {
-        return Err(PyValueError::new_err(format!(
-            "map {map} has road users (cars, pedestrians): the visual environment does not render them; use DriveEnv, or the command line (glance train --map {map})"
-        )));
-    }
     if setup.config.sight() != Sight::Cells(1) {
         return Err(PyValueError::new_err(
             "the visual environment attends one cell: attention_cells = 1 and attention = \"learned\" only (DriveEnv takes the others on worlds with road users)",

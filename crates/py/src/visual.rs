@@ -2,15 +2,21 @@
 //! `glance/DriveVisual-v0`. Each step renders the six FOV cells, and the
 //! observation is what the bottleneck lets through: the area of interest the
 //! attention selected (pixels) and the GIST of the whole image.
+//!
+//! On a world with road users (cars, pedestrians) the sensor renders them
+//! too, the classifiers learn them, and the perceived state is the road-user
+//! state of one attended cell ([`glance_core::perception::RoadView`], k = 1),
+//! with the sets of one cell as actions ([`SetActions`]: the paper's 28): the
+//! preset `glance train --world visual` runs there ([`glance_core::setup::Preset::VisualRoads`]).
 
 use std::sync::{Arc, Mutex, Weak};
 
-use glance_core::action::{Look, PaperActions};
-use glance_core::env::Env;
+use glance_core::action::{Look, PaperActions, SetActions, Sight};
+use glance_core::env::{Env, Transition};
 use glance_core::perception::visual::{AttentionMode, Classifiers, Visual, VisualParams};
 use glance_core::perception::{Perception, PerceptionState};
 use glance_core::setup::{Rng, STREAM_WORLD, Setup, stream};
-use glance_core::world::Action;
+use glance_core::world::{Action, World, WorldState};
 use glance_vision::recognise::{AttendParams, attend_bottom_up, attend_top_down};
 use glance_vision::rng::mix;
 use glance_vision::saliency::Analysis;
@@ -53,7 +59,83 @@ fn classifiers(vp: &VisualParams, seed: u64) -> PyResult<Arc<Classifiers>> {
     Ok(c)
 }
 
-type VisualEnv<'a> = Env<'a, Visual, PaperActions, Rng>;
+/// The visual environment of a paper map (its 28 actions), or of a world
+/// with road users (the sets of one cell: the same 28 actions, the road-user
+/// states). Boxed: the pipeline's buffers are large.
+enum VisualEnv<'a> {
+    Paper(Box<Env<'a, Visual, PaperActions, Rng>>),
+    Roads(Box<Env<'a, Visual, SetActions, Rng>>),
+}
+
+/// Forward a call to the environment inside, whatever its preset.
+macro_rules! each {
+    ($env:expr, $e:ident => $body:expr) => {
+        match $env {
+            VisualEnv::Paper($e) => $body,
+            VisualEnv::Roads($e) => $body,
+        }
+    };
+}
+
+impl<'a> VisualEnv<'a> {
+    /// The environment of `setup`'s world seen through `perception`, its
+    /// world drawn from `rng`.
+    fn new(setup: &'a Setup, perception: Visual, rng: Rng) -> VisualEnv<'a> {
+        if setup.world.has_road_users() {
+            VisualEnv::Roads(Box::new(Env::new(
+                &setup.world,
+                perception,
+                SetActions::new(Sight::Cells(1)),
+                &setup.critic,
+                rng,
+            )))
+        } else {
+            VisualEnv::Paper(Box::new(Env::new(
+                &setup.world,
+                perception,
+                PaperActions,
+                &setup.critic,
+                rng,
+            )))
+        }
+    }
+
+    fn perception(&self) -> &Visual {
+        each!(self, e => e.perception())
+    }
+
+    fn perception_mut(&mut self) -> &mut Visual {
+        each!(self, e => e.perception_mut())
+    }
+
+    fn restore(&mut self, ws: WorldState, look: Look) -> usize {
+        each!(self, e => e.restore(ws, look))
+    }
+
+    fn reset(&mut self) -> usize {
+        each!(self, e => e.reset())
+    }
+
+    fn step(&mut self, action: usize) -> Transition {
+        each!(self, e => e.step(action))
+    }
+
+    fn state(&self) -> usize {
+        each!(self, e => e.state())
+    }
+
+    fn rng(&self) -> &Rng {
+        each!(self, e => e.rng())
+    }
+
+    fn world(&self) -> &'a World {
+        each!(self, e => e.world())
+    }
+
+    fn world_state(&self) -> &WorldState {
+        each!(self, e => e.world_state())
+    }
+}
 
 self_cell::self_cell!(
     struct Cell {
@@ -100,8 +182,9 @@ pub struct DriveVisual {
     classifier_seed: u64,
 }
 
-/// The visual parameters of an environment.
-fn params(bottom_up: bool, train_images: usize) -> VisualParams {
+/// The visual parameters of an environment (`road_users`: of a world with
+/// road users).
+fn params(bottom_up: bool, train_images: usize, road_users: bool) -> VisualParams {
     VisualParams {
         mode: if bottom_up {
             AttentionMode::BottomUp
@@ -109,6 +192,7 @@ fn params(bottom_up: bool, train_images: usize) -> VisualParams {
             AttentionMode::TopDown
         },
         train_images,
+        road_users,
         ..VisualParams::default()
     }
 }
@@ -124,7 +208,7 @@ impl DriveVisual {
     ) -> PyResult<DriveVisual> {
         let setup = Setup::new(config).map_err(setup_error)?;
         crate::drive::visual_percepts(&setup)?;
-        let vp = params(bottom_up, train_images);
+        let vp = params(bottom_up, train_images, setup.world.has_road_users());
         let classifiers = classifiers(&vp, classifier_seed)?;
         let perception = Visual::new(vp, classifiers.clone(), 0)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -134,7 +218,7 @@ impl DriveVisual {
             None => (stream(setup.config.seed, STREAM_WORLD), 0, Look::NONE),
         };
         let cell = Cell::try_new(setup, |s| -> PyResult<VisualEnv<'_>> {
-            let mut env = Env::new(&s.world, perception, PaperActions, &s.critic, rng);
+            let mut env = VisualEnv::new(s, perception, rng);
             if let Some((lane, saved_before, map_text)) = restore {
                 saved::check(&s.world, map_text, &lane.world)?;
                 env.perception_mut()
@@ -215,6 +299,12 @@ impl DriveVisual {
             periphery: gist::gist(a),
             image: img.to_rgb8(),
         })
+    }
+
+    /// The printed form of state `s` (`1010002`; `1010002@FR` on a world
+    /// with road users).
+    fn format(&self, s: usize) -> String {
+        self.cell.borrow_dependent().perception().format(s)
     }
 
     fn output<'py>(
@@ -374,6 +464,51 @@ impl DriveVisual {
         gist::LEN
     }
 
+    /// Whether the world has road users (cars, pedestrians): then they are
+    /// rendered and the state is the road-user state of one attended cell.
+    #[getter]
+    fn road_users(&self) -> bool {
+        self.cell.borrow_owner().world.has_road_users()
+    }
+
+    /// Number of states (state indices are 0 to `n_states - 1`).
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.cell.borrow_dependent().perception().n_states()
+    }
+
+    /// The printed form of a state index, as `glance train` writes states:
+    /// `1010002` on a paper map, `1010002@FR` on a world with road users.
+    fn state_code(&self, i: &Bound<'_, PyAny>) -> PyResult<String> {
+        let i = args::signed(i, "i")?;
+        let n = self.n_states();
+        match usize::try_from(i) {
+            Ok(s) if s < n => Ok(self.format(s)),
+            _ => Err(PyValueError::new_err(format!(
+                "state {i} is not a state: states are 0 to {}",
+                n - 1
+            ))),
+        }
+    }
+
+    /// The state index of a printed state ([`DriveVisual::state_code`]).
+    fn state_index(&self, code: &str) -> PyResult<usize> {
+        self.cell
+            .borrow_dependent()
+            .perception()
+            .parse(code)
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "{code:?} is not a state of the visual environment: {}",
+                    if self.road_users() {
+                        "six 0/1 occupancy digits (FL FF FR L F R), then 9 (nothing attended) or D@LOC, D one of 9 2 3 (on a building) or 9 4 5 (on a road)"
+                    } else {
+                        "six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
+                    }
+                ))
+            })
+    }
+
     /// Steps per episode.
     #[getter]
     fn episode_steps(&self) -> usize {
@@ -395,13 +530,7 @@ impl DriveVisual {
                 let perception = Visual::new(vp, classifiers, mix(&[seed, STREAM_WORLD]))
                     .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 self.cell.with_dependent_mut(|s, env| {
-                    *env = Env::new(
-                        &s.world,
-                        perception,
-                        PaperActions,
-                        &s.critic,
-                        stream(seed, STREAM_WORLD),
-                    );
+                    *env = VisualEnv::new(s, perception, stream(seed, STREAM_WORLD));
                 });
             }
             let (before, state) = self
@@ -441,10 +570,13 @@ impl DriveVisual {
         let (obs, image) = self.output(py, percept)?;
         let info = PyDict::new(py);
         info.set_item("state_index", t.state)?;
-        info.set_item("state", glance_core::state::format(t.state))?;
+        info.set_item("state", self.format(t.state))?;
         info.set_item("off_road", t.outcome.off_road)?;
         info.set_item("red_light", t.outcome.red_light)?;
         info.set_item("signal_entry", t.outcome.signal_entry)?;
+        if self.road_users() {
+            info.set_item("collision", t.outcome.collision)?;
+        }
         Ok((obs, t.reward, self.steps >= episode_steps, image, info))
     }
 
@@ -468,7 +600,7 @@ impl DriveVisual {
                 "step {}/{}  perceived state {}",
                 self.steps,
                 self.episode_steps(),
-                glance_core::state::format(env.state())
+                self.format(env.state())
             ),
         )
     }

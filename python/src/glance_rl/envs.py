@@ -693,11 +693,16 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
     the six field-of-view cells (96 × 64, with the sensor's noise and
     distractors), and what the attention lets through is the observation
     (docs/visual.md). The state the visual loop perceives (its recogniser can be
-    wrong) is what the critic judges.
+    wrong) is what the critic judges. On a world with road users (map ``e``,
+    or ``cars``/``pedestrian_p`` above 0) the sensor also draws the cars,
+    crossings and pedestrians on the road cells, the recogniser learns car and
+    pedestrian, and the perceived state is the road-user state of one attended
+    cell, as ``glance train --world visual`` learns there (docs/road-users.md).
 
     ## Action Space
 
-    ``Discrete(28)``, as :class:`DriveEnv`'s.
+    ``Discrete(28)``, as :class:`DriveEnv`'s (on a world with road users, its
+    sets of one cell: the same 28).
 
     ## Observation Space
 
@@ -706,7 +711,13 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
     chose at the previous step (zeros when it chose ``N``), ``periphery`` the
     GIST vector of the whole image (every component in [0, 2]; see
     :data:`PERIPHERY_HIGH`). ``info["image"]`` holds the whole image (for
-    those who want to cheat knowingly), ``info["state"]`` the perceived state.
+    those who want to cheat knowingly), ``info["state"]`` the perceived state
+    as :class:`DriveEnv` prints it (``"1010002"``; on a world with road users
+    the road-user state, ``"1010002@FR"``, ``"0001014@F"``) and
+    ``info["state_index"]`` its index (``env.unwrapped.state_code(i)`` and
+    ``state_index(code)`` convert). After a step ``info["off_road"]``,
+    ``info["red_light"]``, ``info["signal_entry"]`` (and, on a world with road
+    users, ``info["collision"]``) say what the move did.
 
     ## Rewards
 
@@ -722,22 +733,23 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
 
     ## Arguments
 
-    The arguments of :class:`DriveEnv`, plus ``bottom_up=False`` (the AOI at
-    the saliency winner instead of the attended cell), ``train_images=1500``
-    (rendered scenes the recogniser and layout reader are trained on when the
-    environment is made; shared by copies in one process) and
-    ``classifier_seed=1``; ``config=`` takes these too.
+    The arguments of :class:`DriveEnv` (one attended cell only:
+    ``attention_cells=1``, ``attention="learned"``), plus ``bottom_up=False``
+    (the AOI at the saliency winner instead of the attended cell),
+    ``train_images=1500`` (rendered scenes the recogniser and layout reader
+    are trained on when the environment is made; shared by copies in one
+    process) and ``classifier_seed=1``; ``config=`` takes these too.
 
     ## Registered ids
 
     ``glance/DriveVisual-v0`` (map c, rule critic) and
-    ``glance/DriveVisual-{map}-{critic}-v0`` for every built-in map and critic
-    but `e` (road users are not rendered).
+    ``glance/DriveVisual-{map}-{critic}-v0`` for every built-in map and
+    critic, map ``e`` included (``glance/DriveVisual-e-traffic-v0``).
 
     ## Version History
 
     * v0: the visual loop (issue #14 bounded the periphery's Box, added the
-      per-map ids, ``config=`` and pickling).
+      per-map ids, ``config=`` and pickling; issue #15 the road users).
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
@@ -794,7 +806,7 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         obs, image, state = self._core.reset(_restart_seed(self, seed, options))
-        info = {"state": _core.state_code(state), "state_index": state}
+        info = {"state": self._core.state_code(state), "state_index": state}
         info["image"] = image
         return obs, info
 
@@ -816,6 +828,20 @@ class DriveVisualEnv(_SpecWithLength, gym.Env[dict[str, Any], np.int64]):
         """The agent's (row, column, heading)."""
         return self._core.pose()
 
+    @property
+    def road_users(self) -> bool:
+        """Whether the world has road users: they are rendered, and the state
+        is the road-user state of one attended cell."""
+        return self._core.road_users
+
+    def state_code(self, index: Any) -> str:
+        """A state index as ``glance train`` prints it (:meth:`DriveEnv.state_code`)."""
+        return self._core.state_code(index)
+
+    def state_index(self, code: str) -> int:
+        """The index of a printed state (:meth:`state_code`)."""
+        return self._core.state_index(code)
+
 
 def _map_names() -> list[str]:
     return [m["name"] for m in _core.maps()]
@@ -825,16 +851,13 @@ def registry_ids() -> list[str]:
     """Every id glance_rl registers: ``glance/Drive-v0`` and
     ``glance/DriveVisual-v0`` (map c, rule critic: the paper's), then
     ``glance/Drive-{map}-{critic}-v0`` and ``glance/DriveVisual-{map}-{critic}-v0``
-    for every built-in map and critic, except ``DriveVisual`` on maps with
-    road users (``e``: the visual world does not draw cars and pedestrians).
-    ``Drive-e-rules-v0`` pays the rules of ``rules/road-users.toml`` over the
-    road-user state."""
+    for every built-in map and critic. On map ``e`` (road users) both observe
+    the road-user state, and its ``rules`` ids pay the rules of
+    ``rules/road-users.toml`` over it."""
     ids = [DRIVE_ID, VISUAL_ID]
     for kind in ("Drive", "DriveVisual"):
         for m in _core.maps():
             for c in CRITICS:
-                if m.get("road_users") and kind == "DriveVisual":
-                    continue
                 ids.append(f"glance/{kind}-{m['name']}-{c}-v0")
     return ids
 
