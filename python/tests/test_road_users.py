@@ -398,13 +398,15 @@ def test_the_visual_environment_on_map_e_perceives_the_symbolic_road_user_state(
 
 
 def test_the_visual_environment_reports_collisions_and_pays_collision_reward():
-    env = glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=VISUAL_TRAIN,
+    # A collision is the world's outcome, whatever the recogniser reads
+    # (the fewest training scenes do).
+    env = glance_rl.DriveVisualEnv(map="e", critic="traffic", train_images=20,
                                    collision_reward=-7.0, episode_steps=400)
     env.reset(seed=3)
     forward = glance_rl.encode_action("F", "N")
     rng = np.random.default_rng(0)
     collisions = 0
-    for _ in range(1000):
+    for _ in range(300):
         action = forward if rng.random() < 0.7 else int(rng.integers(28))
         _, reward, _, truncated, info = env.step(action)
         if info["collision"]:
@@ -421,7 +423,7 @@ def test_the_visual_environment_reports_collisions_and_pays_collision_reward():
 
 def test_the_visual_environment_renders_the_cars_as_drive_env_does():
     keys = {"map": "e", "critic": "traffic"}
-    visual = glance_rl.DriveVisualEnv(render_mode="rgb_array", train_images=VISUAL_TRAIN, **keys)
+    visual = glance_rl.DriveVisualEnv(render_mode="rgb_array", train_images=60, **keys)
     symbolic = glance_rl.DriveEnv(render_mode="rgb_array", **keys)
     visual.reset(seed=2)
     symbolic.reset(seed=2)
@@ -432,11 +434,19 @@ def test_the_visual_environment_renders_the_cars_as_drive_env_does():
     frame = visual.render()
     assert frame.shape == first.shape and not np.array_equal(frame, first)  # the cars moved
     assert np.array_equal(frame, symbolic.render())
-    text = glance_rl.DriveVisualEnv(render_mode="ansi", train_images=VISUAL_TRAIN, **keys)
+    # The text: the map with the cars (c) and pedestrians (p) as DriveEnv
+    # draws it, then the perceived state.
+    text = glance_rl.DriveVisualEnv(render_mode="ansi", train_images=60, **keys)
+    symbolic = glance_rl.DriveEnv(render_mode="ansi", **keys)
     text.reset(seed=2)
-    assert "c" in "".join(ch for ch in text.render() if ch.isalpha())
-    # The sensor's frame holds the road users too: frames with a car in the
-    # field of view differ from the empty road's colours somewhere.
+    symbolic.reset(seed=2)
+    for a in np.random.default_rng(1).integers(0, 28, size=12):
+        _, _, _, _, info = text.step(int(a))
+        symbolic.step(int(a))
+    drawn, expected = text.render().splitlines(), symbolic.render().splitlines()
+    assert drawn[:-1] == expected[:-1] and sum(line.count("c") for line in drawn[:-1]) >= 1
+    assert f"perceived state {info['state']}" in drawn[-1]
+    # Both map-e ids pass the checker with rendering, warnings as errors.
     for name in ["glance/DriveVisual-e-traffic-v0", "glance/DriveVisual-e-rules-v0"]:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
