@@ -52,6 +52,9 @@ pub enum LearnerKind {
     /// Prioritized sweeping: Q-learning plus up to `planning_steps` expected
     /// updates of the pairs whose model-backed error exceeds `sweep_threshold`.
     PrioritizedSweeping,
+    /// Every-visit on-policy Monte-Carlo control: each step's pair moves toward
+    /// the discounted return that followed it, at the end of the episode.
+    MonteCarlo,
 }
 
 impl LearnerKind {
@@ -68,6 +71,9 @@ impl LearnerKind {
     pub const MODEL_BASED: [LearnerKind; 2] =
         [LearnerKind::DynaQ, LearnerKind::PrioritizedSweeping];
 
+    /// The learners that learn from whole episodes (not in the learners experiment's arms).
+    pub const EPISODIC: [LearnerKind; 1] = [LearnerKind::MonteCarlo];
+
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -78,6 +84,7 @@ impl LearnerKind {
             LearnerKind::QLambda => "q-lambda",
             LearnerKind::DynaQ => "dyna-q",
             LearnerKind::PrioritizedSweeping => "prioritized-sweeping",
+            LearnerKind::MonteCarlo => "monte-carlo",
         }
     }
 }
@@ -686,6 +693,7 @@ impl Config {
                 planning_steps: self.planning_steps,
                 threshold: self.sweep_threshold,
             },
+            LearnerKind::MonteCarlo => Method::MonteCarlo,
         }
     }
 

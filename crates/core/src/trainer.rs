@@ -199,6 +199,7 @@ impl<'a, P: Perception, A: ActionSpace> Run<'a, P, A> {
             &mut self.agent_rng,
             &mut (),
         );
+        self.learner.end_episode();
         if let Some(d) = self.learner.divergence() {
             return Err(Diverged {
                 what: format!(

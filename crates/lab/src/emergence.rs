@@ -61,7 +61,7 @@ pub const SEED_TARGET: f64 = 0.9;
 /// The settings `emergence` records: its grid.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
-    /// Learner names (`q-learning`, `double-q`, `q-lambda`, `dyna-q`, `prioritized-sweeping`, …).
+    /// Learner names (`q-learning`, `double-q`, `q-lambda`, `dyna-q`, `prioritized-sweeping`, `monte-carlo`, …).
     pub learners: Vec<String>,
     /// Step sizes: a number is a constant α; `1/n^W` is the per-pair schedule with ω = W.
     pub alphas: Vec<String>,
@@ -236,6 +236,7 @@ fn learner_of(name: &str) -> Result<LearnerKind> {
     let all: Vec<LearnerKind> = LearnerKind::ALL
         .into_iter()
         .chain(LearnerKind::MODEL_BASED)
+        .chain(LearnerKind::EPISODIC)
         .collect();
     all.iter()
         .copied()

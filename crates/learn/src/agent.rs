@@ -1,6 +1,6 @@
 //! Tabular agents: Q-learning (the paper's), SARSA, Expected SARSA, Double
 //! Q-learning, Watkins's Q(λ), and the model-based Dyna-Q and prioritized
-//! sweeping, with the step-size schedules of [`StepSize`] and the decision
+//! sweeping, and every-visit Monte-Carlo control, with the step-size schedules of [`StepSize`] and the decision
 //! statistics of [`PairStats`] and [`Decision`].
 
 use rand::{Rng, RngExt};
@@ -44,6 +44,8 @@ pub struct Agent {
     traces: Vec<(usize, f64)>,
     /// The action already chosen for the next state (SARSA, Q(λ)).
     next: Option<(usize, usize)>,
+    /// Monte Carlo: this episode's steps so far, (s, a, r, s′).
+    episode: Vec<(usize, usize, f64, usize)>,
     /// Baselines: each step one group of actions is drawn uniformly and the
     /// agent chooses within it (something outside the agent decides the rest).
     forced: Option<Vec<Vec<usize>>>,
@@ -76,6 +78,10 @@ pub struct AgentState {
     pub tables: Vec<(Vec<f64>, Vec<u32>)>,
     pub traces: Vec<(usize, f64)>,
     pub next: Option<(usize, usize)>,
+    /// Monte Carlo: the steps of an episode not yet learned from, (s, a, r, s′).
+    /// Empty between the trainer's episodes, where checkpoints are taken.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub episode: Vec<(usize, usize, f64, usize)>,
     pub updates: u64,
     /// [`StepSize::PerPair`]: updates of each pair, real and planned, row-major.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -125,6 +131,7 @@ impl Agent {
             param: params.policy.schedule().value(0, 1),
             traces: Vec::new(),
             next: None,
+            episode: Vec::new(),
             forced: None,
             steps: if omega.is_some() {
                 vec![0; n]
@@ -338,6 +345,7 @@ impl Agent {
             tables,
             traces: self.traces.clone(),
             next: self.next,
+            episode: self.episode.clone(),
             updates: self.updates,
             step_counts: self.steps.clone(),
             moments: self.moments.clone(),
@@ -395,6 +403,21 @@ impl Agent {
         {
             return Err(LearnError::StateValue(
                 "its traces or its next action are out of range".into(),
+            ));
+        }
+        if !st.episode.is_empty() && method != Method::MonteCarlo {
+            return Err(parts(
+                "holds an episode's steps".into(),
+                "learns from each step and keeps none",
+            ));
+        }
+        if st
+            .episode
+            .iter()
+            .any(|&(s, a, r, s2)| s >= ns || a >= na || s2 >= ns || !r.is_finite())
+        {
+            return Err(LearnError::StateValue(
+                "its episode's steps are out of range or not finite".into(),
             ));
         }
         let Some(q) = tables.pop() else {
@@ -535,6 +558,7 @@ impl Agent {
         }
         self.traces = st.traces;
         self.next = st.next;
+        self.episode = st.episode;
         self.updates = st.updates;
         self.steps = st.step_counts;
         // A state from before statistics existed leaves them off: zeros would lie.
@@ -632,6 +656,10 @@ impl Learner for Agent {
         }
         self.traces.clear();
         self.next = None;
+        // A loop that never called end_episode: learn from what it left before starting again.
+        if !self.episode.is_empty() {
+            self.learn_episode();
+        }
     }
 
     #[inline(always)]
@@ -653,6 +681,12 @@ impl Learner for Agent {
             self.count_update(s, a, target, self.squares);
         } else {
             self.learn_other(s, a, r, s_next, rng);
+        }
+    }
+
+    fn end_episode(&mut self) {
+        if !self.episode.is_empty() {
+            self.learn_episode();
         }
     }
 
@@ -688,6 +722,10 @@ impl Agent {
         let here = s * self.q.n_actions() + a;
         let max_before = self.q.max(s);
         let (target, alpha) = match self.params.method {
+            Method::MonteCarlo => {
+                self.episode.push((s, a, r, s_next));
+                return;
+            }
             Method::QLearning | Method::DynaQ { .. } | Method::PrioritizedSweeping { .. } => {
                 let next = match &self.forced {
                     Some(groups) => self.forced_value(s_next, groups),
@@ -772,6 +810,34 @@ impl Agent {
             _ => {}
         }
         self.count_update(s, a, target, squares(alpha));
+    }
+
+    /// Monte Carlo at the end of an episode: the returns of its steps,
+    /// bootstrapped past the time limit with the behaviour's expectation of
+    /// Q(s_T, ·), then one update of each step's pair toward its return, in
+    /// time order (so a pair's per-pair step count and statistics see its
+    /// returns in the order they began).
+    fn learn_episode(&mut self) {
+        let steps = std::mem::take(&mut self.episode);
+        let Some(&(_, _, _, last)) = steps.last() else {
+            return;
+        };
+        let gamma = self.params.gamma;
+        let mut returns = vec![0.0; steps.len()];
+        let mut g = self.expected(last);
+        for (t, &(_, _, r, _)) in steps.iter().enumerate().rev() {
+            g = r + gamma * g;
+            returns[t] = g;
+        }
+        let n = self.q.n_actions();
+        for (&(s, a, _, _), &g) in steps.iter().zip(&returns) {
+            let alpha = self.next_alpha(s * n + a);
+            self.step_toward(s, a, g, alpha);
+            self.count_update(s, a, g, squares(alpha));
+        }
+        // Keep the buffer's capacity for the next episode.
+        self.episode = steps;
+        self.episode.clear();
     }
 
     /// Dyna-Q after the real update of `here`: learn the transition, then
@@ -918,6 +984,7 @@ mod tests {
             Method::ExpectedSarsa,
             Method::DoubleQ,
             Method::QLambda { lambda: 0.9 },
+            Method::MonteCarlo,
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.2));
@@ -1000,6 +1067,7 @@ mod tests {
             Method::DoubleQ,
             Method::QLambda { lambda: 0.8 },
             Method::Sarsa,
+            Method::MonteCarlo,
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.5));
@@ -1014,5 +1082,83 @@ mod tests {
             assert_eq!(restored.state(), agent.state());
             assert!(restored.q() == agent.q());
         }
+    }
+
+    /// A loop 0 → 1 → 2 → 0 with one action, paying 1 on leaving state 2, in
+    /// episodes of three steps from state 0, γ = ½, α = 1/n: the returns are
+    /// hand-computable. Episode 1 (Q = 0, so V(s_T = 0) = 0): G = ¼, ½, 1.
+    /// Episode 2 (V(0) = Q(0) = ¼): G₂ = 1 + ½·¼ = 9/8, G₁ = 9/16, G₀ = 9/32;
+    /// each Q is the mean of its two returns. Nothing moves before an episode ends.
+    #[test]
+    fn monte_carlo_learns_the_mean_bootstrapped_return_at_the_end_of_each_episode() {
+        let params = AgentParams {
+            method: Method::MonteCarlo,
+            step_size: StepSize::PerPair { omega: 1.0 },
+            gamma: 0.5,
+            policy: Policy::EpsilonGreedy(Schedule::Constant(0.1)),
+            track_stats: true,
+            ..AgentParams::default()
+        };
+        let mut agent = Agent::new(&params, 3, 1).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut episode = |agent: &mut Agent| {
+            agent.begin_episode(0, 2);
+            for s in 0..3 {
+                let a = agent.act(s, &mut rng);
+                agent.learn(s, a, if s == 2 { 1.0 } else { 0.0 }, (s + 1) % 3, &mut rng);
+                assert_eq!(agent.updates, 0, "Monte Carlo waits for the episode's end");
+            }
+            let before = agent.q().clone();
+            agent.end_episode();
+            before
+        };
+        let first = episode(&mut agent);
+        assert_eq!(first.values(), &[0.0; 3]);
+        assert_eq!(agent.q().values(), &[0.25, 0.5, 1.0]);
+        agent.updates = 0;
+        episode(&mut agent);
+        assert_eq!(
+            agent.q().values(),
+            &[(0.25 + 0.28125) / 2.0, (0.5 + 0.5625) / 2.0, (1.0 + 1.125) / 2.0]
+        );
+        // Returns 1 and 9/8: sd = (1/8)/√2, Σw² = ½, se = 1/16.
+        let st = agent.pair_stats(2, 0).unwrap();
+        assert_eq!((st.n, st.sum_w2), (2, 0.5));
+        assert!((st.se - 0.0625).abs() < 1e-15, "{st:?}");
+        // An agent of another method refuses an episode's steps.
+        let mut state = agent.state();
+        state.episode = vec![(0, 0, 0.0, 1)];
+        let q = Agent::new(
+            &AgentParams {
+                method: Method::QLearning,
+                ..params
+            },
+            3,
+            1,
+        )
+        .unwrap();
+        let err = q.restore(state).unwrap_err().to_string();
+        assert!(err.contains("holds an episode's steps"), "{err}");
+    }
+
+    /// Halfway through an episode the steps are part of the state: a restored
+    /// agent ends the episode with the same table.
+    #[test]
+    fn monte_carlo_keeps_an_unfinished_episode_across_restore() {
+        let policy = Policy::EpsilonGreedy(Schedule::Constant(0.5));
+        let mut agent = make(Method::MonteCarlo, 3, 2, 0.3, policy);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        agent.begin_episode(0, 1);
+        for i in 0..7 {
+            let a = agent.act(i % 3, &mut rng);
+            agent.learn(i % 3, a, a as f64, (i + 1) % 3, &mut rng);
+        }
+        let st = agent.state();
+        assert_eq!(st.episode.len(), 7);
+        let mut restored = Agent::new(agent.params(), 3, 2).unwrap().restore(st).unwrap();
+        agent.end_episode();
+        restored.end_episode();
+        assert!(agent.q() == restored.q() && agent.state() == restored.state());
+        assert!(agent.state().episode.is_empty() && agent.q().max(0) > 0.0);
     }
 }

@@ -66,7 +66,7 @@ use rand::Rng;
 /// A learner of action values over discrete states and actions.
 ///
 /// The episode loop calls [`Learner::begin_episode`] once per episode, then for
-/// every step [`Learner::act`] and [`Learner::learn`].
+/// every step [`Learner::act`] and [`Learner::learn`], then [`Learner::end_episode`].
 pub trait Learner {
     /// Called at the start of episode `episode` of `episodes` (for schedules).
     fn begin_episode(&mut self, episode: usize, episodes: usize);
@@ -76,6 +76,9 @@ pub trait Learner {
     /// next action here, with `rng`, and [`Learner::act`] returns it;
     /// model-based methods plan here, with `rng`.
     fn learn<R: Rng>(&mut self, s: usize, a: usize, r: f64, s_next: usize, rng: &mut R);
+    /// Called after the last step of an episode. Methods that learn from whole
+    /// episodes ([`Method::MonteCarlo`]) update here; the others do nothing.
+    fn end_episode(&mut self) {}
     /// The greedy action in `s` (evaluation): ties toward the lowest index.
     /// Agents that do not choose every part of their action draw the rest with `rng`.
     fn greedy<R: Rng>(&self, s: usize, _rng: &mut R) -> usize {

@@ -48,6 +48,16 @@ pub enum Method {
         /// Priority threshold θ ≥ 0: pairs with |B − Q| ≤ θ are not queued.
         threshold: f64,
     },
+    /// Every-visit on-policy Monte-Carlo control: nothing is learned during an
+    /// episode; at its end ([`crate::Learner::end_episode`]) every step's pair
+    /// moves toward the discounted return that followed it,
+    /// Gₜ = rₜ + γ rₜ₊₁ + … + γ^(T−1−t) r_T−1 + γ^(T−t) V(s_T), in time order,
+    /// with the configured step size (per-pair ω = 1 makes Q(s, a) the running
+    /// mean of its returns). The time limit is not a terminal state, so the
+    /// return past it is bootstrapped with V(s_T) = the behaviour's expectation
+    /// of Q(s_T, ·) (the convention of the trainer and of the exact solver's
+    /// Monte-Carlo fixed point); the behaviour is the configured policy in Q.
+    MonteCarlo,
 }
 
 impl Method {

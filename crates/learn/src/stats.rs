@@ -55,7 +55,8 @@ pub(crate) fn squares(alpha: f64) -> (f64, f64) {
 /// (Q-learning, Dyna-Q's and prioritized sweeping's real step: r + γ maxₐ′ Q(s′, a′);
 /// SARSA: r + γ Q(s′, a′) with the next action; Expected SARSA: the policy's
 /// expectation; Double Q: the target of the table updated; Q(λ): r + γ maxₐ′ Q(s′, a′),
-/// though its traces move the pair by later errors too). For Double Q the se
+/// though its traces move the pair by later errors too; Monte Carlo: the
+/// return that followed the step, bootstrapped past the time limit). For Double Q the se
 /// is √2 too large at most: each table is a weighted sum of about half the
 /// targets, and the table read is their mean.
 #[derive(Clone, Copy, Debug, PartialEq)]
