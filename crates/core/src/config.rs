@@ -238,7 +238,8 @@ pub struct Config {
     /// with crossing cells.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pedestrian_p: Option<f64>,
-    /// `q-learning` (the paper's), `sarsa`, `expected-sarsa`, `double-q` or `q-lambda`.
+    /// `q-learning` (the paper's), `sarsa`, `expected-sarsa`, `double-q`, `q-lambda`,
+    /// `dyna-q`, `prioritized-sweeping` or `monte-carlo` (every-visit, learns at each episode's end).
     pub learner: LearnerKind,
     /// Trace decay λ of `q-lambda`, in [0, 1].
     pub lambda: f64,

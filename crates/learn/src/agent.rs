@@ -1119,7 +1119,11 @@ mod tests {
         episode(&mut agent);
         assert_eq!(
             agent.q().values(),
-            &[(0.25 + 0.28125) / 2.0, (0.5 + 0.5625) / 2.0, (1.0 + 1.125) / 2.0]
+            &[
+                (0.25 + 0.28125) / 2.0,
+                (0.5 + 0.5625) / 2.0,
+                (1.0 + 1.125) / 2.0
+            ]
         );
         // Returns 1 and 9/8: sd = (1/8)/√2, Σw² = ½, se = 1/16.
         let st = agent.pair_stats(2, 0).unwrap();
@@ -1155,7 +1159,10 @@ mod tests {
         }
         let st = agent.state();
         assert_eq!(st.episode.len(), 7);
-        let mut restored = Agent::new(agent.params(), 3, 2).unwrap().restore(st).unwrap();
+        let mut restored = Agent::new(agent.params(), 3, 2)
+            .unwrap()
+            .restore(st)
+            .unwrap();
         agent.end_episode();
         restored.end_episode();
         assert!(agent.q() == restored.q() && agent.state() == restored.state());
