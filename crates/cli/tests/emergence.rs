@@ -208,9 +208,9 @@ fn emergence_refuses_bad_axes_naming_the_flag() {
     };
     let e = run(&["--alphas", "0.1,2"]);
     assert!(e.contains("--alphas: `2` is not a step size"), "{e}");
-    let e = run(&["--learners", "q-learning,monte-carlo"]);
+    let e = run(&["--learners", "q-learning,td-zero"]);
     assert!(
-        e.contains("--learners: unknown learner `monte-carlo`"),
+        e.contains("--learners: unknown learner `td-zero`") && e.contains("monte-carlo"),
         "{e}"
     );
     let e = run(&["--episodes", "0"]);
