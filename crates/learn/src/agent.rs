@@ -1168,4 +1168,63 @@ mod tests {
         assert!(agent.q() == restored.q() && agent.state() == restored.state());
         assert!(agent.state().episode.is_empty() && agent.q().max(0) > 0.0);
     }
+
+    /// An aliased case: from observation 0, action 0 leads to hidden state
+    /// x₁ and action 1 (paying 0.05) to x₂, both seen as observation 1; there
+    /// action 0 pays 1 in x₁ and action 1 pays 0.6 in x₂, then the episode
+    /// ends (observation 2, never acted in). Q-learning's targets at
+    /// observation 0 both bootstrap on maxₐ Q(1, a), so its fixed point prefers
+    /// action 1 by the 0.05; Monte Carlo averages the returns that really
+    /// followed. Under uniform exploration that is γ·½·1 = 0.45 against
+    /// 0.05 + γ·½·0.6 = 0.32, and the fixed point iterated from there is
+    /// action 0 then 0, the best memoryless policy (return 0.9 against 0.59).
+    /// (Action 1 then 1 is a Monte-Carlo fixed point too, self-consistent under
+    /// its own ε-greedy behaviour: from a start that locks into it, such as
+    /// ε = 0.1 from the first episode, Monte Carlo stays there. So ε starts at 1.)
+    #[test]
+    fn on_an_aliased_state_monte_carlo_prefers_what_its_fixed_point_prefers() {
+        let greedy_after = |method, seed| {
+            let params = AgentParams {
+                method,
+                step_size: StepSize::PerPair { omega: 1.0 },
+                gamma: 0.9,
+                policy: Policy::EpsilonGreedy(Schedule::Linear {
+                    start: 1.0,
+                    end: 0.1,
+                    fraction: 0.2,
+                }),
+                ..AgentParams::default()
+            };
+            let mut agent = Agent::new(&params, 3, 2).unwrap();
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            for ep in 0..3000 {
+                agent.begin_episode(ep, 3000);
+                let a = agent.act(0, &mut rng);
+                agent.learn(0, a, if a == 1 { 0.05 } else { 0.0 }, 1, &mut rng);
+                let b = agent.act(1, &mut rng);
+                let r = match (a, b) {
+                    (0, 0) => 1.0,
+                    (1, 1) => 0.6,
+                    _ => 0.0,
+                };
+                agent.learn(1, b, r, 2, &mut rng);
+                agent.end_episode();
+            }
+            (
+                agent.q().greedy(0),
+                agent.q().greedy(1),
+                agent.q().row(0).to_vec(),
+            )
+        };
+        for seed in 1..=20 {
+            let (mc0, mc1, row) = greedy_after(Method::MonteCarlo, seed);
+            assert_eq!((mc0, mc1), (0, 0), "Monte Carlo, seed {seed}: {row:?}");
+            assert!(
+                row[0] - row[1] > 0.5,
+                "Monte Carlo's margin, seed {seed}: {row:?}"
+            );
+            let (q0, _, row) = greedy_after(Method::QLearning, seed);
+            assert_eq!(q0, 1, "Q-learning, seed {seed}: {row:?}");
+        }
+    }
 }
