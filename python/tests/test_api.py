@@ -181,8 +181,12 @@ def test_ctrl_c_stops_a_long_training_run():
     assert child.stdout.readline().strip() == "started"
     time.sleep(0.5)
     child.send_signal(signal.SIGINT)
+    # It stops in a few hundredths of a second here; a lost signal would run
+    # 10**7 episodes (hours). The generous bound is for a loaded machine: the
+    # 30 s of before timed out once on a fresh clone while another process
+    # wrote gigabytes to the same disk (the traceback reads source files).
     try:
-        _, err = child.communicate(timeout=30)
+        _, err = child.communicate(timeout=120)
     finally:
         child.kill()
     assert child.returncode != 0 and "KeyboardInterrupt" in err, err
