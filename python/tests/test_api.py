@@ -176,17 +176,19 @@ def test_ctrl_c_stops_a_long_training_run():
 
     child = subprocess.Popen(
         [sys.executable, "-c",
+         # A process started in the background by a shell without job
+         # control inherits SIGINT ignored, and Python then keeps it ignored:
+         # the child takes the handler an interactive session has.
+         "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
          "import glance_rl, sys; print('started', flush=True); glance_rl.train({'episodes': 10**7})"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert child.stdout.readline().strip() == "started"
     time.sleep(0.5)
     child.send_signal(signal.SIGINT)
-    # It stops in a few hundredths of a second here; a lost signal would run
-    # 10**7 episodes (hours). The generous bound is for a loaded machine: the
-    # 30 s of before timed out once on a fresh clone while another process
-    # wrote gigabytes to the same disk (the traceback reads source files).
+    # It stops in a few hundredths of a second; a lost signal would run
+    # 10**7 episodes (hours).
     try:
-        _, err = child.communicate(timeout=120)
+        _, err = child.communicate(timeout=30)
     finally:
         child.kill()
     assert child.returncode != 0 and "KeyboardInterrupt" in err, err
