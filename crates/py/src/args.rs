@@ -128,3 +128,32 @@ pub fn real(v: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     v.extract::<f64>()
         .map_err(|_| PyTypeError::new_err(format!("{name} = {v}: give a number")))
 }
+
+/// What a paper state looks like, for the message of a code that is not one.
+pub const PAPER_STATE: &str =
+    "six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3";
+/// What a road-user state looks like, for the same message.
+pub const ROAD_STATE: &str = "six 0/1 occupancy digits (FL FF FR L F R), then 9 (nothing attended) or D@LOC per attended cell, D one of 9 2 3 (on a building) or 9 4 5 (on a road)";
+
+/// The state index `i` (the parameter `i`) of `n` states, in its printed
+/// form by `format`, or the `ValueError` giving the range.
+pub fn state_code(
+    i: &Bound<'_, PyAny>,
+    n: usize,
+    format: impl FnOnce(usize) -> String,
+) -> PyResult<String> {
+    let i = signed(i, "i")?;
+    match usize::try_from(i) {
+        Ok(s) if s < n => Ok(format(s)),
+        _ => Err(PyValueError::new_err(format!(
+            "state {i} is not a state: states are 0 to {}",
+            n - 1
+        ))),
+    }
+}
+
+/// The index `parsed` of the printed state `code`, or the `ValueError`
+/// saying what a state of `whose` (`""` or `" of …"`) looks like (`form`).
+pub fn state_index(code: &str, parsed: Option<usize>, whose: &str, form: &str) -> PyResult<usize> {
+    parsed.ok_or_else(|| PyValueError::new_err(format!("{code:?} is not a state{whose}: {form}")))
+}

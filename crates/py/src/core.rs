@@ -80,24 +80,18 @@ fn encode_action(motor: &str, attention: &str) -> PyResult<usize> {
 /// The seven-digit code of a state index, as the paper prints it (`1010002`).
 #[pyfunction]
 fn state_code(i: &Bound<'_, PyAny>) -> PyResult<String> {
-    let i = crate::args::signed(i, "i")?;
-    match usize::try_from(i) {
-        Ok(s) if s < glance_core::state::N_STATES => Ok(glance_core::state::format(s)),
-        _ => Err(PyValueError::new_err(format!(
-            "state {i} is not a state: states are 0 to {}",
-            glance_core::state::N_STATES - 1
-        ))),
-    }
+    crate::args::state_code(i, glance_core::state::N_STATES, glance_core::state::format)
 }
 
 /// The state index of a seven-digit code.
 #[pyfunction]
 fn state_index(code: &str) -> PyResult<usize> {
-    glance_core::state::parse(code).ok_or_else(|| {
-        PyValueError::new_err(format!(
-            "{code:?} is not a state: six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
-        ))
-    })
+    crate::args::state_index(
+        code,
+        glance_core::state::parse(code),
+        "",
+        crate::args::PAPER_STATE,
+    )
 }
 
 /// The built-in maps: name, description, size, light timing, whether it has

@@ -605,33 +605,19 @@ impl Drive {
     /// (`policy.csv`, rules files): `1010002` on a paper map, `1010002@FR` on a
     /// world with road users.
     fn state_code(&self, i: &Bound<'_, PyAny>) -> PyResult<String> {
-        let i = args::signed(i, "i")?;
         let setup = self.cell.borrow_owner();
-        match usize::try_from(i) {
-            Ok(s) if s < setup.n_states() => Ok(setup.format_state(s)),
-            _ => Err(PyValueError::new_err(format!(
-                "state {i} is not a state: states are 0 to {}",
-                setup.n_states() - 1
-            ))),
-        }
+        args::state_code(i, setup.n_states(), |s| setup.format_state(s))
     }
 
     /// The state index of a printed state ([`Drive::state_code`]).
     fn state_index(&self, code: &str) -> PyResult<usize> {
-        self.cell
-            .borrow_owner()
-            .parse_state(code)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "{code:?} is not a state of {}: {}",
-                    self.what,
-                    if self.road_users() {
-                        "six 0/1 occupancy digits (FL FF FR L F R), then 9 (nothing attended) or D@LOC per attended cell, D one of 9 2 3 (on a building) or 9 4 5 (on a road)"
-                    } else {
-                        "six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
-                    }
-                ))
-            })
+        let form = if self.road_users() {
+            args::ROAD_STATE
+        } else {
+            args::PAPER_STATE
+        };
+        let parsed = self.cell.borrow_owner().parse_state(code);
+        args::state_index(code, parsed, &format!(" of {}", self.what), form)
     }
 
     /// The name of action `a`: `F+FR` (motor, then the attended cells, `N`

@@ -480,33 +480,18 @@ impl DriveVisual {
     /// The printed form of a state index, as `glance train` writes states:
     /// `1010002` on a paper map, `1010002@FR` on a world with road users.
     fn state_code(&self, i: &Bound<'_, PyAny>) -> PyResult<String> {
-        let i = args::signed(i, "i")?;
-        let n = self.n_states();
-        match usize::try_from(i) {
-            Ok(s) if s < n => Ok(self.format(s)),
-            _ => Err(PyValueError::new_err(format!(
-                "state {i} is not a state: states are 0 to {}",
-                n - 1
-            ))),
-        }
+        args::state_code(i, self.n_states(), |s| self.format(s))
     }
 
     /// The state index of a printed state ([`DriveVisual::state_code`]).
     fn state_index(&self, code: &str) -> PyResult<usize> {
-        self.cell
-            .borrow_dependent()
-            .perception()
-            .parse(code)
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "{code:?} is not a state of the visual environment: {}",
-                    if self.road_users() {
-                        "six 0/1 occupancy digits (FL FF FR L F R), then 9 (nothing attended) or D@LOC, D one of 9 2 3 (on a building) or 9 4 5 (on a road)"
-                    } else {
-                        "six 0/1 occupancy digits (FL FF FR L F R) and a sign digit 9, 2 or 3"
-                    }
-                ))
-            })
+        let form = if self.road_users() {
+            args::ROAD_STATE
+        } else {
+            args::PAPER_STATE
+        };
+        let parsed = self.cell.borrow_dependent().perception().parse(code);
+        args::state_index(code, parsed, " of the visual environment", form)
     }
 
     /// Steps per episode.

@@ -313,15 +313,7 @@ impl Model {
         }
         // The expected reward part is fixed: R̄(o, a) = Σ d(x) r(x, a) / W(o).
         let mut rbar = vec![0.0; state::N_STATES * A];
-        for (x, &w) in d.iter().enumerate() {
-            if w == 0.0 {
-                continue;
-            }
-            let o = self.code(x);
-            for a in 0..A {
-                rbar[o * A + a] += w * self.outcome(x, a).0;
-            }
-        }
+        self.visit_sums(d, &mut rbar, |x, a| self.outcome(x, a).0);
         let mut q: Vec<f64> = warm.to_vec();
         for o in 0..state::N_STATES {
             let row = &mut q[o * A..][..A];
@@ -386,6 +378,15 @@ impl Model {
     /// the backup's scratch).
     fn next_values(&self, d: &[f64], v: &[f64], g: &mut [Vec<f64>], acc: &mut [f64]) {
         self.backup(v, g);
+        self.visit_sums(d, acc, |x, a| {
+            let (_, to, b, _) = self.outcome(x, a);
+            g[b][to]
+        });
+    }
+
+    /// `acc[o·A + a]` = Σ_{x of code o} d(x) f(x, a), over the chain states
+    /// the visitation `d` reaches, in chain order (`acc` is overwritten).
+    fn visit_sums(&self, d: &[f64], acc: &mut [f64], f: impl Fn(usize, usize) -> f64) {
         acc.iter_mut().for_each(|s| *s = 0.0);
         for (x, &w) in d.iter().enumerate() {
             if w == 0.0 {
@@ -393,8 +394,7 @@ impl Model {
             }
             let o = self.code(x);
             for a in 0..A {
-                let (_, to, b, _) = self.outcome(x, a);
-                acc[o * A + a] += w * g[b][to];
+                acc[o * A + a] += w * f(x, a);
             }
         }
     }
@@ -514,17 +514,10 @@ impl Model {
         }
         self.backup(&m, &mut gm);
         let mut second = vec![0.0; state::N_STATES * A];
-        for (x, &w) in d.iter().enumerate() {
-            if w == 0.0 {
-                continue;
-            }
-            let o = self.code(x);
-            for a in 0..A {
-                let (r, to, b, _) = self.outcome(x, a);
-                second[o * A + a] +=
-                    w * (r * r + 2.0 * self.gamma * r * gv[b][to] + g2 * gm[b][to]);
-            }
-        }
+        self.visit_sums(d, &mut second, |x, a| {
+            let (r, to, b, _) = self.outcome(x, a);
+            r * r + 2.0 * self.gamma * r * gv[b][to] + g2 * gm[b][to]
+        });
         let mut sd = vec![0.0; state::N_STATES * A];
         let mut tries = vec![0.0; state::N_STATES * A];
         for o in (0..state::N_STATES).filter(|&o| weight[o] > 0.0) {
