@@ -67,3 +67,68 @@ fn table2_is_recovered_under_both_critics_on_nine_of_ten_seeds() {
         traffic.check
     );
 }
+
+/// Issue 12, item 6: `configs/anticipation.toml` on map `c`, seeds 1–10, with
+/// the file's own learner, step size and budget, through the emergence
+/// experiment's checks: on ≥ 9 of 10 seeds every Table 2 state takes the exact
+/// solver's best memoryless action and is decided, no red light is run in
+/// evaluation, and the greedy policy's exact value is ≥ 95% of the solver's
+/// memoryless value; rule 1's anticipatory look (`0001019 → F+FR`) on every seed.
+#[test]
+fn the_anticipation_configuration_meets_item_6_on_map_c() {
+    use glance_core::config::AlphaSchedule;
+    use glance_lab::emergence::{self, Settings};
+
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/anticipation.toml");
+    let mut base = Config::from_file_over(&path, &emergence::defaults()).unwrap();
+    base.map = "c".into();
+    assert_eq!(base.critic.name(), "traffic");
+    assert_eq!(
+        (base.gamma, base.episodes, base.episode_steps),
+        (0.9, 2000, 100)
+    );
+    let alpha = match base.alpha_schedule {
+        AlphaSchedule::PerPair => format!("1/n^{}", base.omega),
+        AlphaSchedule::Constant => base.alpha.to_string(),
+        other => panic!("a schedule the grid names by a number or 1/n^W: {other:?}"),
+    };
+    let settings = Settings {
+        learners: vec![base.learner.name().to_string()],
+        alphas: vec![alpha],
+        episodes: vec![base.episodes],
+        ..Settings::default()
+    };
+    let plan = settings.plan(&base).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let options = Options {
+        base,
+        seeds: 10,
+        jobs: None,
+        out: dir.path().to_path_buf(),
+        resume: false,
+    };
+    let e = match emergence::emergence(options, plan, &AtomicBool::new(false), &|_| {}).unwrap() {
+        Ended::Done(e) => e,
+        Ended::Interrupted { .. } => panic!("nothing asked it to stop"),
+    };
+    let cell = &e.cells[0];
+    let per_seed: Vec<String> = e
+        .rows
+        .iter()
+        .map(|r| {
+            format!(
+                "seed {}: solved {} no red {} value {:.4}",
+                r.seed,
+                r.all_rules_solved(),
+                r.no_red(),
+                r.fraction_of_memoryless
+            )
+        })
+        .collect();
+    assert!(cell.meets_target(), "{cell:?}\n{}", per_seed.join("\n"));
+    assert_eq!(
+        cell.rules[0][1], 1.0,
+        "rule 1's look on every seed: {cell:?}"
+    );
+}

@@ -55,6 +55,14 @@ pub enum LearnerKind {
     /// Every-visit on-policy Monte-Carlo control: each step's pair moves toward
     /// the discounted return that followed it, at the end of the episode.
     MonteCarlo,
+    /// Asymmetric learning: a critic over the world's full state, which the
+    /// agent does not perceive, gives every step's target; the agent's own
+    /// table, which it acts on, averages those targets (a privileged critic).
+    Asymmetric,
+    /// `asymmetric`, and every step it also learns from the looks it did not
+    /// take: what each other look with the same motor would have shown and
+    /// cost in the same step (the simulator knows it; the agent never acts on it).
+    AsymmetricLooks,
 }
 
 impl LearnerKind {
@@ -74,6 +82,11 @@ impl LearnerKind {
     /// The learners that learn from whole episodes (not in the learners experiment's arms).
     pub const EPISODIC: [LearnerKind; 1] = [LearnerKind::MonteCarlo];
 
+    /// The learners whose critic sees the world's hidden state while training
+    /// (not in the learners experiment's arms: they are told more than the agent sees).
+    pub const PRIVILEGED: [LearnerKind; 2] =
+        [LearnerKind::Asymmetric, LearnerKind::AsymmetricLooks];
+
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -85,6 +98,8 @@ impl LearnerKind {
             LearnerKind::DynaQ => "dyna-q",
             LearnerKind::PrioritizedSweeping => "prioritized-sweeping",
             LearnerKind::MonteCarlo => "monte-carlo",
+            LearnerKind::Asymmetric => "asymmetric",
+            LearnerKind::AsymmetricLooks => "asymmetric-looks",
         }
     }
 }
@@ -239,7 +254,11 @@ pub struct Config {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pedestrian_p: Option<f64>,
     /// `q-learning` (the paper's), `sarsa`, `expected-sarsa`, `double-q`, `q-lambda`,
-    /// `dyna-q`, `prioritized-sweeping` or `monte-carlo` (every-visit, learns at each episode's end).
+    /// `dyna-q`, `prioritized-sweeping`, `monte-carlo` (every-visit, learns at
+    /// each episode's end), `asymmetric` (a critic over the world's hidden
+    /// state gives the targets; the agent acts on its own table) or
+    /// `asymmetric-looks` (`asymmetric`, also learning from the looks it did
+    /// not take; symbolic perception only).
     pub learner: LearnerKind,
     /// Trace decay λ of `q-lambda`, in [0, 1].
     pub lambda: f64,
@@ -278,6 +297,12 @@ pub struct Config {
     pub planning_steps: u32,
     /// `prioritized-sweeping`: the smallest model-backed error that queues a pair, ≥ 0.
     pub sweep_threshold: f64,
+    /// `asymmetric` and `asymmetric-looks`: the critic reads the phases of
+    /// the signalised intersections within this many cells of the agent
+    /// (Manhattan distance); unset: of every one (exact, but a city's many
+    /// lights make more world states than a run can visit).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hidden_radius: Option<u32>,
     /// Keep, per state and action, the mean and variance of the TD targets,
     /// so that the read-out can say whether a greedy choice is decided or noise
     /// (model-based learners can always say). Costs about 5% of the loop's speed.
@@ -351,6 +376,7 @@ impl Default for Config {
             omega: 0.8,
             planning_steps: 10,
             sweep_threshold: 1e-4,
+            hidden_radius: None,
             decision_stats: false,
             gamma: 0.9,
             policy: PolicyKind::EpsilonGreedy,
@@ -695,6 +721,12 @@ impl Config {
                 threshold: self.sweep_threshold,
             },
             LearnerKind::MonteCarlo => Method::MonteCarlo,
+            LearnerKind::Asymmetric => Method::Asymmetric {
+                counterfactual_looks: false,
+            },
+            LearnerKind::AsymmetricLooks => Method::Asymmetric {
+                counterfactual_looks: true,
+            },
         }
     }
 

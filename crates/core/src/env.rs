@@ -108,6 +108,13 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
         &mut self.ws
     }
 
+    /// The world's dynamic state as one number ([`World::hidden_key`]), for
+    /// learners with a critic over what the agent does not perceive.
+    #[inline]
+    pub fn hidden_key(&self) -> u64 {
+        self.world.hidden_key(&self.ws)
+    }
+
     /// The compiled world.
     pub fn world(&self) -> &'a World {
         self.world
@@ -161,6 +168,20 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     }
 }
 
+impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
+    /// What action `a` would have brought in the step just taken from state
+    /// `s`, whose move did `outcome`: its reward and the state it would have
+    /// perceived, for an action with the step's motor and another look (the
+    /// world moved as it did, since a look does not move it). Nothing changes.
+    /// For stateless perceptions only (symbolic, signs): a stateful one would
+    /// be advanced by the extra percept.
+    pub fn counterfactual(&mut self, s: usize, a: usize, outcome: StepOutcome) -> (f64, usize) {
+        let (_, look) = self.actions.decode(a);
+        let next = self.perception.perceive(self.world, &self.ws, look);
+        (self.payoff.reward(s, a, outcome), next)
+    }
+}
+
 /// Whether the agent learns or is evaluated greedily.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -186,7 +207,9 @@ impl Observer for () {}
 /// Run one episode of `steps` steps: reset `env`, then at every step the
 /// learner picks aₜ from sₜ ([`Learner::act`], or the greedy action when
 /// evaluating), [`Env::step`] runs the world, perception and critic, and the
-/// learner updates Q(sₜ, aₜ) from rₜ and sₜ₊₁ ([`Learner::learn`]).
+/// learner updates Q(sₜ, aₜ) from rₜ and sₜ₊₁ ([`Learner::learn`]). A learner
+/// that [`Learner::wants_hidden`] is told the world's hidden state
+/// ([`Env::hidden_key`]) after the reset and after every step, before it learns.
 ///
 /// The loop sees states only as numbers from the environment's perception, so
 /// a visual pipeline plugs in without changing it. `observer` sees every step.
@@ -208,6 +231,11 @@ where
 {
     let mut m = EpisodeMetrics::default();
     let mut s = env.reset();
+    let hidden = mode == Mode::Learn && learner.wants_hidden();
+    let counterfactual = hidden && learner.wants_counterfactuals();
+    if hidden {
+        learner.see_hidden(env.hidden_key());
+    }
     observer.start(env.world_state(), s);
     for _ in 0..steps {
         let a = match mode {
@@ -216,7 +244,18 @@ where
         };
         let t = env.step(a);
         if mode == Mode::Learn {
+            if hidden {
+                learner.see_hidden(env.hidden_key());
+            }
             learner.learn(s, a, t.reward, t.state, agent_rng);
+            if counterfactual {
+                for b in 0..env.actions.n_actions() {
+                    if b != a && env.actions.decode(b).0 == t.motor {
+                        let (r, next) = env.counterfactual(s, b, t.outcome);
+                        learner.learn_counterfactual(s, b, r, next);
+                    }
+                }
+            }
         }
         m.total_reward += t.reward;
         m.steps += 1;

@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::action::{ActionSpace, Look, PaperActions, SetActions, Sight};
-use crate::config::{Config, ConfigError, CriticKind, PerceptionKind};
+use crate::config::{Config, ConfigError, CriticKind, LearnerKind, PerceptionKind};
 use crate::critic::{
     Critic, ROAD_USERS_NAME, ROAD_USERS_RULES, Rule, RulesError, StateFormat, TABLE2_NAME,
     TABLE2_RULES, parse_rules_for,
@@ -218,7 +218,35 @@ impl Setup {
             .or(map.light_flip_p)
             .unwrap_or(DEFAULT_LIGHT_FLIP_P);
         config.light_flip_p = Some(p);
-        let world = World::new(map, p);
+        let world = World::new(map, p).with_hidden_radius(config.hidden_radius);
+        let asymmetric = matches!(
+            config.learner,
+            LearnerKind::Asymmetric | LearnerKind::AsymmetricLooks
+        );
+        if asymmetric && !world.hidden_key_fits() {
+            return Err(SetupError::Config(ConfigError(format!(
+                "learner = \"{}\": its critic keys the world's hidden state by the agent's pose and one bit per light, which map {} cannot give{}; choose another learner",
+                config.learner.name(),
+                config.map,
+                if world.has_road_users() {
+                    " (it has road users, whose places and plans are hidden state too)".to_string()
+                } else {
+                    format!(
+                        " (it reads {} signalised intersections in one pose; at most {} fit: set hidden_radius lower)",
+                        world.hidden_lights(),
+                        glance_world::HIDDEN_KEY_LIGHTS
+                    )
+                }
+            ))));
+        }
+        if config.learner == LearnerKind::AsymmetricLooks
+            && config.perception != PerceptionKind::Symbolic
+        {
+            return Err(SetupError::Config(ConfigError(format!(
+                "learner = \"asymmetric-looks\" with perception = \"{}\": it learns from the looks it did not take, which only symbolic perception can show without drawing the view again; use perception = \"symbolic\" or learner = \"asymmetric\"",
+                config.perception.name()
+            ))));
+        }
         let preset = match Preset::of(&config) {
             Preset::Paper if world.has_road_users() => Preset::Roads(Sight::Cells(1)),
             Preset::Sets(sight) if world.has_road_users() => Preset::Roads(sight),

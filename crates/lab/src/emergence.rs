@@ -61,7 +61,7 @@ pub const SEED_TARGET: f64 = 0.9;
 /// The settings `emergence` records: its grid.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
-    /// Learner names (`q-learning`, `double-q`, `q-lambda`, `dyna-q`, `prioritized-sweeping`, `monte-carlo`, …).
+    /// Learner names (`q-learning`, `double-q`, `q-lambda`, `dyna-q`, `prioritized-sweeping`, `monte-carlo`, `asymmetric`, …).
     pub learners: Vec<String>,
     /// Step sizes: a number is a constant α; `1/n^W` is the per-pair schedule with ω = W.
     pub alphas: Vec<String>,
@@ -237,6 +237,7 @@ fn learner_of(name: &str) -> Result<LearnerKind> {
         .into_iter()
         .chain(LearnerKind::MODEL_BASED)
         .chain(LearnerKind::EPISODIC)
+        .chain(LearnerKind::PRIVILEGED)
         .collect();
     all.iter()
         .copied()

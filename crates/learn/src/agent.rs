@@ -6,6 +6,7 @@
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
+use crate::hidden::{Hidden, HiddenState};
 use crate::model::{Model, ModelState};
 use crate::queue::Queue;
 use crate::stats::{Decision, Moments, PairStats, squares};
@@ -57,6 +58,8 @@ pub struct Agent {
     model: Option<Box<Model>>,
     /// Prioritized sweeping's queue.
     queue: Option<Box<Queue>>,
+    /// The asymmetric learner's critic over the world's hidden state.
+    hidden: Option<Box<Hidden>>,
     updates: u64,
     divergence: Option<Divergence>,
     /// Q-learning, free to choose, one α for every pair: the path inlined into the episode loop.
@@ -92,6 +95,9 @@ pub struct AgentState {
     /// Model-based learners: the model, and prioritized sweeping's queue.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelState>,
+    /// The asymmetric learner: its critic over the world's hidden state.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hidden: Option<HiddenState>,
 }
 
 impl Agent {
@@ -148,6 +154,8 @@ impl Agent {
                 .then(|| Box::new(Model::new(n_states, n_actions))),
             queue: matches!(method, Method::PrioritizedSweeping { .. })
                 .then(|| Box::new(Queue::new(n))),
+            hidden: matches!(method, Method::Asymmetric { .. })
+                .then(|| Box::new(Hidden::new(n_states, n_actions, params.q_init))),
             updates: 0,
             divergence: None,
             plain: method == Method::QLearning && omega.is_none(),
@@ -353,6 +361,7 @@ impl Agent {
                 queue: self.queue.as_ref().map(|q| q.entries()).unwrap_or_default(),
                 ..m.to_state()
             }),
+            hidden: self.hidden.as_ref().map(|h| h.to_state()),
         }
     }
 
@@ -549,7 +558,21 @@ impl Agent {
             }
         };
 
+        let hidden = match (&self.hidden, st.hidden) {
+            (Some(_), None) => {
+                return Err(parts("holds no hidden-state critic".into(), "needs one"));
+            }
+            (None, Some(_)) => {
+                return Err(parts("holds a hidden-state critic".into(), "keeps none"));
+            }
+            (None, None) => None,
+            (Some(_), Some(hs)) => Some(Hidden::from_state(hs, ns, na, self.params.q_init)?),
+        };
+
         self.q = q;
+        if let Some(h) = hidden {
+            self.hidden = Some(Box::new(h));
+        }
         if let Some(pair) = &mut self.pair {
             let (Some(b), Some(a)) = (tables.pop(), tables.pop()) else {
                 return Err(parts("holds too few tables".into(), "needs three"));
@@ -588,6 +611,36 @@ impl Agent {
                     .collect();
                 let total: f64 = weights.iter().sum();
                 weights.iter().zip(row).map(|(w, v)| w * v).sum::<f64>() / total
+            }
+        }
+    }
+
+    /// The behaviour's expectation, in state `s`, of the values `row` gives
+    /// its actions: the policy's weights come from Q(s, ·) (ε-greedy spreads
+    /// its greedy mass over tied actions, as [`Policy::select`] does).
+    fn behaviour_mean(&self, s: usize, row: &[f64]) -> f64 {
+        let q = self.q.row(s);
+        match self.params.policy {
+            Policy::EpsilonGreedy(_) => {
+                let max = self.q.max(s);
+                let (mut tied, mut n) = (0.0, 0usize);
+                for (v, h) in q.iter().zip(row) {
+                    if *v == max {
+                        tied += h;
+                        n += 1;
+                    }
+                }
+                let mean = row.iter().sum::<f64>() / row.len() as f64;
+                (1.0 - self.param) * tied / n.max(1) as f64 + self.param * mean
+            }
+            Policy::Softmax(_) => {
+                let max = self.q.max(s);
+                let weights: Vec<f64> = q
+                    .iter()
+                    .map(|v| libm::exp((v - max) / self.param))
+                    .collect();
+                let total: f64 = weights.iter().sum();
+                weights.iter().zip(row).map(|(w, h)| w * h).sum::<f64>() / total
             }
         }
     }
@@ -690,6 +743,33 @@ impl Learner for Agent {
         }
     }
 
+    fn wants_hidden(&self) -> bool {
+        self.hidden.is_some()
+    }
+
+    fn wants_counterfactuals(&self) -> bool {
+        self.hidden.is_some()
+            && matches!(
+                self.params.method,
+                Method::Asymmetric {
+                    counterfactual_looks: true
+                }
+            )
+    }
+
+    fn learn_counterfactual(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
+        if let Some((target, alpha)) = self.learn_asymmetric(s, a, r, s_next, false) {
+            self.count_update(s, a, target, squares(alpha));
+        }
+    }
+
+    fn see_hidden(&mut self, key: u64) {
+        if let Some(h) = self.hidden.as_deref_mut() {
+            h.before = h.after;
+            h.after = key;
+        }
+    }
+
     fn greedy<R: Rng>(&self, s: usize, rng: &mut R) -> usize {
         match &self.forced {
             Some(groups) => self.choose_forced(s, groups, true, rng),
@@ -726,6 +806,10 @@ impl Agent {
                 self.episode.push((s, a, r, s_next));
                 return;
             }
+            Method::Asymmetric { .. } => match self.learn_asymmetric(s, a, r, s_next, true) {
+                Some(step) => step,
+                None => return,
+            },
             Method::QLearning | Method::DynaQ { .. } | Method::PrioritizedSweeping { .. } => {
                 let next = match &self.forced {
                     Some(groups) => self.forced_value(s_next, groups),
@@ -810,6 +894,41 @@ impl Agent {
             _ => {}
         }
         self.count_update(s, a, target, squares(alpha));
+    }
+
+    /// The asymmetric learner's update of (s, a) from (r, s′), with the world
+    /// keys [`Learner::see_hidden`] gave: H(x, a) toward y = r + γ V(x′), then
+    /// Q(s, a) = the mean of H(·, a) over the rows behind s, each weighted by
+    /// how often the pair was updated there. The target and the step size its
+    /// statistics count (a mean's, 1/n); `None` without a critic.
+    fn learn_asymmetric(
+        &mut self,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+        real: bool,
+    ) -> Option<(f64, f64)> {
+        let mut h = self.hidden.take()?;
+        let here = s * self.q.n_actions() + a;
+        let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
+        if real {
+            h.baseline = self.behaviour_mean(s, h.values(x));
+        }
+        let baseline = h.baseline;
+        let target = r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next));
+        let (alpha, omega) = (self.alpha, self.omega);
+        let (v, sum) = h.update(x, a, here, target, |n| {
+            omega.map_or(alpha, |w| StepSize::nth(w, n))
+        });
+        self.hidden = Some(h);
+        self.record(s, a, v);
+        let taken = self.q.visits(s, a) + 1;
+        let q = sum / f64::from(taken);
+        self.record(s, a, q);
+        self.q.set(s, a, q);
+        self.next_alpha(here);
+        Some((target - baseline, 1.0 / f64::from(taken)))
     }
 
     /// Monte Carlo at the end of an episode: the returns of its steps,
@@ -985,6 +1104,9 @@ mod tests {
             Method::DoubleQ,
             Method::QLambda { lambda: 0.9 },
             Method::MonteCarlo,
+            Method::Asymmetric {
+                counterfactual_looks: false,
+            },
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.2));
@@ -1068,6 +1190,9 @@ mod tests {
             Method::QLambda { lambda: 0.8 },
             Method::Sarsa,
             Method::MonteCarlo,
+            Method::Asymmetric {
+                counterfactual_looks: true,
+            },
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
             let policy = Policy::EpsilonGreedy(Schedule::Constant(0.5));
@@ -1075,7 +1200,11 @@ mod tests {
             agent.begin_episode(0, 1);
             for i in 0..100 {
                 let a = agent.act(i % 3, &mut rng);
+                agent.see_hidden((i % 5) as u64);
                 agent.learn(i % 3, a, 1.0, (i + 1) % 3, &mut rng);
+                if agent.wants_counterfactuals() {
+                    agent.learn_counterfactual(i % 3, (a + 1) % 4, 0.5, (i + 2) % 3);
+                }
             }
             let fresh = super::Agent::new(agent.params(), 3, 4).unwrap();
             let restored = fresh.restore(agent.state()).unwrap();
@@ -1226,5 +1355,154 @@ mod tests {
             let (q0, _, row) = greedy_after(Method::QLearning, seed);
             assert_eq!(q0, 1, "Q-learning, seed {seed}: {row:?}");
         }
+    }
+
+    /// The aliased case above, with the world's state told: observation 0 is
+    /// world 0; action 0 leads to world 1, action 1 (paying 0.05) to world 2,
+    /// both seen as observation 1; there action 0 pays 1 in world 1 and action
+    /// 1 pays 0.6 in world 2, then world 3 (observation 2) ends the episode.
+    /// The asymmetric learner's targets at observation 0 bootstrap on
+    /// H(world, observation 1), which tells the two apart, so it prefers what
+    /// Monte Carlo prefers, action 0 then 0, where Q-learning prefers action 1
+    /// (the test above). By hand at ε = 0.1 with greedy action 0 in
+    /// observation 1: V(x₁) = 0.9·1 + 0.1·½ = 0.95 and V(x₂) = 0.1·½·0.6 = 0.03,
+    /// so Q(0, 0) → 0.9·0.95 = 0.855 and Q(0, 1) → 0.05 + 0.9·0.03 = 0.077 (H
+    /// with ω = 1 still averages in the targets of the early, more random
+    /// episodes). Like Monte Carlo it has the second, self-consistent fixed
+    /// point "1 then 1", so ε starts at 1 here too.
+    #[test]
+    fn on_an_aliased_state_the_asymmetric_learner_prefers_the_best_memoryless_action() {
+        for seed in 1..=20 {
+            let params = AgentParams {
+                method: Method::Asymmetric {
+                    counterfactual_looks: false,
+                },
+                step_size: StepSize::PerPair { omega: 1.0 },
+                gamma: 0.9,
+                policy: Policy::EpsilonGreedy(Schedule::Linear {
+                    start: 1.0,
+                    end: 0.1,
+                    fraction: 0.2,
+                }),
+                track_stats: true,
+                ..AgentParams::default()
+            };
+            let mut agent = Agent::new(&params, 3, 2).unwrap();
+            assert!(agent.wants_hidden() && !agent.wants_counterfactuals());
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            for ep in 0..3000 {
+                agent.begin_episode(ep, 3000);
+                agent.see_hidden(0);
+                let a = agent.act(0, &mut rng);
+                agent.see_hidden(1 + a as u64);
+                agent.learn(0, a, if a == 1 { 0.05 } else { 0.0 }, 1, &mut rng);
+                let b = agent.act(1, &mut rng);
+                let r = match (a, b) {
+                    (0, 0) => 1.0,
+                    (1, 1) => 0.6,
+                    _ => 0.0,
+                };
+                agent.see_hidden(3);
+                agent.learn(1, b, r, 2, &mut rng);
+                agent.end_episode();
+            }
+            let row = agent.q().row(0).to_vec();
+            assert_eq!(agent.q().greedy(0), 0, "seed {seed}: {row:?}");
+            assert_eq!(
+                agent.q().greedy(1),
+                0,
+                "seed {seed}: {:?}",
+                agent.q().row(1)
+            );
+            assert!(row[0] - row[1] > 0.5, "seed {seed}: {row:?}");
+            assert!(
+                row[0] < 0.855 + 1e-9 && row[1] > 0.05,
+                "seed {seed}: {row:?}"
+            );
+            assert!(agent.decision(0).is_some_and(|d| d.decided), "seed {seed}");
+        }
+    }
+
+    /// Counterfactual looks: an action never taken is learned from what it
+    /// would have brought, and counted as that pair's update; an agent of
+    /// another method, or one without them, learns nothing from them.
+    #[test]
+    fn counterfactual_updates_teach_the_action_not_taken() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let greedy_only = Policy::EpsilonGreedy(Schedule::Constant(0.0));
+        let mut agent = make(
+            Method::Asymmetric {
+                counterfactual_looks: true,
+            },
+            1,
+            2,
+            0.5,
+            greedy_only,
+        );
+        agent.begin_episode(0, 1);
+        for _ in 0..50 {
+            agent.see_hidden(0);
+            let a = agent.act(0, &mut rng);
+            assert_eq!(
+                a, 0,
+                "ties go to the lowest index until action 1 is learned"
+            );
+            agent.learn(0, a, 0.0, 0, &mut rng);
+            agent.learn_counterfactual(0, 1, -1.0, 0);
+        }
+        assert_eq!(agent.q().visits(0, 1), 50);
+        assert!(agent.q().get(0, 1) < -0.9, "{:?}", agent.q().row(0));
+        let mut plain = make(
+            Method::Asymmetric {
+                counterfactual_looks: false,
+            },
+            1,
+            2,
+            0.5,
+            greedy_only,
+        );
+        assert!(!plain.wants_counterfactuals());
+        let mut q = make(Method::QLearning, 1, 2, 0.5, greedy_only);
+        assert!(!q.wants_hidden() && !q.wants_counterfactuals());
+        q.learn_counterfactual(0, 1, -1.0, 0);
+        assert_eq!(q.q().visits(0, 1), 0);
+        // A saved critic does not fit an agent that keeps none, and the reverse.
+        plain.see_hidden(0);
+        plain.learn(0, 0, 1.0, 0, &mut rng);
+        let err = make(Method::QLearning, 1, 2, 0.5, greedy_only)
+            .restore(plain.state())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("holds a hidden-state critic"), "{err}");
+        let err = make(
+            Method::Asymmetric {
+                counterfactual_looks: false,
+            },
+            1,
+            2,
+            0.5,
+            greedy_only,
+        )
+        .restore(q.state())
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("holds no hidden-state critic"), "{err}");
+        let mut bad = plain.state();
+        if let Some(h) = bad.hidden.as_mut() {
+            h.values[0] = f64::NAN;
+        }
+        let err = make(
+            Method::Asymmetric {
+                counterfactual_looks: false,
+            },
+            1,
+            2,
+            0.5,
+            greedy_only,
+        )
+        .restore(bad)
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("not finite"), "{err}");
     }
 }

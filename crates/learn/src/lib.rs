@@ -47,6 +47,7 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod agent;
+mod hidden;
 mod model;
 mod params;
 mod policy;
@@ -55,6 +56,7 @@ mod queue;
 mod stats;
 
 pub use agent::{Agent, AgentState, Divergence, FORBIDDEN};
+pub use hidden::HiddenState;
 pub use model::{Model, ModelState, PairState, Successor};
 pub use params::{AgentParams, LearnError, Method, Param, StepSize};
 pub use policy::{Policy, Schedule};
@@ -79,6 +81,23 @@ pub trait Learner {
     /// Called after the last step of an episode. Methods that learn from whole
     /// episodes ([`Method::MonteCarlo`]) update here; the others do nothing.
     fn end_episode(&mut self) {}
+    /// True for learners that learn from the world's hidden state
+    /// ([`Method::Asymmetric`]): the loop then calls [`Learner::see_hidden`].
+    fn wants_hidden(&self) -> bool {
+        false
+    }
+    /// The world's hidden state, as a key, after a reset and after every step
+    /// (before [`Learner::learn`] of that step). Only when learning.
+    fn see_hidden(&mut self, _key: u64) {}
+    /// True for learners that also learn from the looks they did not take
+    /// ([`Learner::learn_counterfactual`]).
+    fn wants_counterfactuals(&self) -> bool {
+        false
+    }
+    /// After [`Learner::learn`] of (s, a, r, s′): what action `a` (same motor,
+    /// another look) would have given in the same step, its reward `r` and
+    /// state `s_next`. The world after the step is the one [`Learner::see_hidden`] named.
+    fn learn_counterfactual(&mut self, _s: usize, _a: usize, _r: f64, _s_next: usize) {}
     /// The greedy action in `s` (evaluation): ties toward the lowest index.
     /// Agents that do not choose every part of their action draw the rest with `rng`.
     fn greedy<R: Rng>(&self, s: usize, _rng: &mut R) -> usize {

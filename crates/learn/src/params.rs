@@ -58,6 +58,26 @@ pub enum Method {
     /// of Q(s_T, ·) (the convention of the trainer and of the exact solver's
     /// Monte-Carlo fixed point); the behaviour is the configured policy in Q.
     MonteCarlo,
+    /// Asymmetric learning (a privileged critic): beside the agent's table
+    /// Q(s, a) over what it perceives, a critic H(x, a) over the world's full
+    /// state x = (world key, s), which the caller gives after every reset and
+    /// step ([`crate::Learner::see_hidden`]) and the agent never acts on. Every
+    /// step both move toward one target, y = r + γ V(x′), with V(x′) the
+    /// behaviour's expectation of H(x′, ·) (the behaviour is the configured
+    /// policy in Q): H by TD on the full state, which is Markov, so it tends to
+    /// the behaviour's true values; Q by the configured step size, so it tends
+    /// to the mean of r + γ V^μ(x′) over the world states behind each percept,
+    /// the fixed point of Monte-Carlo control with the low spread of a one-step
+    /// target. H uses the same step-size schedule as Q, with its own per-pair
+    /// counts. The greedy policy, evaluation and read-out use Q alone.
+    Asymmetric {
+        /// Also learn, every step, from the looks not taken: the caller gives,
+        /// for each other action with the same motor, the reward and percept
+        /// it would have brought in the same step
+        /// ([`crate::Learner::learn_counterfactual`]); the world moved as it
+        /// did, since a look does not move it.
+        counterfactual_looks: bool,
+    },
 }
 
 impl Method {

@@ -47,4 +47,4 @@ pub use map::{
     Landing, MAX_CELLS, MAX_ERRORS, MAX_LIGHTS, Map, MapError, MapErrors, Pos, Tile, line_col, step,
 };
 pub use roads::{CAR_PATIENCE, Car, Content, PEDESTRIAN_STAY, RoadUsers, Traffic, TrafficError};
-pub use world::{PoseId, SignValue, StepOutcome, World, WorldState};
+pub use world::{HIDDEN_KEY_LIGHTS, PoseId, SignValue, StepOutcome, World, WorldState};

@@ -45,7 +45,13 @@ pub struct World {
     /// The tables of the other road users; `None` when the world has none, so
     /// that a step on the paper's maps costs one branch more than before.
     roads: Option<Box<Roads>>,
+    /// [`World::with_hidden_radius`]: per pose id, the signalised
+    /// intersections [`World::hidden_key`] reads; `None`: every one.
+    hidden_near: Option<Vec<Vec<u32>>>,
 }
+
+/// The most light phases [`World::hidden_key`] packs beside a 24-bit pose.
+pub const HIDDEN_KEY_LIGHTS: usize = 40;
 
 /// All that changes while an agent drives: its pose, the light phases and the
 /// step at which each phase next flips, and the other road users (none on a
@@ -217,7 +223,31 @@ impl World {
             starts,
             start_cells,
             roads,
+            hidden_near: None,
         }
+    }
+
+    /// This world with [`World::hidden_key`] reading only the signalised
+    /// intersections within `radius` cells (Manhattan distance, centre to
+    /// centre) of the agent's cell; `None`: every one (the default, exact).
+    /// A light's phase forgets itself at a rate of 1 − 2p per step, so those
+    /// far away say little about what the agent will meet.
+    pub fn with_hidden_radius(mut self, radius: Option<u32>) -> World {
+        self.hidden_near = radius.map(|r| {
+            let cells = self.map.height() * self.map.width() * 4;
+            (0..cells)
+                .map(|id| {
+                    let ((row, col), _) = self.pose(id as PoseId);
+                    (0..self.signals.len() as u32)
+                        .filter(|&i| {
+                            let (sr, sc) = self.signals[i as usize];
+                            (sr - row).unsigned_abs() + (sc - col).unsigned_abs() <= r
+                        })
+                        .collect()
+                })
+                .collect()
+        });
+        self
     }
 
     /// The map this world was compiled from.
@@ -439,6 +469,53 @@ impl World {
             users.cars.iter_mut().for_each(|c| c.wake = 0);
         }
         true
+    }
+
+    /// Whether [`World::hidden_key`] names every dynamic state of this world
+    /// by a distinct number: no road users, at most [`HIDDEN_KEY_LIGHTS`]
+    /// lights and every pose id below 2²⁴.
+    pub fn hidden_key_fits(&self) -> bool {
+        !self.has_road_users()
+            && self.hidden_lights() <= HIDDEN_KEY_LIGHTS
+            && self.map.height() * self.map.width() * 4 < 1 << 24
+    }
+
+    /// The most light phases [`World::hidden_key`] reads in any one pose.
+    pub fn hidden_lights(&self) -> usize {
+        match &self.hidden_near {
+            None => self.signals.len(),
+            Some(near) => near.iter().map(Vec::len).max().unwrap_or(0),
+        }
+    }
+
+    /// The world's dynamic state as one number, for learners given the state
+    /// the agent does not perceive (an asymmetric critic): the pose in the low
+    /// 24 bits, then the phase of each light read as one bit (every light, or
+    /// those near the agent: [`World::with_hidden_radius`]). The flip times
+    /// are left out: a light's wait is geometric, so what is left of it does
+    /// not depend on how long it has waited. Distinct states (of the lights
+    /// read) have distinct keys when [`World::hidden_key_fits`].
+    #[inline]
+    pub fn hidden_key(&self, state: &WorldState) -> u64 {
+        let bit = |k: u64, (i, p): (usize, u8)| k | (u64::from(p & 1) << i);
+        let lights = match &self.hidden_near {
+            None => state
+                .phase
+                .iter()
+                .copied()
+                .take(HIDDEN_KEY_LIGHTS)
+                .enumerate()
+                .fold(0, bit),
+            Some(near) => near
+                .get(state.pose as usize)
+                .map_or(&[][..], Vec::as_slice)
+                .iter()
+                .take(HIDDEN_KEY_LIGHTS)
+                .map(|&j| state.phase.get(j as usize).copied().unwrap_or(0))
+                .enumerate()
+                .fold(0, bit),
+        };
+        u64::from(state.pose & 0xff_ffff) | lights << 24
     }
 
     /// Stop every light from flipping in this episode (for tests).

@@ -111,7 +111,7 @@ pub enum Which {
     Emergence {
         #[command(flatten)]
         args: ExperimentArgs,
-        /// The learners, comma-separated (any of q-learning, sarsa, expected-sarsa, double-q, q-lambda, dyna-q, prioritized-sweeping, monte-carlo).
+        /// The learners, comma-separated (any of q-learning, sarsa, expected-sarsa, double-q, q-lambda, dyna-q, prioritized-sweeping, monte-carlo, asymmetric, asymmetric-looks).
         #[arg(
             long,
             value_delimiter = ',',

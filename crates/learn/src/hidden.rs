@@ -1,0 +1,166 @@
+//! The asymmetric learner's critic ([`crate::Method::Asymmetric`]): action
+//! values over the *world's* state, which the agent does not perceive, beside
+//! the agent's own table over what it perceives.
+//!
+//! The caller names the world's hidden state by a number (a key) after every
+//! reset and every step ([`crate::Learner::see_hidden`]); a row of this table
+//! is one (world key, agent state) pair met so far, numbered in the order met,
+//! so that the table, its saved form and a resumed run are the same on every
+//! machine. The agent's state belongs in the row because the policy acts on it:
+//! (world, percept) is what the next step depends on.
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::LearnError;
+
+/// Rows of values over (world key, agent state), with per-pair update counts,
+/// and per pair of the agent's (state, action) the count-weighted sum of the
+/// values of the rows behind it, Σₓ n(x, a) H(x, a), from which the agent's
+/// Q(s, a) is read: the mean of H(·, a) over the world states met with s,
+/// each as often as the pair was taken there.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Hidden {
+    n_actions: usize,
+    index: HashMap<(u64, u32), u32>,
+    rows: Vec<(u64, u32)>,
+    values: Vec<f64>,
+    counts: Vec<u32>,
+    sums: Vec<f64>,
+    q_init: f64,
+    /// The world key before the last step, and after it.
+    pub(crate) before: u64,
+    pub(crate) after: u64,
+    /// This step's V(x) (the behaviour's expectation of H(x, ·) before the
+    /// step's updates), which the targets' statistics are centred on.
+    pub(crate) baseline: f64,
+}
+
+/// The saved form of the asymmetric learner's critic ([`crate::Method::Asymmetric`]): its rows in the order met, their values and
+/// update counts (row-major).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HiddenState {
+    /// (world key, agent state) of each row.
+    pub rows: Vec<(u64, u32)>,
+    pub values: Vec<f64>,
+    pub counts: Vec<u32>,
+    /// Per agent (state, action), row-major: Σₓ n(x, a) H(x, a).
+    pub sums: Vec<f64>,
+}
+
+impl Hidden {
+    pub(crate) fn new(n_states: usize, n_actions: usize, q_init: f64) -> Hidden {
+        Hidden {
+            n_actions,
+            q_init,
+            sums: vec![0.0; n_states * n_actions],
+            ..Hidden::default()
+        }
+    }
+
+    /// The row of (world key `key`, agent state `s`), made on first meeting.
+    pub(crate) fn row(&mut self, key: u64, s: usize) -> usize {
+        let n = self.rows.len() as u32;
+        let at = *self.index.entry((key, s as u32)).or_insert(n);
+        if at == n {
+            self.rows.push((key, s as u32));
+            self.values
+                .extend(std::iter::repeat_n(self.q_init, self.n_actions));
+            self.counts.extend(std::iter::repeat_n(0, self.n_actions));
+        }
+        at as usize
+    }
+
+    pub(crate) fn values(&self, row: usize) -> &[f64] {
+        &self.values[row * self.n_actions..(row + 1) * self.n_actions]
+    }
+
+    /// Move H(row, a) toward `target`, with the step size `step` gives the
+    /// pair's n-th update (n from 1), and keep the agent's pair `pair` (its
+    /// state × actions + action) summing it: the new H and the new sum.
+    pub(crate) fn update(
+        &mut self,
+        row: usize,
+        a: usize,
+        pair: usize,
+        target: f64,
+        step: impl Fn(u32) -> f64,
+    ) -> (f64, f64) {
+        let i = row * self.n_actions + a;
+        let (old, n_old) = (self.values[i], self.counts[i]);
+        let n = n_old.saturating_add(1);
+        let beta = step(n);
+        let v = (1.0 - beta) * old + beta * target;
+        self.values[i] = v;
+        self.counts[i] = n;
+        self.sums[pair] += f64::from(n) * v - f64::from(n_old) * old;
+        (v, self.sums[pair])
+    }
+
+    pub(crate) fn to_state(&self) -> HiddenState {
+        HiddenState {
+            rows: self.rows.clone(),
+            values: self.values.clone(),
+            counts: self.counts.clone(),
+            sums: self.sums.clone(),
+        }
+    }
+
+    /// The table of a saved state, checked: shapes, agent states below
+    /// `n_states`, no row twice, finite values.
+    pub(crate) fn from_state(
+        st: HiddenState,
+        n_states: usize,
+        n_actions: usize,
+        q_init: f64,
+    ) -> Result<Hidden, LearnError> {
+        let cells = st.rows.len().checked_mul(n_actions);
+        if cells != Some(st.values.len()) || cells != Some(st.counts.len()) {
+            return Err(LearnError::StateCounts(format!(
+                "its hidden-state critic has {} rows but {} values and {} counts ({} actions a row)",
+                st.rows.len(),
+                st.values.len(),
+                st.counts.len(),
+                n_actions
+            )));
+        }
+        if st.sums.len() != n_states * n_actions {
+            return Err(LearnError::StateCounts(format!(
+                "its hidden-state critic has {} sums for {} pairs",
+                st.sums.len(),
+                n_states * n_actions
+            )));
+        }
+        if st.values.iter().chain(&st.sums).any(|v| !v.is_finite()) {
+            return Err(LearnError::StateValue(
+                "its hidden-state critic holds a value that is not finite".into(),
+            ));
+        }
+        let mut index = HashMap::with_capacity(st.rows.len());
+        for (i, &(key, s)) in st.rows.iter().enumerate() {
+            if s as usize >= n_states {
+                return Err(LearnError::StateValue(format!(
+                    "its hidden-state critic's row {i} is for agent state {s}; there are {n_states}"
+                )));
+            }
+            if index.insert((key, s), i as u32).is_some() {
+                return Err(LearnError::StateCounts(format!(
+                    "its hidden-state critic lists (world {key}, state {s}) twice"
+                )));
+            }
+        }
+        Ok(Hidden {
+            n_actions,
+            index,
+            rows: st.rows,
+            values: st.values,
+            counts: st.counts,
+            sums: st.sums,
+            q_init,
+            before: 0,
+            after: 0,
+            baseline: 0.0,
+        })
+    }
+}
