@@ -61,7 +61,9 @@ pub enum LearnerKind {
     Asymmetric,
     /// `asymmetric`, and every step it also learns from the looks it did not
     /// take: what each other look with the same motor would have shown and
-    /// cost in the same step (the simulator knows it; the agent never acts on it).
+    /// cost in the same step (the simulator knows it; the agent never acts on
+    /// it), and its critic learns that motor from the percepts the agent
+    /// could have had at this step, had it looked elsewhere one step before.
     AsymmetricLooks,
 }
 

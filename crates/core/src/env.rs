@@ -233,6 +233,10 @@ where
     let mut s = env.reset();
     let hidden = mode == Mode::Learn && learner.wants_hidden();
     let counterfactual = hidden && learner.wants_counterfactuals();
+    // The percepts the agent could have had now, had it looked elsewhere
+    // (filled by the counterfactual looks of the step before).
+    let mut could: Vec<usize> = Vec::new();
+    let mut could_next: Vec<usize> = Vec::new();
     if hidden {
         learner.see_hidden(env.hidden_key());
     }
@@ -249,12 +253,25 @@ where
             }
             learner.learn(s, a, t.reward, t.state, agent_rng);
             if counterfactual {
+                could_next.clear();
                 for b in 0..env.actions.n_actions() {
                     if b != a && env.actions.decode(b).0 == t.motor {
                         let (r, next) = env.counterfactual(s, b, t.outcome);
                         learner.learn_counterfactual(s, b, r, next);
+                        if next != t.state && !could_next.contains(&next) {
+                            could_next.push(next);
+                        }
                     }
                 }
+                for &o in &could {
+                    for b in 0..env.actions.n_actions() {
+                        if env.actions.decode(b).0 == t.motor {
+                            let (r, next) = env.counterfactual(o, b, t.outcome);
+                            learner.learn_critic(o, b, r, next);
+                        }
+                    }
+                }
+                std::mem::swap(&mut could, &mut could_next);
             }
         }
         m.total_reward += t.reward;

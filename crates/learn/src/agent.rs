@@ -566,7 +566,20 @@ impl Agent {
                 return Err(parts("holds a hidden-state critic".into(), "keeps none"));
             }
             (None, None) => None,
-            (Some(_), Some(hs)) => Some(Hidden::from_state(hs, ns, na, self.params.q_init)?),
+            (Some(_), Some(hs)) => {
+                let h = Hidden::from_state(hs, ns, na, self.params.q_init)?;
+                let taken = h.taken_per_pair(ns);
+                if let Some(i) = (0..ns * na).find(|&i| taken[i] != visits[i]) {
+                    return Err(LearnError::StateCounts(format!(
+                        "its hidden-state critic counts {} updates of pair {i} (state {}, action {}), its table {} visits",
+                        taken[i],
+                        i / na,
+                        i % na,
+                        visits[i]
+                    )));
+                }
+                Some(h)
+            }
         };
 
         self.q = q;
@@ -760,6 +773,28 @@ impl Learner for Agent {
     fn learn_counterfactual(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
         if let Some((target, alpha)) = self.learn_asymmetric(s, a, r, s_next, false) {
             self.count_update(s, a, target, squares(alpha));
+        }
+    }
+
+    fn learn_critic(&mut self, s: usize, a: usize, r: f64, s_next: usize) {
+        let Some(mut h) = self.hidden.take() else {
+            return;
+        };
+        let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
+        let target = r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next));
+        let (alpha, omega) = (self.alpha, self.omega);
+        let pair = s * self.q.n_actions() + a;
+        let v = h.update_critic(x, a, pair, target, |n| {
+            omega.map_or(alpha, |w| StepSize::nth(w, n))
+        });
+        self.hidden = Some(h);
+        self.record(s, a, v);
+        // Q(s, a) follows its rows' new values (its weights are unchanged).
+        let taken = self.q.visits(s, a);
+        if taken > 0 {
+            let q = self.hidden.as_ref().map_or(0.0, |h| h.sum(pair)) / f64::from(taken);
+            self.record(s, a, q);
+            self.q.set(s, a, q);
         }
     }
 
@@ -1504,5 +1539,51 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("not finite"), "{err}");
+    }
+
+    /// The critic learns from a percept the agent did not have: the agent's
+    /// visits stay, its Q(s, a) follows the critic's rows with the weights it
+    /// had, and Q stays the count-weighted mean of the rows behind it.
+    #[test]
+    fn critic_only_updates_move_the_critic_and_not_the_agents_counts() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let policy = Policy::EpsilonGreedy(Schedule::Constant(0.3));
+        let mut agent = make(
+            Method::Asymmetric {
+                counterfactual_looks: true,
+            },
+            2,
+            2,
+            0.5,
+            policy,
+        );
+        agent.begin_episode(0, 1);
+        for i in 0..40u64 {
+            agent.see_hidden(i % 3);
+            let a = agent.act(0, &mut rng);
+            agent.learn(0, a, 1.0, 1, &mut rng);
+            agent.learn_counterfactual(0, 1 - a, 0.5, 1);
+            // State 1 is a percept it could have had in the same world.
+            agent.learn_critic(1, a, -1.0, 0);
+        }
+        assert_eq!(agent.q().visits(1, 0) + agent.q().visits(1, 1), 0);
+        assert_eq!(agent.q().visits(0, 0) + agent.q().visits(0, 1), 80);
+        let st = agent.state();
+        let h = st.hidden.as_ref().unwrap();
+        let rows_of = |s: u32| h.rows.iter().enumerate().filter(move |(_, r)| r.1 == s);
+        assert!(rows_of(1).count() > 0, "the critic met state 1's rows");
+        for a in 0..2 {
+            let (mut sum, mut taken) = (0.0, 0);
+            for (i, _) in rows_of(0) {
+                sum += f64::from(h.taken[i * 2 + a]) * h.values[i * 2 + a];
+                taken += h.taken[i * 2 + a];
+            }
+            assert_eq!(taken, agent.q().visits(0, a));
+            assert!((sum / f64::from(taken) - agent.q().get(0, a)).abs() < 1e-12);
+        }
+        for (i, _) in rows_of(1) {
+            assert_eq!(h.taken[i * 2] + h.taken[i * 2 + 1], 0);
+            assert!(h.counts[i * 2] + h.counts[i * 2 + 1] > 0);
+        }
     }
 }

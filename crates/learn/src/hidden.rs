@@ -27,6 +27,9 @@ pub(crate) struct Hidden {
     rows: Vec<(u64, u32)>,
     values: Vec<f64>,
     counts: Vec<u32>,
+    /// Per entry: the updates that count in the agent's Q (not those of
+    /// [`Hidden::update_critic`]), the weights of `sums`.
+    taken: Vec<u32>,
     sums: Vec<f64>,
     q_init: f64,
     /// The world key before the last step, and after it.
@@ -45,6 +48,8 @@ pub struct HiddenState {
     pub rows: Vec<(u64, u32)>,
     pub values: Vec<f64>,
     pub counts: Vec<u32>,
+    /// Per entry, the updates counted in the agent's Q (the weights of `sums`).
+    pub taken: Vec<u32>,
     /// Per agent (state, action), row-major: Σₓ n(x, a) H(x, a).
     pub sums: Vec<f64>,
 }
@@ -68,6 +73,7 @@ impl Hidden {
             self.values
                 .extend(std::iter::repeat_n(self.q_init, self.n_actions));
             self.counts.extend(std::iter::repeat_n(0, self.n_actions));
+            self.taken.extend(std::iter::repeat_n(0, self.n_actions));
         }
         at as usize
     }
@@ -87,15 +93,53 @@ impl Hidden {
         target: f64,
         step: impl Fn(u32) -> f64,
     ) -> (f64, f64) {
+        // The value moves with the weight it had, then gains one more weight.
+        let v = self.update_critic(row, a, pair, target, step);
         let i = row * self.n_actions + a;
-        let (old, n_old) = (self.values[i], self.counts[i]);
-        let n = n_old.saturating_add(1);
+        self.taken[i] = self.taken[i].saturating_add(1);
+        self.sums[pair] += v;
+        (v, self.sums[pair])
+    }
+
+    /// Move H(row, a) toward `target` as [`Hidden::update`] does, without
+    /// counting the update in the agent's Q: for rows of percepts the agent
+    /// could have had (another look one step before) but did not. The sum of
+    /// the pair `pair` follows the new value with the weight it had.
+    pub(crate) fn update_critic(
+        &mut self,
+        row: usize,
+        a: usize,
+        pair: usize,
+        target: f64,
+        step: impl Fn(u32) -> f64,
+    ) -> f64 {
+        let i = row * self.n_actions + a;
+        let old = self.values[i];
+        let n = self.counts[i].saturating_add(1);
         let beta = step(n);
         let v = (1.0 - beta) * old + beta * target;
         self.values[i] = v;
         self.counts[i] = n;
-        self.sums[pair] += f64::from(n) * v - f64::from(n_old) * old;
-        (v, self.sums[pair])
+        self.sums[pair] += f64::from(self.taken[i]) * (v - old);
+        v
+    }
+
+    /// Σₓ n(x, a) H(x, a) of the agent's pair `pair`.
+    pub(crate) fn sum(&self, pair: usize) -> f64 {
+        self.sums[pair]
+    }
+
+    /// Per agent pair (state × actions + action): the updates of its rows
+    /// counted in the agent's table, which must equal the pair's visits.
+    pub(crate) fn taken_per_pair(&self, n_states: usize) -> Vec<u32> {
+        let mut out = vec![0u32; n_states * self.n_actions];
+        for (i, &(_, s)) in self.rows.iter().enumerate() {
+            for a in 0..self.n_actions {
+                let pair = s as usize * self.n_actions + a;
+                out[pair] = out[pair].saturating_add(self.taken[i * self.n_actions + a]);
+            }
+        }
+        out
     }
 
     pub(crate) fn to_state(&self) -> HiddenState {
@@ -103,6 +147,7 @@ impl Hidden {
             rows: self.rows.clone(),
             values: self.values.clone(),
             counts: self.counts.clone(),
+            taken: self.taken.clone(),
             sums: self.sums.clone(),
         }
     }
@@ -116,7 +161,10 @@ impl Hidden {
         q_init: f64,
     ) -> Result<Hidden, LearnError> {
         let cells = st.rows.len().checked_mul(n_actions);
-        if cells != Some(st.values.len()) || cells != Some(st.counts.len()) {
+        if cells != Some(st.values.len())
+            || cells != Some(st.counts.len())
+            || cells != Some(st.taken.len())
+        {
             return Err(LearnError::StateCounts(format!(
                 "its hidden-state critic has {} rows but {} values and {} counts ({} actions a row)",
                 st.rows.len(),
@@ -137,6 +185,12 @@ impl Hidden {
                 "its hidden-state critic holds a value that is not finite".into(),
             ));
         }
+        if let Some(i) = (0..st.taken.len()).find(|&i| st.taken[i] > st.counts[i]) {
+            return Err(LearnError::StateCounts(format!(
+                "its hidden-state critic's entry {i} counts {} updates in the agent's table but {} in all",
+                st.taken[i], st.counts[i]
+            )));
+        }
         let mut index = HashMap::with_capacity(st.rows.len());
         for (i, &(key, s)) in st.rows.iter().enumerate() {
             if s as usize >= n_states {
@@ -156,6 +210,7 @@ impl Hidden {
             rows: st.rows,
             values: st.values,
             counts: st.counts,
+            taken: st.taken,
             sums: st.sums,
             q_init,
             before: 0,

@@ -98,6 +98,11 @@ pub trait Learner {
     /// another look) would have given in the same step, its reward `r` and
     /// state `s_next`. The world after the step is the one [`Learner::see_hidden`] named.
     fn learn_counterfactual(&mut self, _s: usize, _a: usize, _r: f64, _s_next: usize) {}
+    /// After the step's [`Learner::learn_counterfactual`] calls: what action
+    /// `a` (the step's motor) would have brought from state `s`, a percept the
+    /// agent could have had at this step had it looked elsewhere one step
+    /// before (the world is the one it stood in). Learned by the critic only.
+    fn learn_critic(&mut self, _s: usize, _a: usize, _r: f64, _s_next: usize) {}
     /// The greedy action in `s` (evaluation): ties toward the lowest index.
     /// Agents that do not choose every part of their action draw the rest with `rng`.
     fn greedy<R: Rng>(&self, s: usize, _rng: &mut R) -> usize {

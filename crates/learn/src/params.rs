@@ -74,8 +74,12 @@ pub enum Method {
         /// Also learn, every step, from the looks not taken: the caller gives,
         /// for each other action with the same motor, the reward and percept
         /// it would have brought in the same step
-        /// ([`crate::Learner::learn_counterfactual`]); the world moved as it
-        /// did, since a look does not move it.
+        /// ([`crate::Learner::learn_counterfactual`]; the world moved as it
+        /// did, since a look does not move it); and the critic learns the
+        /// step's motor from the percepts the agent could have had at this
+        /// step had it looked elsewhere one step before
+        /// ([`crate::Learner::learn_critic`]), which the agent's table does
+        /// not count (they are not where it stood).
         counterfactual_looks: bool,
     },
 }
