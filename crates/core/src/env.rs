@@ -232,11 +232,10 @@ where
     let mut m = EpisodeMetrics::default();
     let mut s = env.reset();
     let hidden = mode == Mode::Learn && learner.wants_hidden();
-    let counterfactual = hidden && learner.wants_counterfactuals();
-    // The percepts the agent could have had now, had it looked elsewhere
-    // (filled by the counterfactual looks of the step before).
-    let mut could: Vec<usize> = Vec::new();
-    let mut could_next: Vec<usize> = Vec::new();
+    let mut told = Told {
+        counterfactual: hidden && learner.wants_counterfactuals(),
+        ..Told::default()
+    };
     if hidden {
         learner.see_hidden(env.hidden_key());
     }
@@ -249,29 +248,9 @@ where
         let t = env.step(a);
         if mode == Mode::Learn {
             if hidden {
-                learner.see_hidden(env.hidden_key());
-            }
-            learner.learn(s, a, t.reward, t.state, agent_rng);
-            if counterfactual {
-                could_next.clear();
-                for b in 0..env.actions.n_actions() {
-                    if b != a && env.actions.decode(b).0 == t.motor {
-                        let (r, next) = env.counterfactual(s, b, t.outcome);
-                        learner.learn_counterfactual(s, b, r, next);
-                        if next != t.state && !could_next.contains(&next) {
-                            could_next.push(next);
-                        }
-                    }
-                }
-                for &o in &could {
-                    for b in 0..env.actions.n_actions() {
-                        if env.actions.decode(b).0 == t.motor {
-                            let (r, next) = env.counterfactual(o, b, t.outcome);
-                            learner.learn_critic(o, b, r, next);
-                        }
-                    }
-                }
-                std::mem::swap(&mut could, &mut could_next);
+                learn_told(env, learner, s, a, &t, agent_rng, &mut told);
+            } else {
+                learner.learn(s, a, t.reward, t.state, agent_rng);
             }
         }
         m.total_reward += t.reward;
@@ -285,4 +264,62 @@ where
         s = t.state;
     }
     m
+}
+
+/// What [`learn_told`] carries from one step to the next.
+#[derive(Default)]
+struct Told {
+    /// The learner also learns from the looks not taken.
+    counterfactual: bool,
+    /// The percepts the agent could have had now, had it looked elsewhere one
+    /// step before (filled by that step's counterfactual looks).
+    could: Vec<usize>,
+    could_next: Vec<usize>,
+}
+
+/// [`Learner::learn`] for a learner told the world's hidden state (kept out
+/// of the episode loop, which pays one branch for it): the key after the
+/// step, the step, then, for one that wants them, the looks with the step's
+/// motor it did not take, and, for its critic, that motor from the percepts it
+/// could have had.
+#[inline(never)]
+fn learn_told<P, A, L, R>(
+    env: &mut Env<'_, P, A, R>,
+    learner: &mut L,
+    s: usize,
+    a: usize,
+    t: &Transition,
+    agent_rng: &mut R,
+    told: &mut Told,
+) where
+    P: Perception,
+    A: ActionSpace,
+    L: Learner,
+    R: Rng,
+{
+    learner.see_hidden(env.hidden_key());
+    learner.learn(s, a, t.reward, t.state, agent_rng);
+    if !told.counterfactual {
+        return;
+    }
+    let n = env.actions.n_actions();
+    told.could_next.clear();
+    for b in 0..n {
+        if b != a && env.actions.decode(b).0 == t.motor {
+            let (r, next) = env.counterfactual(s, b, t.outcome);
+            learner.learn_counterfactual(s, b, r, next);
+            if next != t.state && !told.could_next.contains(&next) {
+                told.could_next.push(next);
+            }
+        }
+    }
+    for &o in &told.could {
+        for b in 0..n {
+            if env.actions.decode(b).0 == t.motor {
+                let (r, next) = env.counterfactual(o, b, t.outcome);
+                learner.learn_critic(o, b, r, next);
+            }
+        }
+    }
+    std::mem::swap(&mut told.could, &mut told.could_next);
 }
