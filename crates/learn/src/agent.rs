@@ -1465,15 +1465,18 @@ mod tests {
     fn counterfactual_updates_teach_the_action_not_taken() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let greedy_only = Policy::EpsilonGreedy(Schedule::Constant(0.0));
-        let mut agent = make(
-            Method::Asymmetric {
-                counterfactual_looks: true,
-            },
-            1,
-            2,
-            0.5,
-            greedy_only,
-        );
+        let asym = |looks| {
+            make(
+                Method::Asymmetric {
+                    counterfactual_looks: looks,
+                },
+                1,
+                2,
+                0.5,
+                greedy_only,
+            )
+        };
+        let mut agent = asym(true);
         agent.begin_episode(0, 1);
         for _ in 0..50 {
             agent.see_hidden(0);
@@ -1487,15 +1490,7 @@ mod tests {
         }
         assert_eq!(agent.q().visits(0, 1), 50);
         assert!(agent.q().get(0, 1) < -0.9, "{:?}", agent.q().row(0));
-        let mut plain = make(
-            Method::Asymmetric {
-                counterfactual_looks: false,
-            },
-            1,
-            2,
-            0.5,
-            greedy_only,
-        );
+        let mut plain = asym(false);
         assert!(!plain.wants_counterfactuals());
         let mut q = make(Method::QLearning, 1, 2, 0.5, greedy_only);
         assert!(!q.wants_hidden() && !q.wants_counterfactuals());
@@ -1509,35 +1504,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("holds a hidden-state critic"), "{err}");
-        let err = make(
-            Method::Asymmetric {
-                counterfactual_looks: false,
-            },
-            1,
-            2,
-            0.5,
-            greedy_only,
-        )
-        .restore(q.state())
-        .unwrap_err()
-        .to_string();
+        let err = asym(false).restore(q.state()).unwrap_err().to_string();
         assert!(err.contains("holds no hidden-state critic"), "{err}");
         let mut bad = plain.state();
         if let Some(h) = bad.hidden.as_mut() {
             h.values[0] = f64::NAN;
         }
-        let err = make(
-            Method::Asymmetric {
-                counterfactual_looks: false,
-            },
-            1,
-            2,
-            0.5,
-            greedy_only,
-        )
-        .restore(bad)
-        .unwrap_err()
-        .to_string();
+        let err = asym(false).restore(bad).unwrap_err().to_string();
         assert!(err.contains("not finite"), "{err}");
     }
 
