@@ -1,7 +1,9 @@
 //! Tabular agents: Q-learning (the paper's), SARSA, Expected SARSA, Double
-//! Q-learning, Watkins's Q(λ), and the model-based Dyna-Q and prioritized
-//! sweeping, and every-visit Monte-Carlo control, with the step-size schedules of [`StepSize`] and the decision
-//! statistics of [`PairStats`] and [`Decision`].
+//! Q-learning, Watkins's Q(λ), the model-based Dyna-Q and prioritized
+//! sweeping, every-visit Monte-Carlo control, and the asymmetric learner with
+//! a critic over the world's hidden state ([`crate::hidden`]), with the
+//! step-size schedules of [`StepSize`] and the decision statistics of
+//! [`PairStats`] and [`Decision`].
 
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
