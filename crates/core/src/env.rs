@@ -169,16 +169,19 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
 }
 
 impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
-    /// What action `a` would have brought in the step just taken from state
-    /// `s`, whose move did `outcome`: its reward and the state it would have
-    /// perceived, for an action with the step's motor and another look (the
-    /// world moved as it did, since a look does not move it). Nothing changes.
-    /// For stateless perceptions only (symbolic, signs): a stateful one would
-    /// be advanced by the extra percept.
-    pub fn counterfactual(&mut self, s: usize, a: usize, outcome: StepOutcome) -> (f64, usize) {
+    /// The state action `a`'s look would perceive in the world as it is now:
+    /// after a step with `a`'s motor, what the agent would have seen had it
+    /// taken `a` (the world moved as it did, since a look does not move it).
+    /// Nothing changes. For stateless perceptions only (symbolic, signs): a
+    /// stateful one would be advanced by the extra percept.
+    pub fn would_see(&mut self, a: usize) -> usize {
         let (_, look) = self.actions.decode(a);
-        let next = self.perception.perceive(self.world, &self.ws, look);
-        (self.payoff.reward(s, a, outcome), next)
+        self.perception.perceive(self.world, &self.ws, look)
+    }
+
+    /// The critic's reward for action `a` in state `s` with a move that did `outcome`.
+    pub fn would_pay(&self, s: usize, a: usize, outcome: StepOutcome) -> f64 {
+        self.payoff.reward(s, a, outcome)
     }
 }
 
@@ -275,6 +278,8 @@ struct Told {
     /// step before (filled by that step's counterfactual looks).
     could: Vec<usize>,
     could_next: Vec<usize>,
+    /// This step's actions with its motor and the state each one's look perceives.
+    looks: Vec<(usize, usize)>,
 }
 
 /// [`Learner::learn`] for a learner told the world's hidden state (kept out
@@ -302,23 +307,27 @@ fn learn_told<P, A, L, R>(
     if !told.counterfactual {
         return;
     }
-    let n = env.actions.n_actions();
+    // Each look of the step's motor is perceived once; only the rewards
+    // depend on the state it is judged from.
+    told.looks.clear();
+    for b in 0..env.actions.n_actions() {
+        if env.actions.decode(b).0 == t.motor {
+            let next = if b == a { t.state } else { env.would_see(b) };
+            told.looks.push((b, next));
+        }
+    }
     told.could_next.clear();
-    for b in 0..n {
-        if b != a && env.actions.decode(b).0 == t.motor {
-            let (r, next) = env.counterfactual(s, b, t.outcome);
-            learner.learn_counterfactual(s, b, r, next);
+    for &(b, next) in &told.looks {
+        if b != a {
+            learner.learn_counterfactual(s, b, env.would_pay(s, b, t.outcome), next);
             if next != t.state && !told.could_next.contains(&next) {
                 told.could_next.push(next);
             }
         }
     }
     for &o in &told.could {
-        for b in 0..n {
-            if env.actions.decode(b).0 == t.motor {
-                let (r, next) = env.counterfactual(o, b, t.outcome);
-                learner.learn_critic(o, b, r, next);
-            }
+        for &(b, next) in &told.looks {
+            learner.learn_critic(o, b, env.would_pay(o, b, t.outcome), next);
         }
     }
     std::mem::swap(&mut told.could, &mut told.could_next);

@@ -618,15 +618,7 @@ impl Agent {
                 let mean = row.iter().sum::<f64>() / row.len() as f64;
                 (1.0 - self.param) * self.q.max(s) + self.param * mean
             }
-            Policy::Softmax(_) => {
-                let max = self.q.max(s);
-                let weights: Vec<f64> = row
-                    .iter()
-                    .map(|v| libm::exp((v - max) / self.param))
-                    .collect();
-                let total: f64 = weights.iter().sum();
-                weights.iter().zip(row).map(|(w, v)| w * v).sum::<f64>() / total
-            }
+            Policy::Softmax(_) => self.behaviour_mean(s, row),
         }
     }
 
@@ -782,13 +774,9 @@ impl Learner for Agent {
         let Some(mut h) = self.hidden.take() else {
             return;
         };
-        let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
-        let target = r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next));
-        let (alpha, omega) = (self.alpha, self.omega);
+        let (x, target) = self.critic_target(&mut h, s, r, s_next);
         let pair = s * self.q.n_actions() + a;
-        let v = h.update_critic(x, a, pair, target, |n| {
-            omega.map_or(alpha, |w| StepSize::nth(w, n))
-        });
+        let v = h.update_critic(x, a, pair, target, self.critic_step());
         self.hidden = Some(h);
         self.record(s, a, v);
         // Q(s, a) follows its rows' new values (its weights are unchanged).
@@ -948,16 +936,12 @@ impl Agent {
     ) -> Option<(f64, f64)> {
         let mut h = self.hidden.take()?;
         let here = s * self.q.n_actions() + a;
-        let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
+        let (x, target) = self.critic_target(&mut h, s, r, s_next);
         if real {
             h.baseline = self.behaviour_mean(s, h.values(x));
         }
         let baseline = h.baseline;
-        let target = r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next));
-        let (alpha, omega) = (self.alpha, self.omega);
-        let (v, sum) = h.update(x, a, here, target, |n| {
-            omega.map_or(alpha, |w| StepSize::nth(w, n))
-        });
+        let (v, sum) = h.update(x, a, here, target, self.critic_step());
         self.hidden = Some(h);
         self.record(s, a, v);
         let taken = self.q.visits(s, a) + 1;
@@ -966,6 +950,23 @@ impl Agent {
         self.q.set(s, a, q);
         self.next_alpha(here);
         Some((target - baseline, 1.0 / f64::from(taken)))
+    }
+
+    /// The critic's row of (the world before the step, `s`) and the target
+    /// r + γ V(x′) of a step from it to `s_next` (the world after).
+    fn critic_target(&self, h: &mut Hidden, s: usize, r: f64, s_next: usize) -> (usize, f64) {
+        let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
+        (
+            x,
+            r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next)),
+        )
+    }
+
+    /// The critic's step size for an entry's n-th update: the configured one,
+    /// per entry when it is per pair.
+    fn critic_step(&self) -> impl Fn(u32) -> f64 + use<> {
+        let (alpha, omega) = (self.alpha, self.omega);
+        move |n| omega.map_or(alpha, |w| StepSize::nth(w, n))
     }
 
     /// Monte Carlo at the end of an episode: the returns of its steps,
