@@ -305,6 +305,13 @@ pub struct Config {
     /// lights make more world states than a run can visit).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hidden_radius: Option<u32>,
+    /// `asymmetric` and `asymmetric-looks`: take each critic target's
+    /// expectation over the phases the lights it reads after the step could
+    /// have come to (at most 8 in a pose), instead of the phases they came
+    /// to: a light it read before flipped with `light_flip_p`, one it starts
+    /// reading is either phase with probability ½; symbolic perception only.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub expected_flips: bool,
     /// Keep, per state and action, the mean and variance of the TD targets,
     /// so that the read-out can say whether a greedy choice is decided or noise
     /// (model-based learners can always say). Costs about 5% of the loop's speed.
@@ -379,6 +386,7 @@ impl Default for Config {
             planning_steps: 10,
             sweep_threshold: 1e-4,
             hidden_radius: None,
+            expected_flips: false,
             decision_stats: false,
             gamma: 0.9,
             policy: PolicyKind::EpsilonGreedy,
@@ -725,9 +733,11 @@ impl Config {
             LearnerKind::MonteCarlo => Method::MonteCarlo,
             LearnerKind::Asymmetric => Method::Asymmetric {
                 counterfactual_looks: false,
+                expected_flips: self.expected_flips,
             },
             LearnerKind::AsymmetricLooks => Method::Asymmetric {
                 counterfactual_looks: true,
+                expected_flips: self.expected_flips,
             },
         }
     }

@@ -6,7 +6,7 @@
 //! the action space are type parameters, so each preset is compiled into its
 //! own loop with nothing paid for the generality.
 
-use glance_learn::Learner;
+use glance_learn::{Learner, Outcomes};
 use glance_world::{Motor, PoseId, StepOutcome, World, WorldState};
 use rand::Rng;
 
@@ -179,11 +179,99 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
         self.perception.perceive(self.world, &self.ws, look)
     }
 
+    /// The outcomes the last step's light flips could have had, for a critic
+    /// that takes its targets' expectation over them
+    /// ([`Learner::see_outcomes`]): every combination of the phases of the
+    /// signalised intersections [`World::hidden_key`] reads after the step
+    /// (at most [`EXPECTED_FLIP_LIGHTS`], the first ones in the key; the
+    /// others stay as they came), each with its probability, its world key
+    /// and the percept of each action with the motor `motor`. A phase the
+    /// key also read before the step (in pose `pose_before`, with phases
+    /// `phase_before`) flipped with probability `light_flip_p`, independently
+    /// of the others; one it did not read is either phase with probability ½
+    /// (an approximation: it takes the phase of a light as independent of
+    /// where the agent is, which holds at a reset and fails only for a light
+    /// whose colour the agent's route depended on a few steps before). The
+    /// first outcome is the one that happened; outcomes of probability 0 are
+    /// left out. The world is left as it is. For stateless perceptions only,
+    /// as [`Env::would_see`].
+    pub fn outcomes(
+        &mut self,
+        pose_before: PoseId,
+        phase_before: &[u8],
+        motor: Motor,
+        out: &mut Outcomes,
+    ) {
+        out.clear();
+        let world = self.world;
+        let p = world.light_flip_p();
+        let after = self.ws.pose;
+        let mut varied = [(0usize, 0u32, 0.0f64); EXPECTED_FLIP_LIGHTS];
+        let mut n = 0;
+        for (j, &was) in phase_before.iter().enumerate() {
+            if n == EXPECTED_FLIP_LIGHTS {
+                break;
+            }
+            if let Some(bit) = world.hidden_bit(after, j) {
+                // The probability of the phase it came to: given the phase
+                // the critic read before the step, 1 − p if it stayed and p
+                // if it flipped; for a light it starts reading, ½ (either
+                // phase, as at a reset and ever after, taking its phase as
+                // independent of where the agent is).
+                let came = if world.hidden_bit(pose_before, j).is_none() {
+                    0.5
+                } else if self.ws.phase.get(j) == Some(&was) {
+                    1.0 - p
+                } else {
+                    p
+                };
+                varied[n] = (j, bit, came);
+                n += 1;
+            }
+        }
+        for a in 0..self.actions.n_actions() {
+            if self.actions.decode(a).0 == motor {
+                out.actions.push(a);
+            }
+        }
+        let key = self.hidden_key();
+        for mask in 0u32..1 << n {
+            let mut prob = 1.0;
+            let mut k = key;
+            for (i, &(j, bit, came)) in varied[..n].iter().enumerate() {
+                if mask >> i & 1 == 1 {
+                    prob *= 1.0 - came;
+                    k ^= 1 << bit;
+                    self.ws.phase[j] ^= 1;
+                } else {
+                    prob *= came;
+                }
+            }
+            if prob > 0.0 {
+                out.worlds.push((prob, k));
+                for &b in &out.actions {
+                    let (_, look) = self.actions.decode(b);
+                    out.states
+                        .push(self.perception.perceive(world, &self.ws, look));
+                }
+            }
+            for (i, &(j, _, _)) in varied[..n].iter().enumerate() {
+                if mask >> i & 1 == 1 {
+                    self.ws.phase[j] ^= 1;
+                }
+            }
+        }
+    }
+
     /// The critic's reward for action `a` in state `s` with a move that did `outcome`.
     pub fn would_pay(&self, s: usize, a: usize, outcome: StepOutcome) -> f64 {
         self.payoff.reward(s, a, outcome)
     }
 }
+
+/// The most signalised intersections whose flips [`Env::outcomes`] varies
+/// (2⁸ outcomes a step).
+pub const EXPECTED_FLIP_LIGHTS: usize = 8;
 
 /// Whether the agent learns or is evaluated greedily.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -237,10 +325,12 @@ where
     let hidden = mode == Mode::Learn && learner.wants_hidden();
     let mut told = Told {
         counterfactual: hidden && learner.wants_counterfactuals(),
+        outcomes: hidden && learner.wants_outcomes(),
         ..Told::default()
     };
     if hidden {
         learner.see_hidden(env.hidden_key());
+        told.remember(env.world_state());
     }
     observer.start(env.world_state(), s);
     for _ in 0..steps {
@@ -280,6 +370,22 @@ struct Told {
     could_next: Vec<usize>,
     /// This step's actions with its motor and the state each one's look perceives.
     looks: Vec<(usize, usize)>,
+    /// The learner takes its targets' expectation over the light flips.
+    outcomes: bool,
+    /// The world before this step (for [`Env::outcomes`]): pose and phases.
+    pose_before: PoseId,
+    phase_before: Vec<u8>,
+    flips: Outcomes,
+}
+
+impl Told {
+    /// Keep the world as it is now, the world before the next step.
+    fn remember(&mut self, ws: &WorldState) {
+        if self.outcomes {
+            self.pose_before = ws.pose;
+            self.phase_before.clone_from(&ws.phase);
+        }
+    }
 }
 
 /// [`Learner::learn`] for a learner told the world's hidden state (kept out
@@ -303,6 +409,16 @@ fn learn_told<P, A, L, R>(
     R: Rng,
 {
     learner.see_hidden(env.hidden_key());
+    if told.outcomes {
+        env.outcomes(
+            told.pose_before,
+            &told.phase_before,
+            t.motor,
+            &mut told.flips,
+        );
+        learner.see_outcomes(&told.flips);
+        told.remember(env.world_state());
+    }
     learner.learn(s, a, t.reward, t.state, agent_rng);
     if !told.counterfactual {
         return;

@@ -239,6 +239,23 @@ impl Setup {
                 }
             ))));
         }
+        if asymmetric && config.expected_flips {
+            if config.perception != PerceptionKind::Symbolic {
+                return Err(SetupError::Config(ConfigError(format!(
+                    "expected_flips = true with perception = \"{}\": the expectation perceives every outcome of the lights' flips, which only symbolic perception can do without drawing the view again; use perception = \"symbolic\" or expected_flips = false",
+                    config.perception.name()
+                ))));
+            }
+            if world.hidden_lights() > crate::env::EXPECTED_FLIP_LIGHTS {
+                return Err(SetupError::Config(ConfigError(format!(
+                    "expected_flips = true on map {}: its critic reads {} signalised intersections in one pose, and the expectation over their flips takes at most {} (2^{} outcomes a step); set hidden_radius lower, or expected_flips = false",
+                    config.map,
+                    world.hidden_lights(),
+                    crate::env::EXPECTED_FLIP_LIGHTS,
+                    crate::env::EXPECTED_FLIP_LIGHTS
+                ))));
+            }
+        }
         if config.learner == LearnerKind::AsymmetricLooks
             && config.perception != PerceptionKind::Symbolic
         {

@@ -1,13 +1,23 @@
 //! The asymmetric learners through the one trainer: the world's hidden state
 //! reaches the learner (and only a learner that asks for it), a run resumed
 //! from a checkpoint ends with the table, critic and checkpoint of the run
-//! never stopped, and the settings it cannot serve are refused by name.
+//! never stopped, the outcomes of a step's light flips are every phase the
+//! lights read could have come to, with their probabilities, and the
+//! settings it cannot serve are refused by name.
 
+use std::collections::HashMap;
+
+use glance_core::action::{ActionSpace, PaperActions};
 use glance_core::checkpoint::Checkpoint;
 use glance_core::config::{Config, LearnerKind};
-use glance_core::setup::Setup;
+use glance_core::critic::Critic;
+use glance_core::env::Env;
+use glance_core::perception::{Perception, Symbolic};
+use glance_core::setup::{Setup, stream};
 use glance_core::trainer::Trainer;
+use glance_learn::Outcomes;
 use glance_world::World;
+use rand::{RngExt, SeedableRng};
 
 fn config(pairs: &[&str]) -> Config {
     let mut config = Config {
@@ -29,47 +39,169 @@ fn config(pairs: &[&str]) -> Config {
 fn asymmetric_learners_resume_to_the_same_table_and_critic() {
     for learner in ["asymmetric", "asymmetric-looks"] {
         for radius in [None, Some("hidden_radius=3")] {
-            let mut pairs = vec![
-                format!("learner={learner}"),
-                "alpha_schedule=per-pair".into(),
-                "omega=0.6".into(),
-            ];
-            pairs.extend(radius.map(String::from));
-            let refs: Vec<&str> = pairs.iter().map(String::as_str).collect();
-            let setup = Setup::new(config(&refs)).unwrap();
-            let mut whole = Trainer::new(&setup).unwrap();
-            while !whole.finished() {
-                whole.episode().unwrap();
-            }
-            let st = whole.learner().state();
-            let critic = st.hidden.as_ref().expect("the run keeps its critic");
-            assert!(
-                !critic.rows.is_empty(),
-                "{learner}: the critic met no state"
-            );
-            // Every look of the step's motor is learned when the learner asks for
-            // them: 7 updates a step with the paper's actions, else 1.
-            let per_step = if learner == "asymmetric-looks" { 7 } else { 1 };
-            assert_eq!(st.updates, 30 * 40 * per_step, "{learner}");
+            for flips in [None, Some("expected_flips=true")] {
+                let mut pairs = vec![
+                    format!("learner={learner}"),
+                    "alpha_schedule=per-pair".into(),
+                    "omega=0.6".into(),
+                ];
+                pairs.extend(radius.map(String::from));
+                pairs.extend(flips.map(String::from));
+                let refs: Vec<&str> = pairs.iter().map(String::as_str).collect();
+                let setup = Setup::new(config(&refs)).unwrap();
+                let mut whole = Trainer::new(&setup).unwrap();
+                while !whole.finished() {
+                    whole.episode().unwrap();
+                }
+                let st = whole.learner().state();
+                let critic = st.hidden.as_ref().expect("the run keeps its critic");
+                assert!(
+                    !critic.rows.is_empty(),
+                    "{learner}: the critic met no state"
+                );
+                // Every look of the step's motor is learned when the learner asks for
+                // them: 7 updates a step with the paper's actions, else 1.
+                let per_step = if learner == "asymmetric-looks" { 7 } else { 1 };
+                assert_eq!(st.updates, 30 * 40 * per_step, "{learner}");
 
-            let mut cut = Trainer::new(&setup).unwrap();
-            for _ in 0..11 {
-                cut.episode().unwrap();
+                let mut cut = Trainer::new(&setup).unwrap();
+                for _ in 0..11 {
+                    cut.episode().unwrap();
+                }
+                let bytes = cut.checkpoint().encode();
+                let ckpt = Checkpoint::decode("checkpoint.json", &bytes).unwrap();
+                let mut resumed = Trainer::resume(&setup, &ckpt).unwrap();
+                while !resumed.finished() {
+                    resumed.episode().unwrap();
+                }
+                assert_eq!(
+                    resumed.checkpoint().encode(),
+                    whole.checkpoint().encode(),
+                    "{learner} {radius:?}"
+                );
+                let (a, b) = (resumed.finish().unwrap(), whole.finish().unwrap());
+                assert!(a.q == b.q);
+                assert_eq!(format!("{:?}", a.decisions), format!("{:?}", b.decisions));
             }
-            let bytes = cut.checkpoint().encode();
-            let ckpt = Checkpoint::decode("checkpoint.json", &bytes).unwrap();
-            let mut resumed = Trainer::resume(&setup, &ckpt).unwrap();
-            while !resumed.finished() {
-                resumed.episode().unwrap();
+        }
+    }
+}
+
+#[test]
+fn expected_flips_change_the_critic_and_nothing_for_a_learner_that_does_not_ask() {
+    let run = |pairs: &[&str]| {
+        let setup = Setup::new(config(pairs)).unwrap();
+        let mut trainer = Trainer::new(&setup).unwrap();
+        while !trainer.finished() {
+            trainer.episode().unwrap();
+        }
+        // What was learned (the checkpoint also holds the configuration).
+        format!("{:?}", trainer.learner().state())
+    };
+    let looks = ["learner=asymmetric-looks", "hidden_radius=3"];
+    assert!(
+        run(&looks) != run(&[looks[0], looks[1], "expected_flips=true"]),
+        "the expectation changes the critic's targets"
+    );
+    assert!(
+        run(&["learner=q-learning"]) == run(&["learner=q-learning", "expected_flips=true"]),
+        "Q-learning is not given outcomes"
+    );
+}
+
+/// Every phase the lights read after a step could have come to, derived
+/// here from the world alone: per hidden key, its probability and the
+/// percept of each action with the step's motor.
+fn outcomes_by_hand(
+    world: &World,
+    before: &glance_world::WorldState,
+    after: &glance_world::WorldState,
+    actions: &[usize],
+) -> HashMap<u64, (f64, Vec<usize>)> {
+    let p = world.light_flip_p();
+    let read: Vec<usize> = (0..after.phase.len())
+        .filter(|&j| world.hidden_bit(after.pose, j).is_some())
+        .collect();
+    let mut out = HashMap::new();
+    for mask in 0u32..1 << read.len() {
+        let mut ws = after.clone();
+        let mut prob = 1.0;
+        for (i, &j) in read.iter().enumerate() {
+            if mask >> i & 1 == 1 {
+                ws.phase[j] ^= 1;
             }
-            assert_eq!(
-                resumed.checkpoint().encode(),
-                whole.checkpoint().encode(),
-                "{learner} {radius:?}"
+            prob *= if world.hidden_bit(before.pose, j).is_none() {
+                0.5
+            } else if ws.phase[j] == before.phase[j] {
+                1.0 - p
+            } else {
+                p
+            };
+        }
+        let states = actions
+            .iter()
+            .map(|&b| Symbolic.perceive(world, &ws, PaperActions.decode(b).1))
+            .collect();
+        out.insert(world.hidden_key(&ws), (prob, states));
+    }
+    out
+}
+
+#[test]
+fn the_outcomes_of_a_step_are_every_phase_the_lights_read_could_have_come_to() {
+    let map = glance_world::builtin("c").unwrap().unwrap();
+    let critic = Critic::traffic(&Config::default(), true);
+    for radius in [None, Some(3), Some(1)] {
+        let world = World::new(map.clone(), 0.1).with_hidden_radius(radius);
+        let mut env = Env::new(&world, Symbolic, PaperActions, &critic, stream(7, 1));
+        env.reset();
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut out = Outcomes::default();
+        let (mut checked, mut newly_read) = (0, 0);
+        for _ in 0..3000 {
+            let before = env.world_state().clone();
+            // Mostly forward, so that the agent drives through the junctions.
+            let a = if rng.random_bool(0.7) {
+                rng.random_range(0..7)
+            } else {
+                rng.random_range(0..28)
+            };
+            let t = env.step(a);
+            let after = env.world_state().clone();
+            env.outcomes(before.pose, &before.phase, t.motor, &mut out);
+            assert_eq!(env.world_state(), &after, "the world is left as it is");
+            let m = out.actions.len();
+            assert_eq!(m, 7, "the seven looks of the step's motor");
+            assert!(out.actions.contains(&a));
+            // The first outcome is the one that happened.
+            assert_eq!(out.worlds[0].1, env.hidden_key());
+            for (k, &b) in out.actions.iter().enumerate() {
+                assert_eq!(out.states[k], env.would_see(b));
+            }
+            let total: f64 = out.worlds.iter().map(|w| w.0).sum();
+            assert!((total - 1.0).abs() < 1e-12, "probabilities sum to {total}");
+            let expected = outcomes_by_hand(&world, &before, &after, &out.actions);
+            assert_eq!(out.worlds.len(), expected.len());
+            for (o, &(prob, key)) in out.worlds.iter().enumerate() {
+                let (want, states) = &expected[&key];
+                assert!(
+                    (prob - want).abs() < 1e-12,
+                    "key {key}: {prob} against {want}"
+                );
+                assert_eq!(&out.states[o * m..(o + 1) * m], &states[..]);
+            }
+            checked += 1;
+            newly_read += (0..after.phase.len()).any(|j| {
+                world.hidden_bit(after.pose, j).is_some()
+                    && world.hidden_bit(before.pose, j).is_none()
+            }) as u32;
+        }
+        assert_eq!(checked, 3000);
+        if radius.is_some() {
+            assert!(
+                newly_read > 0,
+                "radius {radius:?}: some step starts reading a light"
             );
-            let (a, b) = (resumed.finish().unwrap(), whole.finish().unwrap());
-            assert!(a.q == b.q);
-            assert_eq!(format!("{:?}", a.decisions), format!("{:?}", b.decisions));
         }
     }
 }
@@ -136,4 +268,38 @@ fn settings_the_asymmetric_learners_cannot_serve_are_refused_by_name() {
         e.contains("learner = \"asymmetric-looks\"") && e.contains("perception = \"visual\""),
         "{e}"
     );
+    let e = refused(&[
+        "learner=asymmetric",
+        "perception=visual",
+        "expected_flips=true",
+    ]);
+    assert!(
+        e.contains("expected_flips = true") && e.contains("perception = \"visual\""),
+        "{e}"
+    );
+    // A city whose every approach carries a light: 12 signalised
+    // intersections in reach of every pose, more than the expectation takes.
+    let dir = tempfile::tempdir().unwrap();
+    let spec = glance_world::city::CitySpec {
+        row_gaps: vec![4, 4, 4],
+        col_gaps: vec![4, 4, 4],
+        cut: u64::MAX,
+        lights: u64::MAX,
+    };
+    let (src, _) = glance_world::city::city_with_source(&spec).unwrap();
+    let path = dir.path().join("city.toml");
+    std::fs::write(&path, src).unwrap();
+    let map = format!("map={}", path.display());
+    let e = refused(&["learner=asymmetric-looks", "expected_flips=true", &map]);
+    assert!(
+        e.contains("expected_flips = true") && e.contains("set hidden_radius lower"),
+        "{e}"
+    );
+    Setup::new(config(&[
+        "learner=asymmetric-looks",
+        "expected_flips=true",
+        "hidden_radius=3",
+        &map,
+    ]))
+    .expect("a radius makes it fit");
 }

@@ -8,7 +8,7 @@
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
-use crate::hidden::{Hidden, HiddenState};
+use crate::hidden::{Hidden, HiddenState, Outcomes};
 use crate::model::{Model, ModelState};
 use crate::queue::Queue;
 use crate::stats::{Decision, Moments, PairStats, squares};
@@ -759,7 +759,8 @@ impl Learner for Agent {
             && matches!(
                 self.params.method,
                 Method::Asymmetric {
-                    counterfactual_looks: true
+                    counterfactual_looks: true,
+                    ..
                 }
             )
     }
@@ -774,7 +775,7 @@ impl Learner for Agent {
         let Some(mut h) = self.hidden.take() else {
             return;
         };
-        let (x, target) = self.critic_target(&mut h, s, r, s_next);
+        let (x, target) = self.critic_target(&mut h, s, a, r, s_next);
         let pair = s * self.q.n_actions() + a;
         let v = h.update_critic(x, a, pair, target, self.critic_step());
         self.hidden = Some(h);
@@ -792,6 +793,26 @@ impl Learner for Agent {
         if let Some(h) = self.hidden.as_deref_mut() {
             h.before = h.after;
             h.after = key;
+            h.outcomes.clear();
+        }
+    }
+
+    fn wants_outcomes(&self) -> bool {
+        self.hidden.is_some()
+            && matches!(
+                self.params.method,
+                Method::Asymmetric {
+                    expected_flips: true,
+                    ..
+                }
+            )
+    }
+
+    fn see_outcomes(&mut self, outcomes: &Outcomes) {
+        if self.wants_outcomes()
+            && let Some(h) = self.hidden.as_deref_mut()
+        {
+            h.outcomes.clone_from(outcomes);
         }
     }
 
@@ -936,7 +957,7 @@ impl Agent {
     ) -> Option<(f64, f64)> {
         let mut h = self.hidden.take()?;
         let here = s * self.q.n_actions() + a;
-        let (x, target) = self.critic_target(&mut h, s, r, s_next);
+        let (x, target) = self.critic_target(&mut h, s, a, r, s_next);
         if real {
             h.baseline = self.behaviour_mean(s, h.values(x));
         }
@@ -953,13 +974,39 @@ impl Agent {
     }
 
     /// The critic's row of (the world before the step, `s`) and the target
-    /// r + γ V(x′) of a step from it to `s_next` (the world after).
-    fn critic_target(&self, h: &mut Hidden, s: usize, r: f64, s_next: usize) -> (usize, f64) {
+    /// r + γ V(x′) of action `a`'s step from it to `s_next` (the world
+    /// after): V(x′) of the outcome that happened, or, given the step's
+    /// [`Outcomes`], their expectation Σₒ pₒ V(x′ₒ) when every outcome's row
+    /// was met.
+    fn critic_target(
+        &self,
+        h: &mut Hidden,
+        s: usize,
+        a: usize,
+        r: f64,
+        s_next: usize,
+    ) -> (usize, f64) {
         let (x, x_next) = (h.row(h.before, s), h.row(h.after, s_next));
-        (
-            x,
-            r + self.params.gamma * self.behaviour_mean(s_next, h.values(x_next)),
-        )
+        let next = self
+            .expected_next(h, a)
+            .unwrap_or_else(|| self.behaviour_mean(s_next, h.values(x_next)));
+        (x, r + self.params.gamma * next)
+    }
+
+    /// Σₒ pₒ V(x′ₒ) over the step's outcomes, for action `a`'s look; `None`
+    /// without outcomes listing `a`, or when an outcome's row was never met
+    /// (its value would be the initial one, not a value learned).
+    fn expected_next(&self, h: &Hidden, a: usize) -> Option<f64> {
+        let o = &h.outcomes;
+        let k = o.column(a)?;
+        let m = o.actions.len();
+        let mut sum = 0.0;
+        for (i, &(p, key)) in o.worlds.iter().enumerate() {
+            let s = *o.states.get(i * m + k)?;
+            let row = h.find(key, s)?;
+            sum += p * self.behaviour_mean(s, h.values(row));
+        }
+        Some(sum)
     }
 
     /// The critic's step size for an entry's n-th update: the configured one,
@@ -1144,6 +1191,7 @@ mod tests {
             Method::MonteCarlo,
             Method::Asymmetric {
                 counterfactual_looks: false,
+                expected_flips: false,
             },
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
@@ -1230,6 +1278,7 @@ mod tests {
             Method::MonteCarlo,
             Method::Asymmetric {
                 counterfactual_looks: true,
+                expected_flips: false,
             },
         ] {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
@@ -1414,6 +1463,7 @@ mod tests {
             let params = AgentParams {
                 method: Method::Asymmetric {
                     counterfactual_looks: false,
+                    expected_flips: false,
                 },
                 step_size: StepSize::PerPair { omega: 1.0 },
                 gamma: 0.9,
@@ -1472,6 +1522,7 @@ mod tests {
             make(
                 Method::Asymmetric {
                     counterfactual_looks: looks,
+                    expected_flips: false,
                 },
                 1,
                 2,
@@ -1527,6 +1578,7 @@ mod tests {
         let mut agent = make(
             Method::Asymmetric {
                 counterfactual_looks: true,
+                expected_flips: false,
             },
             2,
             2,
@@ -1561,5 +1613,55 @@ mod tests {
             assert_eq!(h.taken[i * 2] + h.taken[i * 2 + 1], 0);
             assert!(h.counts[i * 2] + h.counts[i * 2 + 1] > 0);
         }
+    }
+
+    /// Given the step's outcomes, the critic's target is their expectation
+    /// r + γ Σₒ pₒ V(x′ₒ) when every outcome's row was met, the sampled one
+    /// otherwise, and outcomes are ignored by a learner that did not ask.
+    #[test]
+    fn expected_flips_take_the_targets_expectation_over_the_outcomes() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let policy = Policy::EpsilonGreedy(Schedule::Constant(0.0));
+        let mut target_of = |expected_flips: bool, second_key: u64| {
+            // α = 1: a critic entry is its last target.
+            let mut agent = make(
+                Method::Asymmetric {
+                    counterfactual_looks: false,
+                    expected_flips,
+                },
+                2,
+                2,
+                1.0,
+                policy,
+            );
+            assert_eq!(agent.wants_outcomes(), expected_flips);
+            agent.begin_episode(0, 1);
+            // Rows (20, 1) worth 4 and (21, 1) worth 2 (action 1, greedy there).
+            for (key, next, r) in [(20, 30, 4.0), (21, 31, 2.0)] {
+                agent.see_hidden(key);
+                agent.learn(0, 0, 0.0, 1, &mut rng);
+                agent.see_hidden(next);
+                agent.learn(1, 1, r, 0, &mut rng);
+            }
+            // The step under test: from (31, 0) to (20, 1), or (second_key, 1)
+            // with probability ¼.
+            agent.see_hidden(20);
+            agent.see_outcomes(&Outcomes {
+                actions: vec![0, 1],
+                worlds: vec![(0.75, 20), (0.25, second_key)],
+                states: vec![1, 1, 1, 1],
+            });
+            agent.learn(0, 0, 1.0, 1, &mut rng);
+            let st = agent.state();
+            let h = st.hidden.unwrap();
+            let row = h.rows.iter().position(|&r| r == (31, 0)).unwrap();
+            h.values[row * 2]
+        };
+        let expected = 1.0 + 0.9 * (0.75 * 4.0 + 0.25 * 2.0);
+        assert!((target_of(true, 21) - expected).abs() < 1e-12);
+        // Without the flag, or with an outcome never met: the sampled target.
+        let sampled = 1.0 + 0.9 * 4.0;
+        assert!((target_of(false, 21) - sampled).abs() < 1e-12);
+        assert!((target_of(true, 99) - sampled).abs() < 1e-12);
     }
 }

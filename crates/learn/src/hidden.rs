@@ -38,6 +38,43 @@ pub(crate) struct Hidden {
     /// This step's V(x) (the behaviour's expectation of H(x, ·) before the
     /// step's updates), which the targets' statistics are centred on.
     pub(crate) baseline: f64,
+    /// This step's outcomes of the light flips (empty: the targets are sampled).
+    pub(crate) outcomes: Outcomes,
+}
+
+/// The outcomes one step's light flips could have had, for a critic that
+/// takes its targets' expectation over them ([`crate::Method::Asymmetric`]
+/// with `expected_flips`): per outcome its probability and the world key
+/// after it, and per outcome and action the percept that action's look
+/// would have brought. The outcome that happened is among them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Outcomes {
+    /// The actions whose percepts are listed (the step's motor with each look).
+    pub actions: Vec<usize>,
+    /// Per outcome: its probability and the world key after the step.
+    pub worlds: Vec<(f64, u64)>,
+    /// Outcome-major: `states[o * actions.len() + k]` is the percept
+    /// `actions[k]` would have brought after outcome `o`.
+    pub states: Vec<usize>,
+}
+
+impl Outcomes {
+    /// No outcome, no action (buffers kept).
+    pub fn clear(&mut self) {
+        self.actions.clear();
+        self.worlds.clear();
+        self.states.clear();
+    }
+
+    /// Whether there is nothing to take an expectation over.
+    pub fn is_empty(&self) -> bool {
+        self.worlds.is_empty()
+    }
+
+    /// The column of action `a` in `states`, if it is listed.
+    pub(crate) fn column(&self, a: usize) -> Option<usize> {
+        self.actions.iter().position(|&b| b == a)
+    }
 }
 
 /// The saved form of the asymmetric learner's critic ([`crate::Method::Asymmetric`]): its rows in the order met, their values and
@@ -76,6 +113,12 @@ impl Hidden {
             self.taken.extend(std::iter::repeat_n(0, self.n_actions));
         }
         at as usize
+    }
+
+    /// The row of (world key `key`, agent state `s`) if it was met.
+    pub(crate) fn find(&self, key: u64, s: usize) -> Option<usize> {
+        let s = u32::try_from(s).ok()?;
+        self.index.get(&(key, s)).map(|&i| i as usize)
     }
 
     pub(crate) fn values(&self, row: usize) -> &[f64] {
@@ -216,6 +259,7 @@ impl Hidden {
             before: 0,
             after: 0,
             baseline: 0.0,
+            outcomes: Outcomes::default(),
         })
     }
 }

@@ -56,7 +56,7 @@ mod queue;
 mod stats;
 
 pub use agent::{Agent, AgentState, Divergence, FORBIDDEN};
-pub use hidden::HiddenState;
+pub use hidden::{HiddenState, Outcomes};
 pub use model::{Model, ModelState, PairState, Successor};
 pub use params::{AgentParams, LearnError, Method, Param, StepSize};
 pub use policy::{Policy, Schedule};
@@ -103,6 +103,17 @@ pub trait Learner {
     /// agent could have had at this step had it looked elsewhere one step
     /// before (the world is the one it stood in). Learned by the critic only.
     fn learn_critic(&mut self, _s: usize, _a: usize, _r: f64, _s_next: usize) {}
+    /// True for learners that take their targets' expectation over the
+    /// step's light flips ([`Learner::see_outcomes`]).
+    fn wants_outcomes(&self) -> bool {
+        false
+    }
+    /// After [`Learner::see_hidden`] of a step and before its
+    /// [`Learner::learn`]: the outcomes the step's flips could have had
+    /// ([`Outcomes`]), the one that happened among them. Valid for the step's
+    /// [`Learner::learn`], [`Learner::learn_counterfactual`] and
+    /// [`Learner::learn_critic`] calls.
+    fn see_outcomes(&mut self, _outcomes: &Outcomes) {}
     /// The greedy action in `s` (evaluation): ties toward the lowest index.
     /// Agents that do not choose every part of their action draw the rest with `rng`.
     fn greedy<R: Rng>(&self, s: usize, _rng: &mut R) -> usize {

@@ -81,6 +81,17 @@ pub enum Method {
         /// ([`crate::Learner::learn_critic`]), which the agent's table does
         /// not count (they are not where it stood).
         counterfactual_looks: bool,
+        /// Take each target's expectation over the phases the lights could
+        /// have come to in the step instead of the ones they came to: the
+        /// caller gives, after every step, each outcome with its
+        /// probability, world key and percepts
+        /// ([`crate::Learner::see_outcomes`]), and V(x′) becomes
+        /// Σₒ pₒ V(x′ₒ). The flips are independent of what the agent does,
+        /// so over the lights the critic read before the step the
+        /// expectation has the sampled target's mean; the phases of lights
+        /// it starts reading are the caller's to weigh. A target with an
+        /// outcome whose row was never met is the sampled one.
+        expected_flips: bool,
     },
 }
 

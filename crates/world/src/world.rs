@@ -488,6 +488,21 @@ impl World {
         }
     }
 
+    /// The bit of [`World::hidden_key`] that holds the phase of signalised
+    /// intersection `signal` (an index into [`World::signals`]) when the
+    /// agent is in pose `pose`, if the key reads it there.
+    #[inline]
+    pub fn hidden_bit(&self, pose: PoseId, signal: usize) -> Option<u32> {
+        let i = match &self.hidden_near {
+            None => (signal < self.signals.len()).then_some(signal)?,
+            Some(near) => near
+                .get(pose as usize)?
+                .iter()
+                .position(|&j| j as usize == signal)?,
+        };
+        (i < HIDDEN_KEY_LIGHTS).then_some(24 + i as u32)
+    }
+
     /// The world's dynamic state as one number, for learners given the state
     /// the agent does not perceive (an asymmetric critic): the pose in the low
     /// 24 bits, then the phase of each light read as one bit (every light, or

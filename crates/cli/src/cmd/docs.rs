@@ -151,7 +151,16 @@ fn keys() -> Result<Vec<Key>> {
             if doc.is_empty() {
                 bail!("configuration key `{name}` has no documentation in its source");
             }
-            let default = defaults.get(&name).map(toml::Value::to_string);
+            // A flag left out of the file when off is off by default.
+            let flag = field
+                .split(':')
+                .nth(1)
+                .map(|t| t.trim_end_matches(',').trim())
+                == Some("bool");
+            let default = defaults
+                .get(&name)
+                .map(toml::Value::to_string)
+                .or_else(|| flag.then(|| "false".into()));
             keys.push(Key {
                 name,
                 doc: doc.join(" "),
