@@ -308,8 +308,9 @@ pub struct Config {
     /// `asymmetric` and `asymmetric-looks`: take each critic target's
     /// expectation over the phases the lights it reads after the step could
     /// have come to (at most 8 in a pose), instead of the phases they came
-    /// to: a light it read before flipped with `light_flip_p`, one it starts
-    /// reading is either phase with probability ½; symbolic perception only.
+    /// to: a light it read before flipped with the probability it has
+    /// measured from the flips it read so far, one it starts reading is
+    /// either phase with probability ½; symbolic perception only.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub expected_flips: bool,
     /// Keep, per state and action, the mean and variance of the TD targets,

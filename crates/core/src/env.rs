@@ -6,7 +6,7 @@
 //! the action space are type parameters, so each preset is compiled into its
 //! own loop with nothing paid for the generality.
 
-use glance_learn::{Learner, Outcomes};
+use glance_learn::{Learner, Outcome, Outcomes};
 use glance_world::{Motor, PoseId, StepOutcome, World, WorldState};
 use rand::Rng;
 
@@ -184,16 +184,13 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     /// ([`Learner::see_outcomes`]): every combination of the phases of the
     /// signalised intersections [`World::hidden_key`] reads after the step
     /// (at most [`EXPECTED_FLIP_LIGHTS`], the first ones in the key; the
-    /// others stay as they came), each with its probability, its world key
-    /// and the percept of each action with the motor `motor`. A phase the
-    /// key also read before the step (in pose `pose_before`, with phases
-    /// `phase_before`) flipped with probability `light_flip_p`, independently
-    /// of the others; one it did not read is either phase with probability ½
-    /// (an approximation: it takes the phase of a light as independent of
-    /// where the agent is, which holds at a reset and fails only for a light
-    /// whose colour the agent's route depended on a few steps before). The
-    /// first outcome is the one that happened; outcomes of probability 0 are
-    /// left out. The world is left as it is. For stateless perceptions only,
+    /// others stay as they came), each with its world key, how it comes
+    /// about (of the lights the key also read before the step, in pose
+    /// `pose_before` with phases `phase_before`, how many flipped and how
+    /// many stayed; how many lights it starts reading) and the percept of
+    /// each action with the motor `motor`. The learner weighs them
+    /// ([`Outcome::probability`]). The first outcome is the one that
+    /// happened. The world is left as it is. For stateless perceptions only,
     /// as [`Env::would_see`].
     pub fn outcomes(
         &mut self,
@@ -204,28 +201,19 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
     ) {
         out.clear();
         let world = self.world;
-        let p = world.light_flip_p();
         let after = self.ws.pose;
-        let mut varied = [(0usize, 0u32, 0.0f64); EXPECTED_FLIP_LIGHTS];
+        // Per light varied: its intersection, its key bit, whether the key
+        // read it before the step, and whether it flipped in the step.
+        let mut varied = [(0usize, 0u32, false, false); EXPECTED_FLIP_LIGHTS];
         let mut n = 0;
         for (j, &was) in phase_before.iter().enumerate() {
             if n == EXPECTED_FLIP_LIGHTS {
                 break;
             }
             if let Some(bit) = world.hidden_bit(after, j) {
-                // The probability of the phase it came to: given the phase
-                // the critic read before the step, 1 − p if it stayed and p
-                // if it flipped; for a light it starts reading, ½ (either
-                // phase, as at a reset and ever after, taking its phase as
-                // independent of where the agent is).
-                let came = if world.hidden_bit(pose_before, j).is_none() {
-                    0.5
-                } else if self.ws.phase.get(j) == Some(&was) {
-                    1.0 - p
-                } else {
-                    p
-                };
-                varied[n] = (j, bit, came);
+                let known = world.hidden_bit(pose_before, j).is_some();
+                let flipped = self.ws.phase.get(j) != Some(&was);
+                varied[n] = (j, bit, known, flipped);
                 n += 1;
             }
         }
@@ -236,26 +224,29 @@ impl<'a, P: Perception, A: ActionSpace, R: Rng> Env<'a, P, A, R> {
         }
         let key = self.hidden_key();
         for mask in 0u32..1 << n {
-            let mut prob = 1.0;
-            let mut k = key;
-            for (i, &(j, bit, came)) in varied[..n].iter().enumerate() {
-                if mask >> i & 1 == 1 {
-                    prob *= 1.0 - came;
-                    k ^= 1 << bit;
+            let mut o = Outcome {
+                key,
+                ..Outcome::default()
+            };
+            for (i, &(j, bit, known, flipped)) in varied[..n].iter().enumerate() {
+                let other = mask >> i & 1 == 1;
+                if other {
+                    o.key ^= 1 << bit;
                     self.ws.phase[j] ^= 1;
-                } else {
-                    prob *= came;
+                }
+                match (known, flipped != other) {
+                    (false, _) => o.new += 1,
+                    (true, true) => o.flipped += 1,
+                    (true, false) => o.stayed += 1,
                 }
             }
-            if prob > 0.0 {
-                out.worlds.push((prob, k));
-                for &b in &out.actions {
-                    let (_, look) = self.actions.decode(b);
-                    out.states
-                        .push(self.perception.perceive(world, &self.ws, look));
-                }
+            out.worlds.push(o);
+            for &b in &out.actions {
+                let (_, look) = self.actions.decode(b);
+                out.states
+                    .push(self.perception.perceive(world, &self.ws, look));
             }
-            for (i, &(j, _, _)) in varied[..n].iter().enumerate() {
+            for (i, &(j, ..)) in varied[..n].iter().enumerate() {
                 if mask >> i & 1 == 1 {
                     self.ws.phase[j] ^= 1;
                 }

@@ -15,7 +15,7 @@ use glance_core::env::Env;
 use glance_core::perception::{Perception, Symbolic};
 use glance_core::setup::{Setup, stream};
 use glance_core::trainer::Trainer;
-use glance_learn::Outcomes;
+use glance_learn::{Outcome, Outcomes};
 use glance_world::World;
 use rand::{RngExt, SeedableRng};
 
@@ -110,39 +110,39 @@ fn expected_flips_change_the_critic_and_nothing_for_a_learner_that_does_not_ask(
 }
 
 /// Every phase the lights read after a step could have come to, derived
-/// here from the world alone: per hidden key, its probability and the
+/// here from the world alone: per hidden key, how it comes about and the
 /// percept of each action with the step's motor.
 fn outcomes_by_hand(
     world: &World,
     before: &glance_world::WorldState,
     after: &glance_world::WorldState,
     actions: &[usize],
-) -> HashMap<u64, (f64, Vec<usize>)> {
-    let p = world.light_flip_p();
+) -> HashMap<u64, (Outcome, Vec<usize>)> {
     let read: Vec<usize> = (0..after.phase.len())
         .filter(|&j| world.hidden_bit(after.pose, j).is_some())
         .collect();
     let mut out = HashMap::new();
     for mask in 0u32..1 << read.len() {
         let mut ws = after.clone();
-        let mut prob = 1.0;
+        let mut o = Outcome::default();
         for (i, &j) in read.iter().enumerate() {
             if mask >> i & 1 == 1 {
                 ws.phase[j] ^= 1;
             }
-            prob *= if world.hidden_bit(before.pose, j).is_none() {
-                0.5
+            if world.hidden_bit(before.pose, j).is_none() {
+                o.new += 1;
             } else if ws.phase[j] == before.phase[j] {
-                1.0 - p
+                o.stayed += 1;
             } else {
-                p
-            };
+                o.flipped += 1;
+            }
         }
+        o.key = world.hidden_key(&ws);
         let states = actions
             .iter()
             .map(|&b| Symbolic.perceive(world, &ws, PaperActions.decode(b).1))
             .collect();
-        out.insert(world.hidden_key(&ws), (prob, states));
+        out.insert(o.key, (o, states));
     }
     out
 }
@@ -157,7 +157,7 @@ fn the_outcomes_of_a_step_are_every_phase_the_lights_read_could_have_come_to() {
         env.reset();
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
         let mut out = Outcomes::default();
-        let (mut checked, mut newly_read) = (0, 0);
+        let (mut flipped, mut newly_read) = (0, 0);
         for _ in 0..3000 {
             let before = env.world_state().clone();
             // Mostly forward, so that the agent drives through the junctions.
@@ -174,29 +174,25 @@ fn the_outcomes_of_a_step_are_every_phase_the_lights_read_could_have_come_to() {
             assert_eq!(m, 7, "the seven looks of the step's motor");
             assert!(out.actions.contains(&a));
             // The first outcome is the one that happened.
-            assert_eq!(out.worlds[0].1, env.hidden_key());
+            assert_eq!(out.worlds[0].key, env.hidden_key());
             for (k, &b) in out.actions.iter().enumerate() {
                 assert_eq!(out.states[k], env.would_see(b));
             }
-            let total: f64 = out.worlds.iter().map(|w| w.0).sum();
-            assert!((total - 1.0).abs() < 1e-12, "probabilities sum to {total}");
+            for p in [0.1, 0.37] {
+                let total: f64 = out.worlds.iter().map(|o| o.probability(p)).sum();
+                assert!((total - 1.0).abs() < 1e-12, "probabilities sum to {total}");
+            }
             let expected = outcomes_by_hand(&world, &before, &after, &out.actions);
             assert_eq!(out.worlds.len(), expected.len());
-            for (o, &(prob, key)) in out.worlds.iter().enumerate() {
-                let (want, states) = &expected[&key];
-                assert!(
-                    (prob - want).abs() < 1e-12,
-                    "key {key}: {prob} against {want}"
-                );
+            for (o, world) in out.worlds.iter().enumerate() {
+                let (want, states) = &expected[&world.key];
+                assert_eq!(world, want);
                 assert_eq!(&out.states[o * m..(o + 1) * m], &states[..]);
             }
-            checked += 1;
-            newly_read += (0..after.phase.len()).any(|j| {
-                world.hidden_bit(after.pose, j).is_some()
-                    && world.hidden_bit(before.pose, j).is_none()
-            }) as u32;
+            flipped += out.worlds[0].flipped as u32;
+            newly_read += (out.worlds[0].new > 0) as u32;
         }
-        assert_eq!(checked, 3000);
+        assert!(flipped > 0, "radius {radius:?}: some light read flips");
         if radius.is_some() {
             assert!(
                 newly_read > 0,

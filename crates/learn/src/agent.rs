@@ -8,6 +8,8 @@
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
+#[cfg(test)]
+use crate::hidden::Outcome;
 use crate::hidden::{Hidden, HiddenState, Outcomes};
 use crate::model::{Model, ModelState};
 use crate::queue::Queue;
@@ -812,7 +814,7 @@ impl Learner for Agent {
         if self.wants_outcomes()
             && let Some(h) = self.hidden.as_deref_mut()
         {
-            h.outcomes.clone_from(outcomes);
+            h.see_outcomes(outcomes);
         }
     }
 
@@ -1001,9 +1003,9 @@ impl Agent {
         let k = o.column(a)?;
         let m = o.actions.len();
         let mut sum = 0.0;
-        for (i, &(p, key)) in o.worlds.iter().enumerate() {
+        for (i, (world, &p)) in o.worlds.iter().zip(&h.probs).enumerate() {
             let s = *o.states.get(i * m + k)?;
-            let row = h.find(key, s)?;
+            let row = h.find(world.key, s)?;
             sum += p * self.behaviour_mean(s, h.values(row));
         }
         Some(sum)
@@ -1616,8 +1618,9 @@ mod tests {
     }
 
     /// Given the step's outcomes, the critic's target is their expectation
-    /// r + γ Σₒ pₒ V(x′ₒ) when every outcome's row was met, the sampled one
-    /// otherwise, and outcomes are ignored by a learner that did not ask.
+    /// r + γ Σₒ pₒ V(x′ₒ), pₒ under the flip probability it has measured,
+    /// when every outcome's row was met, the sampled one otherwise, and
+    /// outcomes are ignored by a learner that did not ask.
     #[test]
     fn expected_flips_take_the_targets_expectation_over_the_outcomes() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
@@ -1643,25 +1646,44 @@ mod tests {
                 agent.see_hidden(next);
                 agent.learn(1, 1, r, 0, &mut rng);
             }
-            // The step under test: from (31, 0) to (20, 1), or (second_key, 1)
-            // with probability ¼.
+            // The step under test: from (31, 0) to (20, 1), where one light
+            // it read stayed, or to (second_key, 1), had it flipped. The
+            // first light read makes the measured flip probability
+            // (0 + 1) / (1 + 2) = ⅓.
             agent.see_hidden(20);
+            let world = |key, flipped, stayed| Outcome {
+                key,
+                flipped,
+                stayed,
+                new: 0,
+            };
             agent.see_outcomes(&Outcomes {
                 actions: vec![0, 1],
-                worlds: vec![(0.75, 20), (0.25, second_key)],
+                worlds: vec![world(20, 0, 1), world(second_key, 1, 0)],
                 states: vec![1, 1, 1, 1],
             });
             agent.learn(0, 0, 1.0, 1, &mut rng);
             let st = agent.state();
             let h = st.hidden.unwrap();
+            assert_eq!(
+                (h.flips, h.reads),
+                if expected_flips { (0, 1) } else { (0, 0) }
+            );
             let row = h.rows.iter().position(|&r| r == (31, 0)).unwrap();
             h.values[row * 2]
         };
-        let expected = 1.0 + 0.9 * (0.75 * 4.0 + 0.25 * 2.0);
+        let expected = 1.0 + 0.9 * (2.0 / 3.0 * 4.0 + 1.0 / 3.0 * 2.0);
         assert!((target_of(true, 21) - expected).abs() < 1e-12);
         // Without the flag, or with an outcome never met: the sampled target.
         let sampled = 1.0 + 0.9 * 4.0;
         assert!((target_of(false, 21) - sampled).abs() < 1e-12);
         assert!((target_of(true, 99) - sampled).abs() < 1e-12);
+        let o = Outcome {
+            key: 0,
+            flipped: 2,
+            stayed: 1,
+            new: 1,
+        };
+        assert!((o.probability(0.1) - 0.1 * 0.1 * 0.9 * 0.5).abs() < 1e-15);
     }
 }

@@ -38,21 +38,50 @@ pub(crate) struct Hidden {
     /// This step's V(x) (the behaviour's expectation of H(x, ·) before the
     /// step's updates), which the targets' statistics are centred on.
     pub(crate) baseline: f64,
-    /// This step's outcomes of the light flips (empty: the targets are sampled).
+    /// This step's outcomes of the light flips (empty: the targets are
+    /// sampled), and the probability of each.
     pub(crate) outcomes: Outcomes,
+    pub(crate) probs: Vec<f64>,
+    /// Of the lights the critic read before and after a step (in the steps
+    /// it was given outcomes): how many flipped, and how many it read.
+    pub(crate) flips: u64,
+    pub(crate) reads: u64,
+}
+
+/// One outcome of a step's light flips: the world key after it, and how it
+/// comes about: of the lights the critic read before the step and reads
+/// after it, how many flipped and how many stayed; and how many lights it
+/// starts reading.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Outcome {
+    pub key: u64,
+    pub flipped: u8,
+    pub stayed: u8,
+    pub new: u8,
+}
+
+impl Outcome {
+    /// Its probability when each light flips independently with probability
+    /// `p` and a light read for the first time is either phase with
+    /// probability ½: p^flipped (1 − p)^stayed ½^new.
+    pub fn probability(&self, p: f64) -> f64 {
+        p.powi(i32::from(self.flipped))
+            * (1.0 - p).powi(i32::from(self.stayed))
+            * 0.5f64.powi(i32::from(self.new))
+    }
 }
 
 /// The outcomes one step's light flips could have had, for a critic that
 /// takes its targets' expectation over them ([`crate::Method::Asymmetric`]
-/// with `expected_flips`): per outcome its probability and the world key
-/// after it, and per outcome and action the percept that action's look
-/// would have brought. The outcome that happened is among them.
+/// with `expected_flips`): per outcome its world key and how it comes about
+/// ([`Outcome`]), and per outcome and action the percept that action's look
+/// would have brought. The first outcome is the one that happened.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Outcomes {
     /// The actions whose percepts are listed (the step's motor with each look).
     pub actions: Vec<usize>,
-    /// Per outcome: its probability and the world key after the step.
-    pub worlds: Vec<(f64, u64)>,
+    /// Per outcome: the world after the step and how it came about.
+    pub worlds: Vec<Outcome>,
     /// Outcome-major: `states[o * actions.len() + k]` is the percept
     /// `actions[k]` would have brought after outcome `o`.
     pub states: Vec<usize>,
@@ -89,6 +118,13 @@ pub struct HiddenState {
     pub taken: Vec<u32>,
     /// Per agent (state, action), row-major: Σₓ n(x, a) H(x, a).
     pub sums: Vec<f64>,
+    /// `expected_flips`: of the lights the critic read before and after a
+    /// step, how many flipped and how many it read (absent before they were
+    /// kept: none).
+    #[serde(default)]
+    pub flips: u64,
+    #[serde(default)]
+    pub reads: u64,
 }
 
 impl Hidden {
@@ -113,6 +149,22 @@ impl Hidden {
             self.taken.extend(std::iter::repeat_n(0, self.n_actions));
         }
         at as usize
+    }
+
+    /// The step's outcomes: kept with the probability of each under the
+    /// flip probability measured so far, (flips + 1) / (reads + 2) (the
+    /// mean of its posterior from a uniform prior), after counting the
+    /// flips of the outcome that happened.
+    pub(crate) fn see_outcomes(&mut self, outcomes: &Outcomes) {
+        self.outcomes.clone_from(outcomes);
+        if let Some(real) = outcomes.worlds.first() {
+            self.flips += u64::from(real.flipped);
+            self.reads += u64::from(real.flipped) + u64::from(real.stayed);
+        }
+        let p = (self.flips as f64 + 1.0) / (self.reads as f64 + 2.0);
+        self.probs.clear();
+        self.probs
+            .extend(outcomes.worlds.iter().map(|o| o.probability(p)));
     }
 
     /// The row of (world key `key`, agent state `s`) if it was met.
@@ -192,6 +244,8 @@ impl Hidden {
             counts: self.counts.clone(),
             taken: self.taken.clone(),
             sums: self.sums.clone(),
+            flips: self.flips,
+            reads: self.reads,
         }
     }
 
@@ -234,6 +288,12 @@ impl Hidden {
                 st.taken[i], st.counts[i]
             )));
         }
+        if st.flips > st.reads {
+            return Err(LearnError::StateCounts(format!(
+                "its hidden-state critic counts {} light flips in {} lights read",
+                st.flips, st.reads
+            )));
+        }
         let mut index = HashMap::with_capacity(st.rows.len());
         for (i, &(key, s)) in st.rows.iter().enumerate() {
             if s as usize >= n_states {
@@ -260,6 +320,9 @@ impl Hidden {
             after: 0,
             baseline: 0.0,
             outcomes: Outcomes::default(),
+            probs: Vec::new(),
+            flips: st.flips,
+            reads: st.reads,
         })
     }
 }

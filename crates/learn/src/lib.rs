@@ -56,7 +56,7 @@ mod queue;
 mod stats;
 
 pub use agent::{Agent, AgentState, Divergence, FORBIDDEN};
-pub use hidden::{HiddenState, Outcomes};
+pub use hidden::{HiddenState, Outcome, Outcomes};
 pub use model::{Model, ModelState, PairState, Successor};
 pub use params::{AgentParams, LearnError, Method, Param, StepSize};
 pub use policy::{Policy, Schedule};

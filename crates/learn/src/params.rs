@@ -83,14 +83,17 @@ pub enum Method {
         counterfactual_looks: bool,
         /// Take each target's expectation over the phases the lights could
         /// have come to in the step instead of the ones they came to: the
-        /// caller gives, after every step, each outcome with its
-        /// probability, world key and percepts
-        /// ([`crate::Learner::see_outcomes`]), and V(x′) becomes
-        /// Σₒ pₒ V(x′ₒ). The flips are independent of what the agent does,
-        /// so over the lights the critic read before the step the
-        /// expectation has the sampled target's mean; the phases of lights
-        /// it starts reading are the caller's to weigh. A target with an
-        /// outcome whose row was never met is the sampled one.
+        /// caller gives, after every step, each outcome with its world key,
+        /// percepts, and how many of the lights read flipped, stayed or are
+        /// read for the first time ([`crate::Learner::see_outcomes`]), and
+        /// V(x′) becomes Σₒ pₒ V(x′ₒ), pₒ = p^flipped (1 − p)^stayed ½^new
+        /// with p the flip probability the critic has measured from the
+        /// flips it read, (flips + 1) / (reads + 2). The flips are
+        /// independent of what the agent does, so over the lights read
+        /// before the step the expectation has (as p is learned) the
+        /// sampled target's mean; ½ for a light read for the first time
+        /// takes its phase as independent of where the agent is. A target
+        /// with an outcome whose row was never met is the sampled one.
         expected_flips: bool,
     },
 }
