@@ -314,15 +314,8 @@ where
     let mut m = EpisodeMetrics::default();
     let mut s = env.reset();
     let hidden = mode == Mode::Learn && learner.wants_hidden();
-    let mut told = Told {
-        counterfactual: hidden && learner.wants_counterfactuals(),
-        outcomes: hidden && learner.wants_outcomes(),
-        ..Told::default()
-    };
-    if hidden {
-        learner.see_hidden(env.hidden_key());
-        told.remember(env.world_state());
-    }
+    // Boxed, so that the loop of a learner that is not told carries one pointer.
+    let mut told = hidden.then(|| Told::start(env, learner));
     observer.start(env.world_state(), s);
     for _ in 0..steps {
         let a = match mode {
@@ -331,8 +324,8 @@ where
         };
         let t = env.step(a);
         if mode == Mode::Learn {
-            if hidden {
-                learn_told(env, learner, s, a, &t, agent_rng, &mut told);
+            if let Some(told) = told.as_deref_mut() {
+                learn_told(env, learner, s, a, &t, agent_rng, told);
             } else {
                 learner.learn(s, a, t.reward, t.state, agent_rng);
             }
@@ -370,6 +363,25 @@ struct Told {
 }
 
 impl Told {
+    /// At the start of an episode: tell the learner the world's hidden state.
+    #[inline(never)]
+    fn start<P, A, L, R>(env: &Env<'_, P, A, R>, learner: &mut L) -> Box<Told>
+    where
+        P: Perception,
+        A: ActionSpace,
+        L: Learner,
+        R: Rng,
+    {
+        let mut told = Box::new(Told {
+            counterfactual: learner.wants_counterfactuals(),
+            outcomes: learner.wants_outcomes(),
+            ..Told::default()
+        });
+        learner.see_hidden(env.hidden_key());
+        told.remember(env.world_state());
+        told
+    }
+
     /// Keep the world as it is now, the world before the next step.
     fn remember(&mut self, ws: &WorldState) {
         if self.outcomes {
