@@ -359,7 +359,7 @@ struct Told {
     /// The world before this step (for [`Env::outcomes`]): pose and phases.
     pose_before: PoseId,
     phase_before: Vec<u8>,
-    flips: Outcomes,
+    step_outcomes: Outcomes,
 }
 
 impl Told {
@@ -417,9 +417,9 @@ fn learn_told<P, A, L, R>(
             told.pose_before,
             &told.phase_before,
             t.motor,
-            &mut told.flips,
+            &mut told.step_outcomes,
         );
-        learner.see_outcomes(&told.flips);
+        learner.see_outcomes(&told.step_outcomes);
         told.remember(env.world_state());
     }
     learner.learn(s, a, t.reward, t.state, agent_rng);

@@ -54,9 +54,13 @@ pub(crate) struct Hidden {
 /// starts reading.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Outcome {
+    /// The world key after the step ([`crate::Learner::see_hidden`]'s kind).
     pub key: u64,
+    /// Lights read before and after the step whose phase changed.
     pub flipped: u8,
+    /// Lights read before and after the step whose phase stayed.
     pub stayed: u8,
+    /// Lights read after the step and not before it.
     pub new: u8,
 }
 
