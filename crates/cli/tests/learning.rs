@@ -76,13 +76,35 @@ fn table2_is_recovered_under_both_critics_on_nine_of_ten_seeds() {
 /// memoryless value; rule 1's anticipatory look (`0001019 → F+FR`) on every seed.
 #[test]
 fn the_anticipation_configuration_meets_item_6_on_map_c() {
+    meets_item_6_with_the_anticipation_file("c");
+}
+
+/// The same on a generated city without aliased lit junctions that the file
+/// was not tuned on (city10 of docs/findings.md, "Expected light flips":
+/// `cargo run -p glance-world --example city -- 5,5 4,4 max max`).
+#[test]
+fn the_anticipation_configuration_meets_item_6_on_a_generated_city() {
+    let spec = glance_world::city::CitySpec {
+        row_gaps: vec![5, 5],
+        col_gaps: vec![4, 4],
+        cut: u64::MAX,
+        lights: u64::MAX,
+    };
+    let (src, _) = glance_world::city::city_with_source(&spec).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("city10.toml");
+    std::fs::write(&path, src).unwrap();
+    meets_item_6_with_the_anticipation_file(path.to_str().unwrap());
+}
+
+fn meets_item_6_with_the_anticipation_file(map: &str) {
     use glance_core::config::AlphaSchedule;
     use glance_lab::emergence::{self, Settings};
 
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/anticipation.toml");
     let mut base = Config::from_file_over(&path, &emergence::defaults()).unwrap();
-    base.map = "c".into();
+    base.map = map.into();
     assert_eq!(base.critic.name(), "traffic");
     assert_eq!(
         (base.gamma, base.episodes, base.episode_steps),
@@ -126,9 +148,13 @@ fn the_anticipation_configuration_meets_item_6_on_map_c() {
             )
         })
         .collect();
-    assert!(cell.meets_target(), "{cell:?}\n{}", per_seed.join("\n"));
+    assert!(
+        cell.meets_target(),
+        "map {map}: {cell:?}\n{}",
+        per_seed.join("\n")
+    );
     assert_eq!(
         cell.rules[0][1], 1.0,
-        "rule 1's look on every seed: {cell:?}"
+        "map {map}: rule 1's look on every seed: {cell:?}"
     );
 }
