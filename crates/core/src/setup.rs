@@ -219,10 +219,7 @@ impl Setup {
             .unwrap_or(DEFAULT_LIGHT_FLIP_P);
         config.light_flip_p = Some(p);
         let world = World::new(map, p).with_hidden_radius(config.hidden_radius);
-        let asymmetric = matches!(
-            config.learner,
-            LearnerKind::Asymmetric | LearnerKind::AsymmetricLooks
-        );
+        let asymmetric = LearnerKind::PRIVILEGED.contains(&config.learner);
         if asymmetric && !world.hidden_key_fits() {
             return Err(SetupError::Config(ConfigError(format!(
                 "learner = \"{}\": its critic keys the world's hidden state by the agent's pose and one bit per light, which map {} cannot give{}; choose another learner",

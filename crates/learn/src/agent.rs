@@ -780,12 +780,13 @@ impl Learner for Agent {
         let (x, target) = self.critic_target(&mut h, s, a, r, s_next);
         let pair = s * self.q.n_actions() + a;
         let v = h.update_critic(x, a, pair, target, self.critic_step());
+        let sum = h.sum(pair);
         self.hidden = Some(h);
         self.record(s, a, v);
         // Q(s, a) follows its rows' new values (its weights are unchanged).
         let taken = self.q.visits(s, a);
         if taken > 0 {
-            let q = self.hidden.as_ref().map_or(0.0, |h| h.sum(pair)) / f64::from(taken);
+            let q = sum / f64::from(taken);
             self.record(s, a, q);
             self.q.set(s, a, q);
         }
@@ -1401,49 +1402,60 @@ mod tests {
     /// ε = 0.1 from the first episode, Monte Carlo stays there. So ε starts at 1.)
     #[test]
     fn on_an_aliased_state_monte_carlo_prefers_what_its_fixed_point_prefers() {
-        let greedy_after = |method, seed| {
-            let params = AgentParams {
-                method,
-                step_size: StepSize::PerPair { omega: 1.0 },
-                gamma: 0.9,
-                policy: Policy::EpsilonGreedy(Schedule::Linear {
-                    start: 1.0,
-                    end: 0.1,
-                    fraction: 0.2,
-                }),
-                ..AgentParams::default()
-            };
-            let mut agent = Agent::new(&params, 3, 2).unwrap();
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            for ep in 0..3000 {
-                agent.begin_episode(ep, 3000);
-                let a = agent.act(0, &mut rng);
-                agent.learn(0, a, if a == 1 { 0.05 } else { 0.0 }, 1, &mut rng);
-                let b = agent.act(1, &mut rng);
-                let r = match (a, b) {
-                    (0, 0) => 1.0,
-                    (1, 1) => 0.6,
-                    _ => 0.0,
-                };
-                agent.learn(1, b, r, 2, &mut rng);
-                agent.end_episode();
-            }
-            (
-                agent.q().greedy(0),
-                agent.q().greedy(1),
-                agent.q().row(0).to_vec(),
-            )
-        };
         for seed in 1..=20 {
-            let (mc0, mc1, row) = greedy_after(Method::MonteCarlo, seed);
-            assert_eq!((mc0, mc1), (0, 0), "Monte Carlo, seed {seed}: {row:?}");
+            let mc = aliased_case(Method::MonteCarlo, seed);
+            let row = mc.q().row(0).to_vec();
+            assert_eq!(
+                (mc.q().greedy(0), mc.q().greedy(1)),
+                (0, 0),
+                "Monte Carlo, seed {seed}: {row:?}"
+            );
             assert!(
                 row[0] - row[1] > 0.5,
                 "Monte Carlo's margin, seed {seed}: {row:?}"
             );
-            let (q0, _, row) = greedy_after(Method::QLearning, seed);
-            assert_eq!(q0, 1, "Q-learning, seed {seed}: {row:?}");
+            let q = aliased_case(Method::QLearning, seed);
+            let row = q.q().row(0).to_vec();
+            assert_eq!(q.q().greedy(0), 1, "Q-learning, seed {seed}: {row:?}");
         }
+    }
+
+    /// An agent of `method` after 3000 episodes of the aliased case above
+    /// (per-pair α = 1/n, γ = 0.9, ε from 1 to 0.1 over the first 20%),
+    /// told the world's state (worlds 0, 1 + its first action, then 3), which
+    /// only a learner with a critic over it reads.
+    fn aliased_case(method: Method, seed: u64) -> Agent {
+        let params = AgentParams {
+            method,
+            step_size: StepSize::PerPair { omega: 1.0 },
+            gamma: 0.9,
+            policy: Policy::EpsilonGreedy(Schedule::Linear {
+                start: 1.0,
+                end: 0.1,
+                fraction: 0.2,
+            }),
+            track_stats: true,
+            ..AgentParams::default()
+        };
+        let mut agent = Agent::new(&params, 3, 2).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        for ep in 0..3000 {
+            agent.begin_episode(ep, 3000);
+            agent.see_hidden(0);
+            let a = agent.act(0, &mut rng);
+            agent.see_hidden(1 + a as u64);
+            agent.learn(0, a, if a == 1 { 0.05 } else { 0.0 }, 1, &mut rng);
+            let b = agent.act(1, &mut rng);
+            let r = match (a, b) {
+                (0, 0) => 1.0,
+                (1, 1) => 0.6,
+                _ => 0.0,
+            };
+            agent.see_hidden(3);
+            agent.learn(1, b, r, 2, &mut rng);
+            agent.end_episode();
+        }
+        agent
     }
 
     /// The aliased case above, with the world's state told: observation 0 is
@@ -1462,40 +1474,12 @@ mod tests {
     #[test]
     fn on_an_aliased_state_the_asymmetric_learner_prefers_the_best_memoryless_action() {
         for seed in 1..=20 {
-            let params = AgentParams {
-                method: Method::Asymmetric {
-                    counterfactual_looks: false,
-                    expected_flips: false,
-                },
-                step_size: StepSize::PerPair { omega: 1.0 },
-                gamma: 0.9,
-                policy: Policy::EpsilonGreedy(Schedule::Linear {
-                    start: 1.0,
-                    end: 0.1,
-                    fraction: 0.2,
-                }),
-                track_stats: true,
-                ..AgentParams::default()
+            let method = Method::Asymmetric {
+                counterfactual_looks: false,
+                expected_flips: false,
             };
-            let mut agent = Agent::new(&params, 3, 2).unwrap();
+            let agent = aliased_case(method, seed);
             assert!(agent.wants_hidden() && !agent.wants_counterfactuals());
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            for ep in 0..3000 {
-                agent.begin_episode(ep, 3000);
-                agent.see_hidden(0);
-                let a = agent.act(0, &mut rng);
-                agent.see_hidden(1 + a as u64);
-                agent.learn(0, a, if a == 1 { 0.05 } else { 0.0 }, 1, &mut rng);
-                let b = agent.act(1, &mut rng);
-                let r = match (a, b) {
-                    (0, 0) => 1.0,
-                    (1, 1) => 0.6,
-                    _ => 0.0,
-                };
-                agent.see_hidden(3);
-                agent.learn(1, b, r, 2, &mut rng);
-                agent.end_episode();
-            }
             let row = agent.q().row(0).to_vec();
             assert_eq!(agent.q().greedy(0), 0, "seed {seed}: {row:?}");
             assert_eq!(

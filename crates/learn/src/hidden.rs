@@ -99,11 +99,6 @@ impl Outcomes {
         self.states.clear();
     }
 
-    /// Whether there is nothing to take an expectation over.
-    pub fn is_empty(&self) -> bool {
-        self.worlds.is_empty()
-    }
-
     /// The column of action `a` in `states`, if it is listed.
     pub(crate) fn column(&self, a: usize) -> Option<usize> {
         self.actions.iter().position(|&b| b == a)
